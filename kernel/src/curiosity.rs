@@ -1,0 +1,166 @@
+//! Novelty scoring: the [`Curiosity`] trait (the paper's curiosity module H), the batch view it
+//! reads, and `none`, the paper's "CSP-No Curiosity" ablation.
+
+use crate::rng::{PlanRng, unit_f32};
+use crate::sim::SimSpec;
+use std::ops::Range;
+
+/// A batch of expansion samples, row-major: sample `i` went from `parent(i)` by raw action
+/// `action(i)` to `child(i)`. For an infeasible sample the child row equals the parent row.
+#[derive(Debug, Clone, Copy)]
+pub struct Samples<'a> {
+    /// Observation length.
+    pub obs_dim: usize,
+    /// Raw action length.
+    pub action_dim: usize,
+    /// `len × obs_dim` parent observations.
+    pub parent_obs: &'a [f32],
+    /// `len × action_dim` raw actions.
+    pub actions: &'a [f32],
+    /// `len × obs_dim` child observations.
+    pub child_obs: &'a [f32],
+    /// Whether each sample was feasible.
+    pub feasible: &'a [bool],
+}
+
+impl<'a> Samples<'a> {
+    /// Number of samples.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.feasible.len()
+    }
+
+    /// Whether there are no samples.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.feasible.is_empty()
+    }
+
+    /// Parent observation of sample `i`.
+    #[inline]
+    pub fn parent(&self, i: usize) -> &'a [f32] {
+        &self.parent_obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    /// Raw action of sample `i`.
+    #[inline]
+    pub fn action(&self, i: usize) -> &'a [f32] {
+        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    }
+
+    /// Child observation of sample `i`.
+    #[inline]
+    pub fn child(&self, i: usize) -> &'a [f32] {
+        &self.child_obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    /// The sub-batch of samples `r`.
+    pub fn slice(&self, r: Range<usize>) -> Samples<'a> {
+        Samples {
+            obs_dim: self.obs_dim,
+            action_dim: self.action_dim,
+            parent_obs: &self.parent_obs[r.start * self.obs_dim..r.end * self.obs_dim],
+            actions: &self.actions[r.start * self.action_dim..r.end * self.action_dim],
+            child_obs: &self.child_obs[r.start * self.obs_dim..r.end * self.obs_dim],
+            feasible: &self.feasible[r],
+        }
+    }
+
+    /// Number of feasible samples.
+    pub fn feasible_count(&self) -> usize {
+        self.feasible.iter().filter(|&&f| f).count()
+    }
+}
+
+/// A novelty scorer that learns online (the paper's curiosity module H).
+///
+/// The planner calls [`Curiosity::reserve`] once, then per batch: [`Curiosity::train`] on the
+/// candidate buffer, [`Curiosity::score`] on it, and [`Curiosity::rescore`] on tree nodes. After
+/// `reserve`, none of these may allocate.
+pub trait Curiosity: Send {
+    /// Short name for logs and run files (`rnd`, `fd`, `none`, …).
+    fn name(&self) -> &str;
+
+    /// Sizes every buffer for batches of up to `max_batch` samples of `spec`'s dimensions.
+    fn reserve(&mut self, spec: &SimSpec, max_batch: usize) {
+        let _ = (spec, max_batch);
+    }
+
+    /// Writes the novelty of each sample into `novelty` (`samples.len()` long). The planner
+    /// zeroes infeasible samples itself where its profile asks for it.
+    fn score(&mut self, samples: Samples<'_>, novelty: &mut [f32], rng: &mut PlanRng);
+
+    /// Novelty of existing tree nodes, used for node selection. Defaults to [`Curiosity::score`].
+    fn rescore(&mut self, samples: Samples<'_>, novelty: &mut [f32], rng: &mut PlanRng) {
+        self.score(samples, novelty, rng);
+    }
+
+    /// Whether training changes the scores of existing nodes. When `false` the planner scores each
+    /// node once, as it joins the tree, instead of rescoring the whole tree every batch.
+    fn learns(&self) -> bool {
+        true
+    }
+
+    /// Trains on the feasible samples of `samples`; returns the mean training loss (for logs).
+    fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32;
+
+    /// The adaptive gate: the planner inserts nodes only once the mean novelty of the candidate
+    /// buffer after training is at most this (the released code's `loss_threshold`).
+    fn loss_threshold(&self) -> f32 {
+        f32::INFINITY
+    }
+}
+
+impl<C: Curiosity + ?Sized> Curiosity for Box<C> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn reserve(&mut self, spec: &SimSpec, max_batch: usize) {
+        (**self).reserve(spec, max_batch)
+    }
+    fn score(&mut self, samples: Samples<'_>, novelty: &mut [f32], rng: &mut PlanRng) {
+        (**self).score(samples, novelty, rng)
+    }
+    fn rescore(&mut self, samples: Samples<'_>, novelty: &mut [f32], rng: &mut PlanRng) {
+        (**self).rescore(samples, novelty, rng)
+    }
+    fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32 {
+        (**self).train(samples, rng)
+    }
+    fn learns(&self) -> bool {
+        (**self).learns()
+    }
+    fn loss_threshold(&self) -> f32 {
+        (**self).loss_threshold()
+    }
+}
+
+/// No curiosity (the paper's "CSP-No Curiosity"): fresh samples get uniform random scores in
+/// `[0, 1)`, so the kept children are a random subset; tree nodes all score 0, so selection is
+/// uniform. Nothing is learned and the gate always passes.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoCuriosity;
+
+impl Curiosity for NoCuriosity {
+    fn name(&self) -> &str {
+        "none"
+    }
+
+    fn score(&mut self, _samples: Samples<'_>, novelty: &mut [f32], rng: &mut PlanRng) {
+        for n in novelty {
+            *n = unit_f32(rng);
+        }
+    }
+
+    fn rescore(&mut self, _samples: Samples<'_>, novelty: &mut [f32], _rng: &mut PlanRng) {
+        novelty.fill(0.0);
+    }
+
+    fn train(&mut self, _samples: Samples<'_>, _rng: &mut PlanRng) -> f32 {
+        0.0
+    }
+
+    fn learns(&self) -> bool {
+        false
+    }
+}

@@ -1,0 +1,54 @@
+//! The kernel's error type: bad input and broken contracts, never planning outcomes (an
+//! exhausted budget is a [`crate::Status`], an infeasible macro-action an [`crate::Outcome`]).
+
+/// What went wrong, in terms a caller can act on.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// A configuration value is out of its domain.
+    #[error("invalid configuration: {0}")]
+    InvalidConfig(String),
+    /// A buffer or vector has the wrong length.
+    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
+    Dimension {
+        /// Which input.
+        what: &'static str,
+        /// The length that was required.
+        expected: usize,
+        /// The length that was given.
+        got: usize,
+    },
+    /// A value that must be finite is NaN or infinite.
+    #[error("non-finite value in {0}")]
+    NonFinite(&'static str),
+    /// The start state is already a goal or cannot be observed.
+    #[error("invalid start state: {0}")]
+    InvalidStart(String),
+    /// Re-simulating a found plan from the root did not reproduce it: the simulator's expansion
+    /// is not a pure function of (state, action, seed).
+    #[error("plan replay diverged at step {step}: the simulator is not deterministic")]
+    ReplayDiverged {
+        /// Index of the first plan step that came out differently.
+        step: usize,
+    },
+    /// A tree or plan file is malformed.
+    #[error("malformed {what}: {detail}")]
+    Malformed {
+        /// What was being read.
+        what: &'static str,
+        /// What is wrong with it.
+        detail: String,
+    },
+    /// Network weights do not fit the network they are loaded into.
+    #[error("weights mismatch: {0}")]
+    Weights(String),
+    /// An I/O failure while reading or writing weights or exports.
+    #[error("i/o error: {0}")]
+    Io(String),
+}
+
+impl From<std::io::Error> for Error {
+    fn from(e: std::io::Error) -> Self {
+        Error::Io(e.to_string())
+    }
+}

@@ -1,0 +1,99 @@
+//! Adam (Kingma & Ba, with PyTorch's bias correction and ε placement) over one or more flat
+//! parameter segments, with optional global gradient-norm clipping as in
+//! `torch.nn.utils.clip_grad_norm_`.
+
+use super::real::Real;
+
+/// Adam hyperparameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdamConfig {
+    /// Learning rate.
+    pub lr: f64,
+    /// First-moment decay.
+    pub beta1: f64,
+    /// Second-moment decay.
+    pub beta2: f64,
+    /// Added to √v̂ in the denominator.
+    pub eps: f64,
+    /// Rescale the gradient so its global L2 norm is at most this (`None`: no clipping).
+    pub max_grad_norm: Option<f64>,
+}
+
+impl AdamConfig {
+    /// PyTorch's defaults (β = 0.9, 0.999, ε = 1e-8), no clipping, at learning rate `lr`.
+    pub fn with_lr(lr: f64) -> Self {
+        Self { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, max_grad_norm: None }
+    }
+}
+
+/// Adam state for a fixed total number of parameters.
+#[derive(Debug, Clone)]
+pub struct Adam<T: Real = f32> {
+    /// Hyperparameters (may be changed between steps).
+    pub config: AdamConfig,
+    t: u32,
+    m: Vec<T>,
+    v: Vec<T>,
+}
+
+impl<T: Real> Adam<T> {
+    /// Moments for `n` parameters.
+    pub fn new(config: AdamConfig, n: usize) -> Self {
+        Self { config, t: 0, m: vec![T::ZERO; n], v: vec![T::ZERO; n] }
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u32 {
+        self.t
+    }
+
+    /// Forgets the moments and the step count.
+    pub fn reset(&mut self) {
+        self.t = 0;
+        self.m.fill(T::ZERO);
+        self.v.fill(T::ZERO);
+    }
+
+    /// One step over `segments` (parameters, gradient) whose lengths add up to the size given
+    /// to [`Adam::new`]. Gradients are clipped in place first when configured. Returns the
+    /// gradient norm before clipping.
+    pub fn step(&mut self, segments: &mut [(&mut [T], &mut [T])]) -> f64 {
+        let total: usize = segments.iter().map(|(p, _)| p.len()).sum();
+        assert_eq!(total, self.m.len(), "Adam was sized for {} parameters, got {total}", self.m.len());
+        let norm = segments.iter().map(|(_, g)| g.iter().map(|&x| x.to_f64() * x.to_f64()).sum::<f64>()).sum::<f64>().sqrt();
+        if let Some(max) = self.config.max_grad_norm {
+            let coef = max / (norm + 1e-6);
+            if coef < 1.0 {
+                let c = T::from_f64(coef);
+                for (_, g) in segments.iter_mut() {
+                    g.iter_mut().for_each(|x| *x *= c);
+                }
+            }
+        }
+        self.t += 1;
+        let c = &self.config;
+        let b1 = T::from_f64(c.beta1);
+        let b2 = T::from_f64(c.beta2);
+        let one_b1 = T::from_f64(1.0 - c.beta1);
+        let one_b2 = T::from_f64(1.0 - c.beta2);
+        let inv_bc1 = T::from_f64(1.0 / (1.0 - c.beta1.powi(self.t as i32)));
+        let inv_bc2 = T::from_f64(1.0 / (1.0 - c.beta2.powi(self.t as i32)));
+        let lr = T::from_f64(c.lr);
+        let eps = T::from_f64(c.eps);
+        let mut at = 0;
+        for (p, g) in segments.iter_mut() {
+            let n = p.len();
+            let m = &mut self.m[at..at + n];
+            let v = &mut self.v[at..at + n];
+            for (((p, &g), m), v) in p.iter_mut().zip(g.iter()).zip(m.iter_mut()).zip(v.iter_mut()) {
+                *m = b1 * *m + one_b1 * g;
+                *v = b2 * *v + one_b2 * g * g;
+                let mh = *m * inv_bc1;
+                let vh = *v * inv_bc2;
+                *p -= lr * mh / (vh.sqrt() + eps);
+            }
+            at += n;
+        }
+        norm
+    }
+}

@@ -1,0 +1,57 @@
+//! The diagonal Gaussian action distribution of the actor (ikostrikov's `DiagGaussian`): mean from
+//! the actor network, a learned state-independent log standard deviation.
+
+use super::real::Real;
+use crate::rng::{PlanRng, unit_f32};
+
+/// ln(2π).
+pub const LN_2PI: f64 = 1.837_877_066_409_345_3;
+
+/// log N(u; mu, exp(log_std)²), summed over the components.
+#[inline]
+pub fn log_prob<T: Real>(mu: &[T], log_std: &[T], u: &[T]) -> T {
+    let half = T::from_f64(0.5);
+    let c = T::from_f64(0.5 * LN_2PI);
+    let mut s = T::ZERO;
+    for ((&m, &ls), &x) in mu.iter().zip(log_std).zip(u) {
+        let z = (x - m) * (-ls).exp();
+        s -= half * z * z + ls + c;
+    }
+    s
+}
+
+/// Adds `g ·` d(log_prob)/d(mu) into `d_mu` and `g ·` d(log_prob)/d(log_std) into `d_log_std`.
+#[inline]
+pub fn grad_log_prob<T: Real>(mu: &[T], log_std: &[T], u: &[T], g: T, d_mu: &mut [T], d_log_std: &mut [T]) {
+    for ((((&m, &ls), &x), dm), dl) in mu.iter().zip(log_std).zip(u).zip(d_mu.iter_mut()).zip(d_log_std.iter_mut()) {
+        let inv_var = (-(ls + ls)).exp();
+        let e = x - m;
+        *dm += g * e * inv_var;
+        *dl += g * (e * e * inv_var - T::ONE);
+    }
+}
+
+/// Entropy of the distribution, summed over the components.
+pub fn entropy<T: Real>(log_std: &[T]) -> T {
+    let c = T::from_f64(0.5 + 0.5 * LN_2PI);
+    log_std.iter().fold(T::ZERO, |s, &ls| s + ls + c)
+}
+
+/// Writes `mu + std ⊙ ε`, ε standard normal, into `u`. Box–Muller in f32 with both outputs of
+/// each pair used (half the transcendental calls of one-at-a-time sampling).
+#[inline]
+pub fn sample(mu: &[f32], std: &[f32], rng: &mut PlanRng, u: &mut [f32]) {
+    let n = u.len();
+    let mut i = 0;
+    while i < n {
+        let u1 = 1.0 - unit_f32(rng); // (0, 1]
+        let u2 = unit_f32(rng);
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+        u[i] = mu[i] + std[i] * r * c;
+        if i + 1 < n {
+            u[i + 1] = mu[i + 1] + std[i + 1] * r * s;
+        }
+        i += 2;
+    }
+}

@@ -1,0 +1,160 @@
+//! The neural engine: small fused MLPs on faer, Adam, and the learned parts of CSP — curiosity
+//! modules (RND with a permutation or random-MLP target, forward dynamics) and actor-critic
+//! policies (PPO, A2C) — behind the kernel's [`Curiosity`] and [`Policy`] traits.
+//!
+//! Everything is f32 on the planner's path; the MLP engine is generic over [`Real`] so the
+//! gradient tests can run the same code in f64. Buffers are sized once (`reserve`, or
+//! [`MlpWork::new`] from the dimensions) and the per-batch calls (`train`, `score`, `act`,
+//! `feedback`) do not allocate afterwards.
+//!
+//! | CLI name | type | what |
+//! |---|---|---|
+//! | `rnd` | [`WorldModel::rnd`] | predictor vs a fixed permutation of the masked state (released code) |
+//! | `rnd-mlp` | [`WorldModel::rnd_mlp`] | predictor vs a fixed random MLP (Burda et al.'s RND) |
+//! | `fd` | [`WorldModel::fd`] | parent ⊕ raw action → child (masked dims) |
+//! | `none` | [`crate::NoCuriosity`] | uniform random scores (kernel) |
+//! | `ppo`, `a2c` | [`ActorCriticPolicy`] | Gaussian actor + critic, 64-64 tanh |
+//! | `random` | [`crate::RandomPolicy`] | uniform raw actions (kernel) |
+//!
+//! The paper's third curiosity variant, SE (state estimation from an 84×84 image through a CNN),
+//! needs rendered observations, which the kernel's `Samples` do not carry yet. When the rendering
+//! issue adds images, SE belongs here as a `Target`-like variant of [`WorldModel`] whose input is
+//! the image (im2col + faer matmul for the convolutions) and whose target is the masked state.
+//!
+//! Paper-profile curiosity schedule: with the appendix's lr 5e-5 and a single pass over the 1024
+//! most recent samples per update, the RND loss on blocks-5 does not reach the 5e-4 gate within a
+//! useful number of samples, so [`WorldConfig::paper`] makes [`PAPER_EPOCHS`] passes (measured in
+//! `tests/curiosity_blocks.rs`).
+
+pub mod act;
+pub mod adam;
+pub mod gaussian;
+pub mod gemm;
+pub mod io;
+pub mod loss;
+pub mod mlp;
+pub mod norm;
+pub mod ppo;
+pub mod real;
+pub mod world;
+
+pub use act::{Activation, fast_tanh};
+pub use adam::{Adam, AdamConfig};
+pub use gemm::Backend;
+pub use mlp::{Init, Mlp, MlpConfig, MlpWork};
+pub use norm::RunningNorm;
+pub use ppo::{ActorCritic, ActorCriticPolicy, Algo, LossConfig, PolicyConfig, UpdateStats};
+pub use real::Real;
+pub use world::{FD_THRESHOLD, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
+
+use crate::curiosity::{Curiosity, NoCuriosity};
+use crate::error::Error;
+use crate::policy::{Policy, RandomPolicy};
+use crate::sim::SimSpec;
+use std::path::Path;
+
+/// File name of the curiosity weights inside a `--save-nets`/`--load-nets` directory.
+pub const CURIOSITY_FILE: &str = "curiosity.safetensors";
+/// File name of the policy weights inside a `--save-nets`/`--load-nets` directory.
+pub const POLICY_FILE: &str = "policy.safetensors";
+
+/// Saving and loading a module's networks (safetensors). Modules without networks (`none`,
+/// `random`) write nothing and load nothing.
+pub trait Nets {
+    /// Writes the networks (and normaliser statistics, RND permutation) to `path`.
+    fn save(&self, path: &Path) -> Result<(), Error>;
+    /// Replaces the networks with those in `path`; on any mismatch returns [`Error::Weights`] and
+    /// leaves the module unchanged. Optimiser state is reset.
+    fn load(&mut self, path: &Path) -> Result<(), Error>;
+    /// Whether there is anything to save.
+    fn has_nets(&self) -> bool {
+        true
+    }
+}
+
+/// A curiosity module whose networks can be saved and loaded.
+pub trait CuriosityNets: Curiosity + Nets {}
+impl<T: Curiosity + Nets> CuriosityNets for T {}
+
+/// A policy whose networks can be saved and loaded.
+pub trait PolicyNets: Policy + Nets {}
+impl<T: Policy + Nets> PolicyNets for T {}
+
+impl Nets for NoCuriosity {
+    fn save(&self, _path: &Path) -> Result<(), Error> {
+        Ok(())
+    }
+    fn load(&mut self, _path: &Path) -> Result<(), Error> {
+        Ok(())
+    }
+    fn has_nets(&self) -> bool {
+        false
+    }
+}
+
+impl Nets for RandomPolicy {
+    fn save(&self, _path: &Path) -> Result<(), Error> {
+        Ok(())
+    }
+    fn load(&mut self, _path: &Path) -> Result<(), Error> {
+        Ok(())
+    }
+    fn has_nets(&self) -> bool {
+        false
+    }
+}
+
+/// Valid `--curiosity` names.
+pub const CURIOSITY_NAMES: [&str; 4] = ["rnd", "rnd-mlp", "fd", "none"];
+/// Valid `--policy` names.
+pub const POLICY_NAMES: [&str; 3] = ["ppo", "a2c", "random"];
+
+/// The curiosity module called `name` for `spec`, in the paper profile (`reference = false`) or
+/// the released code's (`reference = true`), with initial weights drawn from `seed`.
+pub fn curiosity_by_name(name: &str, spec: &SimSpec, reference: bool, seed: u64) -> Result<Box<dyn CuriosityNets>, Error> {
+    let cfg = |t: f32| if reference { WorldConfig::reference(t) } else { WorldConfig::paper(t) };
+    Ok(match name {
+        "rnd" => Box::new(WorldModel::rnd(spec, cfg(RND_THRESHOLD), seed)?),
+        "rnd-mlp" => Box::new(WorldModel::rnd_mlp(spec, cfg(RND_THRESHOLD), seed)?),
+        "fd" => Box::new(WorldModel::fd(spec, cfg(FD_THRESHOLD), seed)?),
+        "none" => Box::new(NoCuriosity),
+        other => {
+            return Err(Error::InvalidConfig(format!("unknown curiosity {other:?}; valid: {}", CURIOSITY_NAMES.join(", "))));
+        }
+    })
+}
+
+/// The policy called `name` for `spec` (see [`curiosity_by_name`] for the arguments).
+pub fn policy_by_name(name: &str, spec: &SimSpec, reference: bool, seed: u64) -> Result<Box<dyn PolicyNets>, Error> {
+    let cfg = |a: Algo| if reference { PolicyConfig::reference(a) } else { PolicyConfig::paper(a) };
+    Ok(match name {
+        "ppo" => Box::new(ActorCriticPolicy::new(spec, cfg(Algo::Ppo), seed)?),
+        "a2c" => Box::new(ActorCriticPolicy::new(spec, cfg(Algo::A2c), seed)?),
+        "random" => Box::new(RandomPolicy::new()),
+        other => return Err(Error::InvalidConfig(format!("unknown policy {other:?}; valid: {}", POLICY_NAMES.join(", ")))),
+    })
+}
+
+impl Nets for Box<dyn CuriosityNets> {
+    fn save(&self, path: &Path) -> Result<(), Error> {
+        (**self).save(path)
+    }
+    fn load(&mut self, path: &Path) -> Result<(), Error> {
+        (**self).load(path)
+    }
+    fn has_nets(&self) -> bool {
+        (**self).has_nets()
+    }
+}
+
+impl Nets for Box<dyn PolicyNets> {
+    fn save(&self, path: &Path) -> Result<(), Error> {
+        (**self).save(path)
+    }
+    fn load(&mut self, path: &Path) -> Result<(), Error> {
+        (**self).load(path)
+    }
+    fn has_nets(&self) -> bool {
+        (**self).has_nets()
+    }
+}

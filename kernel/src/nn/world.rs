@@ -1,0 +1,444 @@
+//! The learned curiosity modules (the paper's H): RND with a permutation target or a fixed
+//! random-MLP target, and forward dynamics (FD). All three are a predictor MLP trained online
+//! with Adam on the planner's candidate buffer; novelty is the predictor's per-sample error.
+
+use super::act::Activation;
+use super::adam::{Adam, AdamConfig};
+use super::io::{TensorReader, TensorWriter};
+use super::loss::masked_mse;
+use super::mlp::{Init, Mlp, MlpConfig, MlpWork};
+use super::norm::RunningNorm;
+use crate::curiosity::{Curiosity, Samples};
+use crate::error::Error;
+use crate::rng::{PlanRng, below, stream};
+use crate::sim::SimSpec;
+use std::path::Path;
+
+/// What the predictor is trained to reproduce.
+#[derive(Debug, Clone)]
+pub enum Target {
+    /// RND with the released code's target: output slot `predict_mask[i]` must reproduce state
+    /// component `transform[i]`, `transform` a fixed random permutation of `predict_mask`.
+    Permutation {
+        /// The permuted mask.
+        transform: Vec<usize>,
+    },
+    /// RND with a fixed, randomly initialised MLP (default init) from the normalised state to
+    /// `predict_mask.len()` outputs.
+    RandomMlp {
+        /// The frozen target network.
+        net: Box<Mlp<f32>>,
+    },
+    /// Forward dynamics: from parent observation ⊕ raw action, predict the child's masked dims.
+    Dynamics,
+}
+
+/// Training schedule and architecture of a curiosity module.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldConfig {
+    /// Predictor (and RND-MLP target) hidden layers.
+    pub arch: MlpConfig,
+    /// Adam hyperparameters.
+    pub adam: AdamConfig,
+    /// Minibatch size.
+    pub minibatch: usize,
+    /// Passes over the training window per `train` call.
+    pub epochs: usize,
+    /// Train on at most this many most recent samples of the buffer (`None`: all of it).
+    pub window: Option<usize>,
+    /// The adaptive gate's threshold on the mean buffer novelty.
+    pub loss_threshold: f32,
+    /// Clip of normalised inputs, in standard deviations.
+    pub input_clip: f32,
+    /// Score infeasible samples 0 (the paper's L(A = ∅) = 0) instead of their prediction error.
+    pub zero_infeasible: bool,
+}
+
+impl WorldConfig {
+    /// The paper's appendix: d→64→64→d tanh, Adam lr 5e-5, minibatch 128, and — because one pass
+    /// at lr 5e-5 does not bring the loss under the RND gate in a reasonable number of samples
+    /// (measured on blocks-5, see the report in `nn/mod.rs`) — 8 passes over the 1024 most recent
+    /// samples per update.
+    pub fn paper(loss_threshold: f32) -> Self {
+        Self {
+            arch: MlpConfig::new(&[64, 64], Activation::Tanh),
+            adam: AdamConfig::with_lr(5e-5),
+            minibatch: 128,
+            epochs: PAPER_EPOCHS,
+            window: Some(1024),
+            loss_threshold,
+            input_clip: 5.0,
+            zero_infeasible: true,
+        }
+    }
+
+    /// The released code: 128-128-128 ReLU, lr 3e-4, 30 epochs over the whole buffer in shuffled
+    /// minibatches of 128; infeasible samples are scored like any other.
+    pub fn reference(loss_threshold: f32) -> Self {
+        Self {
+            arch: MlpConfig::new(&[128, 128, 128], Activation::Relu),
+            adam: AdamConfig::with_lr(3e-4),
+            minibatch: 128,
+            epochs: 30,
+            window: None,
+            loss_threshold,
+            input_clip: 5.0,
+            zero_infeasible: false,
+        }
+    }
+}
+
+/// Passes over the window per update in [`WorldConfig::paper`].
+pub const PAPER_EPOCHS: usize = 8;
+/// The released code's RND gate.
+pub const RND_THRESHOLD: f32 = 5e-4;
+/// The released code's FD gate.
+pub const FD_THRESHOLD: f32 = 1e-3;
+
+/// Buffers sized by [`Curiosity::reserve`].
+#[derive(Debug, Clone)]
+struct Scratch {
+    xn: Vec<f32>,
+    target: Vec<f32>,
+    row: Vec<f32>,
+    order: Vec<u32>,
+    work: MlpWork<f32>,
+    target_work: Option<MlpWork<f32>>,
+    grads: Vec<f32>,
+    norm_sum: Vec<f64>,
+    norm_sq: Vec<f64>,
+}
+
+/// A predictor-based curiosity module (RND, RND-MLP or FD; see [`Target`]).
+#[derive(Debug, Clone)]
+pub struct WorldModel {
+    name: &'static str,
+    spec: SimSpec,
+    config: WorldConfig,
+    target: Target,
+    net: Mlp<f32>,
+    adam: Adam<f32>,
+    norm: RunningNorm,
+    scratch: Option<Scratch>,
+    last_loss: f32,
+}
+
+/// Stream ids for the construction-time draws (weights, permutation) of a module's seed.
+const STREAM_PREDICTOR: u64 = 0x4e4e_0001;
+const STREAM_TARGET: u64 = 0x4e4e_0002;
+
+fn check_spec(spec: &SimSpec) -> Result<(), Error> {
+    if spec.obs_dim == 0 {
+        return Err(Error::InvalidConfig("curiosity needs a non-empty observation".into()));
+    }
+    if spec.predict_mask.is_empty() || spec.predict_mask.iter().any(|&i| i >= spec.obs_dim) {
+        return Err(Error::InvalidConfig(format!(
+            "predict_mask {:?} must be non-empty and inside obs_dim {}",
+            spec.predict_mask, spec.obs_dim
+        )));
+    }
+    Ok(())
+}
+
+fn check_config(c: &WorldConfig) -> Result<(), Error> {
+    if c.minibatch == 0 || c.epochs == 0 || c.window == Some(0) || !(c.adam.lr > 0.0) || !(c.input_clip > 0.0) {
+        return Err(Error::InvalidConfig(format!("curiosity schedule out of range: {c:?}")));
+    }
+    Ok(())
+}
+
+impl WorldModel {
+    /// RND with the permutation target, weights and permutation drawn from `seed`.
+    pub fn rnd(spec: &SimSpec, config: WorldConfig, seed: u64) -> Result<Self, Error> {
+        check_spec(spec)?;
+        let mut rng = stream(seed, STREAM_TARGET);
+        let mut transform = spec.predict_mask.clone();
+        for i in (1..transform.len()).rev() {
+            transform.swap(i, below(&mut rng, i + 1));
+        }
+        Self::build("rnd", spec, config, Target::Permutation { transform }, seed)
+    }
+
+    /// RND with a fixed random-MLP target of the predictor's architecture.
+    pub fn rnd_mlp(spec: &SimSpec, config: WorldConfig, seed: u64) -> Result<Self, Error> {
+        check_spec(spec)?;
+        let mut rng = stream(seed, STREAM_TARGET);
+        let net = Mlp::new(spec.obs_dim, &config.arch, spec.predict_mask.len(), Init::Default, &mut rng)?;
+        Self::build("rnd-mlp", spec, config, Target::RandomMlp { net: Box::new(net) }, seed)
+    }
+
+    /// Forward dynamics (parent ⊕ action → child).
+    pub fn fd(spec: &SimSpec, config: WorldConfig, seed: u64) -> Result<Self, Error> {
+        check_spec(spec)?;
+        Self::build("fd", spec, config, Target::Dynamics, seed)
+    }
+
+    fn build(name: &'static str, spec: &SimSpec, config: WorldConfig, target: Target, seed: u64) -> Result<Self, Error> {
+        check_config(&config)?;
+        let input = Self::input_dim_of(&target, spec);
+        let mut rng = stream(seed, STREAM_PREDICTOR);
+        let net = Mlp::new(input, &config.arch, spec.obs_dim, Init::Default, &mut rng)?;
+        let adam = Adam::new(config.adam, net.num_params());
+        let norm = RunningNorm::new(input, config.input_clip);
+        Ok(Self { name, spec: spec.clone(), config, target, net, adam, norm, scratch: None, last_loss: 0.0 })
+    }
+
+    fn input_dim_of(target: &Target, spec: &SimSpec) -> usize {
+        match target {
+            Target::Dynamics => spec.obs_dim + spec.action_dim,
+            _ => spec.obs_dim,
+        }
+    }
+
+    /// The predictor network.
+    pub fn predictor(&self) -> &Mlp<f32> {
+        &self.net
+    }
+
+    /// The target.
+    pub fn target(&self) -> &Target {
+        &self.target
+    }
+
+    /// The input normaliser.
+    pub fn normalizer(&self) -> &RunningNorm {
+        &self.norm
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    /// The simulator spec this module was built for.
+    pub fn spec(&self) -> &SimSpec {
+        &self.spec
+    }
+
+    /// Mean loss of the last `train` call.
+    pub fn last_loss(&self) -> f32 {
+        self.last_loss
+    }
+
+    fn ensure_scratch(&mut self, rows: usize) {
+        let mb = self.config.minibatch;
+        if self.scratch.as_ref().is_some_and(|s| s.order.capacity() >= rows) {
+            return;
+        }
+        let input = self.net.input_dim();
+        let m = self.spec.predict_mask.len();
+        self.scratch = Some(Scratch {
+            xn: vec![0.0; mb * input],
+            target: vec![0.0; mb * m],
+            row: vec![0.0; input],
+            order: Vec::with_capacity(rows.max(mb)),
+            work: MlpWork::new(&self.net, mb),
+            target_work: match &self.target {
+                Target::RandomMlp { net } => Some(MlpWork::new(net, mb)),
+                _ => None,
+            },
+            grads: vec![0.0; self.net.num_params()],
+            norm_sum: vec![0.0; input],
+            norm_sq: vec![0.0; input],
+        });
+    }
+
+    /// Raw network input of sample `i`.
+    fn raw_input(target: &Target, samples: &Samples<'_>, i: usize, out: &mut [f32]) {
+        match target {
+            Target::Dynamics => {
+                let d = samples.obs_dim;
+                out[..d].copy_from_slice(samples.parent(i));
+                out[d..].copy_from_slice(samples.action(i));
+            }
+            _ => out.copy_from_slice(samples.child(i)),
+        }
+    }
+
+    /// Fills `xn` and `target` for the samples `idx(0..rows)`, then runs the predictor.
+    fn prepare(&self, s: &mut Scratch, samples: &Samples<'_>, rows: usize, idx: impl Fn(usize) -> usize) {
+        let input = self.net.input_dim();
+        let m = self.spec.predict_mask.len();
+        for r in 0..rows {
+            let i = idx(r);
+            Self::raw_input(&self.target, samples, i, &mut s.row);
+            self.norm.apply(&s.row, &mut s.xn[r * input..(r + 1) * input]);
+            let t = &mut s.target[r * m..(r + 1) * m];
+            let child = samples.child(i);
+            match &self.target {
+                Target::Permutation { transform } => {
+                    for (tv, &c) in t.iter_mut().zip(transform) {
+                        *tv = child[c];
+                    }
+                }
+                Target::Dynamics => {
+                    for (tv, &c) in t.iter_mut().zip(&self.spec.predict_mask) {
+                        *tv = child[c];
+                    }
+                }
+                Target::RandomMlp { .. } => {}
+            }
+        }
+        if let (Target::RandomMlp { net }, Some(tw)) = (&self.target, s.target_work.as_mut()) {
+            let out = net.forward(&s.xn[..rows * input], rows, tw);
+            s.target[..rows * m].copy_from_slice(out);
+        }
+        self.net.forward(&s.xn[..rows * input], rows, &mut s.work);
+    }
+
+    fn update_norm(&mut self, s: &mut Scratch, samples: &Samples<'_>) {
+        let n = s.order.len();
+        if n == 0 {
+            return;
+        }
+        let input = self.net.input_dim();
+        s.norm_sum[..input].fill(0.0);
+        s.norm_sq[..input].fill(0.0);
+        let mean = self.norm.mean();
+        for &i in &s.order {
+            Self::raw_input(&self.target, samples, i as usize, &mut s.row);
+            for c in 0..input {
+                let d = s.row[c] as f64 - mean[c];
+                s.norm_sum[c] += d;
+                s.norm_sq[c] += d * d;
+            }
+        }
+        self.norm.update_shifted(n, &s.norm_sum, &s.norm_sq);
+    }
+
+    fn save_impl(&self, path: &Path) -> Result<(), Error> {
+        let mut w = TensorWriter::new(self.name);
+        w.meta("obs_dim", self.spec.obs_dim.to_string());
+        w.meta("action_dim", self.spec.action_dim.to_string());
+        w.mlp("predictor.", &self.net);
+        w.norm("norm.", &self.norm);
+        w.index("predict_mask", &self.spec.predict_mask);
+        match &self.target {
+            Target::Permutation { transform } => w.index("permutation", transform),
+            Target::RandomMlp { net } => w.mlp("target.", net),
+            Target::Dynamics => {}
+        }
+        w.write(path)
+    }
+
+    fn load_impl(&mut self, path: &Path) -> Result<(), Error> {
+        let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+        let r = TensorReader::new(&bytes, self.name)?;
+        let mask = r.index("predict_mask", self.spec.predict_mask.len())?;
+        if mask != self.spec.predict_mask {
+            return Err(Error::Weights(format!("predict_mask {mask:?} in file, {:?} in this simulator", self.spec.predict_mask)));
+        }
+        // Read everything before touching self, so a failed load leaves the module intact.
+        let mut net = self.net.clone();
+        r.mlp("predictor.", &mut net)?;
+        let mut norm = self.norm.clone();
+        r.norm("norm.", &mut norm)?;
+        let mut target = self.target.clone();
+        match &mut target {
+            Target::Permutation { transform } => {
+                let t = r.index("permutation", transform.len())?;
+                let mut sorted = t.clone();
+                sorted.sort_unstable();
+                if sorted != self.spec.predict_mask {
+                    return Err(Error::Weights(format!("permutation {t:?} is not a permutation of the predict mask")));
+                }
+                *transform = t;
+            }
+            Target::RandomMlp { net } => r.mlp("target.", net)?,
+            Target::Dynamics => {}
+        }
+        self.net = net;
+        self.norm = norm;
+        self.target = target;
+        self.adam.reset();
+        Ok(())
+    }
+}
+
+impl Curiosity for WorldModel {
+    fn name(&self) -> &str {
+        self.name
+    }
+
+    fn reserve(&mut self, spec: &SimSpec, max_batch: usize) {
+        debug_assert_eq!(spec, &self.spec, "curiosity built for another simulator");
+        self.ensure_scratch(max_batch);
+    }
+
+    fn score(&mut self, samples: Samples<'_>, novelty: &mut [f32], _rng: &mut PlanRng) {
+        let n = samples.len();
+        self.ensure_scratch(n);
+        let mut s = self.scratch.take().expect("scratch reserved above");
+        let mb = self.config.minibatch;
+        let d = self.spec.obs_dim;
+        let m = self.spec.predict_mask.len();
+        let mut start = 0;
+        while start < n {
+            let rows = mb.min(n - start);
+            self.prepare(&mut s, &samples, rows, |r| start + r);
+            let out = s.work.output(rows);
+            let tgt = &s.target[..rows * m];
+            masked_mse(out, d, &self.spec.predict_mask, tgt, rows, Some(&mut novelty[start..start + rows]), None);
+            start += rows;
+        }
+        if self.config.zero_infeasible {
+            for (v, &f) in novelty.iter_mut().zip(samples.feasible) {
+                if !f {
+                    *v = 0.0;
+                }
+            }
+        }
+        self.scratch = Some(s);
+    }
+
+    fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32 {
+        let n = samples.len();
+        self.ensure_scratch(n);
+        let mut s = self.scratch.take().expect("scratch reserved above");
+        let from = self.config.window.map_or(0, |w| n.saturating_sub(w));
+        s.order.clear();
+        s.order.extend((from..n).filter(|&i| samples.feasible[i]).map(|i| i as u32));
+        self.update_norm(&mut s, &samples);
+        let mb = self.config.minibatch;
+        let d = self.spec.obs_dim;
+        let m = self.spec.predict_mask.len();
+        let total = s.order.len();
+        let mut loss_sum = 0.0f64;
+        for _ in 0..self.config.epochs {
+            for i in (1..total).rev() {
+                s.order.swap(i, below(rng, i + 1));
+            }
+            loss_sum = 0.0;
+            let mut start = 0;
+            while start < total {
+                let rows = mb.min(total - start);
+                let order = std::mem::take(&mut s.order);
+                self.prepare(&mut s, &samples, rows, |r| order[start + r] as usize);
+                s.order = order;
+                let (out, d_out) = s.work.output_and_grad(rows);
+                let loss = masked_mse(out, d, &self.spec.predict_mask, &s.target[..rows * m], rows, None, Some(d_out));
+                loss_sum += loss as f64 * rows as f64;
+                self.net.backward(&s.xn[..rows * self.net.input_dim()], rows, &mut s.work, &mut s.grads, false);
+                self.adam.step(&mut [(self.net.params_mut(), &mut s.grads[..])]);
+                start += rows;
+            }
+        }
+        self.scratch = Some(s);
+        self.last_loss = if total == 0 { 0.0 } else { (loss_sum / total as f64) as f32 };
+        self.last_loss
+    }
+
+    fn loss_threshold(&self) -> f32 {
+        self.config.loss_threshold
+    }
+}
+
+impl super::Nets for WorldModel {
+    fn save(&self, path: &Path) -> Result<(), Error> {
+        self.save_impl(path)
+    }
+
+    fn load(&mut self, path: &Path) -> Result<(), Error> {
+        self.load_impl(path)
+    }
+}

@@ -1,0 +1,80 @@
+//! Action selection: the [`Policy`] trait (the paper's actor-critic pi, V) and `random`, the
+//! "No AC" ablation that draws raw actions uniformly in [-1, 1].
+
+use crate::rng::{PlanRng, uniform_f32};
+use crate::sim::SimSpec;
+
+/// What the planner tells a policy about the rows of its most recent [`Policy::act`] call.
+#[derive(Debug, Clone, Copy)]
+pub struct Feedback<'a> {
+    /// Observation length.
+    pub obs_dim: usize,
+    /// One reward per row: the child's novelty in the paper profile (0 when infeasible), the
+    /// environment reward (−0.2 per step, +1 at the goal) in the reference profile.
+    pub rewards: &'a [f32],
+    /// `rows × obs_dim` observations reached (the parent's own row when infeasible).
+    pub next_obs: &'a [f32],
+    /// Whether each row was feasible.
+    pub feasible: &'a [bool],
+}
+
+/// Maps observations of the nodes being expanded to raw action vectors, and learns from the
+/// rewards of what they produced.
+///
+/// The planner calls [`Policy::reserve`] once, then per batch [`Policy::act`] followed by exactly
+/// one [`Policy::feedback`] for the same rows. After `reserve`, neither may allocate.
+pub trait Policy: Send {
+    /// Short name for logs and run files (`ppo`, `a2c`, `random`, …).
+    fn name(&self) -> &str;
+
+    /// Sizes every buffer for batches of up to `max_batch` rows of `spec`'s dimensions.
+    fn reserve(&mut self, spec: &SimSpec, max_batch: usize) {
+        let _ = (spec, max_batch);
+    }
+
+    /// Writes one raw action row (`action_dim` long) per observation row of `obs` into `actions`.
+    fn act(&mut self, obs: &[f32], actions: &mut [f32], rng: &mut PlanRng);
+
+    /// Rewards for the rows of the most recent `act` call, in the same order.
+    fn feedback(&mut self, feedback: Feedback<'_>, rng: &mut PlanRng) {
+        let _ = (feedback, rng);
+    }
+}
+
+impl<P: Policy + ?Sized> Policy for Box<P> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn reserve(&mut self, spec: &SimSpec, max_batch: usize) {
+        (**self).reserve(spec, max_batch)
+    }
+    fn act(&mut self, obs: &[f32], actions: &mut [f32], rng: &mut PlanRng) {
+        (**self).act(obs, actions, rng)
+    }
+    fn feedback(&mut self, feedback: Feedback<'_>, rng: &mut PlanRng) {
+        (**self).feedback(feedback, rng)
+    }
+}
+
+/// Uniform raw actions in `[-1, 1)` that ignore the observation (the released `RandomPolicy`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RandomPolicy;
+
+impl RandomPolicy {
+    /// The uniform policy.
+    pub fn new() -> Self {
+        Self
+    }
+}
+
+impl Policy for RandomPolicy {
+    fn name(&self) -> &str {
+        "random"
+    }
+
+    fn act(&mut self, _obs: &[f32], actions: &mut [f32], rng: &mut PlanRng) {
+        for a in actions {
+            *a = uniform_f32(rng, -1.0, 1.0);
+        }
+    }
+}

@@ -1,0 +1,227 @@
+//! Node selection: P(V) = softmax(novelty / temperature) kept in a sum-tree, so drawing a node
+//! and changing one weight are O(log n) however large the tree grows.
+
+use crate::rng::{PlanRng, unit_f64};
+use serde::{Deserialize, Serialize};
+
+/// How novelty becomes selection probability.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// Softmax temperature (> 0). Small values concentrate on the most novel nodes; the released
+    /// code's effective value is 1e4 on z-scores, i.e. uniform.
+    pub temperature: f64,
+    /// Z-score novelty over the live nodes before the softmax, so the temperature is in units of
+    /// standard deviations whatever the curiosity module's loss scale.
+    pub standardize: bool,
+}
+
+impl Selection {
+    /// The paper's softmax on z-scored novelty at temperature 1: a node 3 standard deviations
+    /// above the mean is e^3 ≈ 20 times likelier than an average one.
+    pub const PAPER: Selection = Selection { temperature: 1.0, standardize: true };
+    /// The released code: softmax(1e-4 · z-score), which is uniform to within 3e-4.
+    pub const REFERENCE: Selection = Selection { temperature: 1e4, standardize: true };
+}
+
+/// Largest exponent kept before the reference point is moved; e^600 leaves f64 room for 10^47
+/// such weights before the sum overflows.
+const MAX_EXPONENT: f64 = 600.0;
+
+/// A sum-tree over per-node weights `exp((z(novelty) − z_ref) / T)`, where `z_ref` is the
+/// largest z seen at the last rebuild. Weights are f64 and always finite; pruned nodes weigh 0.
+#[derive(Debug, Clone)]
+pub(crate) struct NoveltySampler {
+    selection: Selection,
+    /// Leaves start at `cap`; node `i` has children `2i`, `2i + 1`; `sums[1]` is the total.
+    sums: Vec<f64>,
+    cap: usize,
+    len: usize,
+    /// Standardisation (mean, 1/std) fixed at the last rebuild.
+    mean: f64,
+    inv_std: f64,
+    z_ref: f64,
+}
+
+impl NoveltySampler {
+    pub(crate) fn new(selection: Selection, capacity: usize) -> Self {
+        let cap = capacity.max(1).next_power_of_two();
+        Self { selection, sums: vec![0.0; 2 * cap], cap, len: 0, mean: 0.0, inv_std: 0.0, z_ref: 0.0 }
+    }
+
+    pub(crate) fn selection(&self) -> Selection {
+        self.selection
+    }
+
+    fn z(&self, novelty: f32) -> f64 {
+        if self.selection.standardize { (novelty as f64 - self.mean) * self.inv_std } else { novelty as f64 }
+    }
+
+    fn exponent(&self, novelty: f32) -> f64 {
+        (self.z(novelty) - self.z_ref) / self.selection.temperature
+    }
+
+    /// Recomputes every weight from `novelty` (live nodes only), fixing a new standardisation and
+    /// reference point so that the most novel node weighs exactly 1.
+    pub(crate) fn rebuild(&mut self, novelty: &[f32], live: &[bool]) {
+        self.grow_to(novelty.len());
+        self.len = novelty.len();
+        // Two passes so equal novelties give exactly zero spread (uniform selection).
+        let (mut n, mut sum) = (0usize, 0.0f64);
+        for (&v, &l) in novelty.iter().zip(live) {
+            if l {
+                n += 1;
+                sum += v as f64;
+            }
+        }
+        self.mean = if n > 0 { sum / n as f64 } else { 0.0 };
+        let mut dev2 = 0.0f64;
+        for (&v, &l) in novelty.iter().zip(live) {
+            if l {
+                dev2 += (v as f64 - self.mean).powi(2);
+            }
+        }
+        let std = if n > 0 { (dev2 / n as f64).sqrt() } else { 0.0 };
+        self.inv_std = if std > 0.0 && std.is_finite() { 1.0 / std } else { 0.0 };
+        self.z_ref = 0.0;
+        let z_max = novelty
+            .iter()
+            .zip(live)
+            .filter(|(_, l)| **l)
+            .map(|(&v, _)| self.z(v))
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.z_ref = if z_max.is_finite() { z_max } else { 0.0 };
+        for i in 0..self.cap {
+            let w = if i < self.len && live[i] { self.exponent(novelty[i]).exp() } else { 0.0 };
+            self.sums[self.cap + i] = w;
+        }
+        for i in (1..self.cap).rev() {
+            self.sums[i] = self.sums[2 * i] + self.sums[2 * i + 1];
+        }
+    }
+
+    fn grow_to(&mut self, n: usize) {
+        if n > self.cap {
+            let cap = n.next_power_of_two();
+            let mut sums = vec![0.0; 2 * cap];
+            sums[cap..cap + self.cap].copy_from_slice(&self.sums[self.cap..]);
+            self.sums = sums;
+            self.cap = cap;
+            for i in (1..self.cap).rev() {
+                self.sums[i] = self.sums[2 * i] + self.sums[2 * i + 1];
+            }
+        }
+    }
+
+    /// Adds node `len` (the next id) with `novelty`. Returns `true` when its weight would have
+    /// exceeded the overflow guard; the caller must then [`NoveltySampler::rebuild`].
+    pub(crate) fn push(&mut self, novelty: f32) -> bool {
+        self.grow_to(self.len + 1);
+        let i = self.len;
+        self.len += 1;
+        let e = self.exponent(novelty);
+        if e > MAX_EXPONENT {
+            return true;
+        }
+        self.set_leaf(i, e.exp());
+        false
+    }
+
+    /// Re-weights existing node `i` for `novelty` under the current standardisation. Returns
+    /// `true` (and leaves the weight alone) when a rebuild is needed to avoid overflow.
+    pub(crate) fn set(&mut self, i: usize, novelty: f32) -> bool {
+        let e = self.exponent(novelty);
+        if e > MAX_EXPONENT {
+            return true;
+        }
+        self.set_leaf(i, e.exp());
+        false
+    }
+
+    /// Sets node `i`'s weight to 0: it is never drawn again.
+    pub(crate) fn remove(&mut self, i: usize) {
+        self.set_leaf(i, 0.0);
+    }
+
+    fn set_leaf(&mut self, i: usize, w: f64) {
+        let mut k = self.cap + i;
+        self.sums[k] = w;
+        while k > 1 {
+            k /= 2;
+            self.sums[k] = self.sums[2 * k] + self.sums[2 * k + 1];
+        }
+    }
+
+    /// Heap bytes held by the sum-tree.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.sums.capacity() * std::mem::size_of::<f64>()
+    }
+
+    /// Total weight.
+    pub(crate) fn total(&self) -> f64 {
+        self.sums[1]
+    }
+
+    /// Weight of node `i`.
+    pub(crate) fn weight(&self, i: usize) -> f64 {
+        self.sums[self.cap + i]
+    }
+
+    /// Draws a node index with probability weight / total; never a zero-weight node. `None` only
+    /// when every weight is zero.
+    pub(crate) fn sample(&self, rng: &mut PlanRng) -> Option<usize> {
+        if !(self.total() > 0.0) {
+            return None;
+        }
+        let mut u = unit_f64(rng) * self.total();
+        let mut k = 1;
+        while k < self.cap {
+            let (l, r) = (self.sums[2 * k], self.sums[2 * k + 1]);
+            // Rounding can leave u just past the left mass: step into whichever side has weight.
+            if (u < l && l > 0.0) || r <= 0.0 {
+                k *= 2;
+            } else {
+                u = (u - l).max(0.0);
+                k = 2 * k + 1;
+            }
+        }
+        Some(k - self.cap)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::stream;
+
+    #[test]
+    fn extreme_novelty_never_overflows() {
+        for sel in [Selection { temperature: 1e-30, standardize: false }, Selection::PAPER, Selection::REFERENCE] {
+            let mut s = NoveltySampler::new(sel, 4);
+            let nov = [f32::MAX, -f32::MAX, 0.0, 1e-30, 3.0];
+            s.rebuild(&nov, &[true; 5]);
+            assert!(s.total().is_finite() && s.total() > 0.0);
+            for i in 0..5 {
+                assert!(s.weight(i).is_finite());
+            }
+            let mut rng = stream(1, 1);
+            for _ in 0..100 {
+                assert!(s.sample(&mut rng).unwrap() < 5);
+            }
+            // A much larger novelty arriving later asks for a rebuild instead of overflowing.
+            let mut s = NoveltySampler::new(Selection { temperature: 1e-3, standardize: false }, 2);
+            s.rebuild(&[0.0], &[true]);
+            assert!(s.push(1.0));
+        }
+    }
+
+    #[test]
+    fn zero_weights_are_never_drawn() {
+        let mut s = NoveltySampler::new(Selection::PAPER, 8);
+        s.rebuild(&[1.0, 2.0, 3.0, 4.0], &[true, false, true, false]);
+        let mut rng = stream(2, 2);
+        for _ in 0..10_000 {
+            let i = s.sample(&mut rng).unwrap();
+            assert!(i == 0 || i == 2);
+        }
+    }
+}

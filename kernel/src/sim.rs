@@ -1,0 +1,91 @@
+//! The world as the planner sees it: the [`Simulator`] trait a task implements, and the outcome
+//! of expanding a macro-action from a state.
+
+use serde::Serialize;
+use std::fmt;
+
+/// Dimensions and curiosity targets of a simulator, fixed for its lifetime.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SimSpec {
+    /// Length of the observation vector of a state (the networks' input).
+    pub obs_dim: usize,
+    /// Length of the raw action vector the policy produces.
+    pub action_dim: usize,
+    /// The observation dimensions curiosity losses are taken over (the released code's
+    /// `predict_mask`: object positions, plus link bits when linking is on). Sorted, unique.
+    pub predict_mask: Vec<usize>,
+}
+
+impl SimSpec {
+    /// A spec whose curiosity target is the whole observation.
+    pub fn new(obs_dim: usize, action_dim: usize) -> Self {
+        Self { obs_dim, action_dim, predict_mask: (0..obs_dim).collect() }
+    }
+
+    /// The same spec with another curiosity target mask.
+    pub fn with_predict_mask(mut self, mask: Vec<usize>) -> Self {
+        self.predict_mask = mask;
+        self
+    }
+}
+
+/// Why a macro-action could not be turned into motion. Infeasible samples still count as samples
+/// and score zero novelty in the paper profile.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[non_exhaustive]
+pub enum Infeasible {
+    /// The raw action is non-finite or does not decode to a macro-action.
+    BadAction,
+    /// The target pose or object is out of the robot's reach (IK failed).
+    Unreachable,
+    /// No collision-free motion was found.
+    NoPath,
+    /// A link was requested between objects that do not touch (or an object and itself).
+    NotTouching,
+    /// The pose is outside the world or inside a fixed obstacle.
+    OutOfWorld,
+    /// The physics produced non-finite or runaway values.
+    PhysicsBlowUp,
+    /// The macro-action is not applicable in this state (e.g. unlinking an unlinked pair).
+    NotApplicable,
+}
+
+/// The result of expanding a macro-action from a state.
+#[derive(Debug, Clone)]
+pub enum Outcome<S> {
+    /// The settled state after the macro-action.
+    Child(S),
+    /// The macro-action could not be executed; the world is unchanged.
+    Infeasible(Infeasible),
+}
+
+/// A world the planner can search: states, their observations, macro-actions and a goal.
+///
+/// Contract: [`Simulator::expand`] is a pure function of `(state, action, seed)`. Whatever ran
+/// before, expanding the same triple gives the same child bit for bit; the planner re-simulates
+/// every plan from the root and reports [`crate::Error::ReplayDiverged`] if it does not. Worker
+/// threads each own a clone, so `Clone` must give an independent world.
+pub trait Simulator: Send {
+    /// A node's state snapshot (poses, velocities, links: whatever restoring the world needs).
+    type State: Clone + Send + Sync;
+    /// A decoded macro-action with its parameters, as written into plans.
+    type MacroAction: Clone + fmt::Debug + Serialize + Send + Sync;
+
+    /// Dimensions and curiosity targets. Called once when a planner is built.
+    fn spec(&self) -> SimSpec;
+
+    /// Writes the observation vector of `state` into `obs` (`spec().obs_dim` long).
+    fn observe(&self, state: &Self::State, obs: &mut [f32]);
+
+    /// Decodes a raw policy output (`spec().action_dim` long) into a macro-action; `None` when it
+    /// cannot be decoded (non-finite values), which counts as an infeasible sample.
+    fn decode(&self, raw: &[f32]) -> Option<Self::MacroAction>;
+
+    /// Executes `action` from `state` (motion primitives, then settling) and returns the child,
+    /// or why it is infeasible. `seed` feeds any randomness the expansion needs (IK restarts,
+    /// motion planning).
+    fn expand(&mut self, state: &Self::State, action: &Self::MacroAction, seed: u64) -> Outcome<Self::State>;
+
+    /// Whether `state` lies in the goal set.
+    fn is_goal(&self, state: &Self::State) -> bool;
+}

@@ -1,0 +1,380 @@
+//! The search tree: an arena of nodes addressed by typed [`NodeId`]s, with parent links, the
+//! observation and edge-action rows stored contiguously, and the novelty-weighted sampler.
+
+use crate::error::Error;
+use crate::rng::PlanRng;
+use crate::sampler::{NoveltySampler, Selection};
+use serde::{Deserialize, Serialize};
+
+/// Index of a node in its [`Tree`]. Ids are dense and never reused: node `k` was the `k`-th
+/// inserted, and a parent's id is always smaller than its children's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[repr(transparent)]
+pub struct NodeId(pub u32);
+
+impl NodeId {
+    /// The root (the start state).
+    pub const ROOT: NodeId = NodeId(0);
+
+    /// The id as an index.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+const NO_PARENT: u32 = u32::MAX;
+
+/// A tree over states of type `St`. Per node: parent, depth, novelty, the expansion seed and
+/// batch that produced it, whether it may still be sampled, its observation row, the raw action
+/// on the edge from its parent (zeros for the root) and the state payload.
+#[derive(Debug, Clone)]
+pub struct Tree<St> {
+    obs_dim: usize,
+    action_dim: usize,
+    parent: Vec<u32>,
+    depth: Vec<u32>,
+    novelty: Vec<f32>,
+    seed: Vec<u64>,
+    batch: Vec<u32>,
+    live: Vec<bool>,
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    states: Vec<St>,
+    sampler: NoveltySampler,
+}
+
+impl<St> Tree<St> {
+    /// A tree holding only the root, with room for `capacity` nodes before it reallocates.
+    pub fn new(root: St, root_obs: &[f32], action_dim: usize, selection: Selection, capacity: usize) -> Result<Self, Error> {
+        if !(selection.temperature > 0.0 && selection.temperature.is_finite()) {
+            return Err(Error::InvalidConfig(format!("selection temperature must be finite and > 0, got {}", selection.temperature)));
+        }
+        if root_obs.iter().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite("root observation"));
+        }
+        let obs_dim = root_obs.len();
+        let capacity = capacity.max(1);
+        let mut t = Self {
+            obs_dim,
+            action_dim,
+            parent: Vec::with_capacity(capacity),
+            depth: Vec::with_capacity(capacity),
+            novelty: Vec::with_capacity(capacity),
+            seed: Vec::with_capacity(capacity),
+            batch: Vec::with_capacity(capacity),
+            live: Vec::with_capacity(capacity),
+            obs: Vec::with_capacity(capacity * obs_dim),
+            actions: Vec::with_capacity(capacity * action_dim),
+            states: Vec::with_capacity(capacity),
+            sampler: NoveltySampler::new(selection, capacity),
+        };
+        t.parent.push(NO_PARENT);
+        t.depth.push(0);
+        t.novelty.push(0.0);
+        t.seed.push(0);
+        t.batch.push(0);
+        t.live.push(true);
+        t.obs.extend_from_slice(root_obs);
+        t.actions.resize(action_dim, 0.0);
+        t.states.push(root);
+        t.sampler.rebuild(&t.novelty, &t.live);
+        Ok(t)
+    }
+
+    /// Number of nodes (live or pruned).
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.parent.len()
+    }
+
+    /// Always false: a tree has at least its root.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Number of nodes that can still be sampled.
+    pub fn live_count(&self) -> usize {
+        self.live.iter().filter(|&&l| l).count()
+    }
+
+    /// Observation length.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Raw action length.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
+    }
+
+    /// The selection rule in force.
+    pub fn selection(&self) -> Selection {
+        self.sampler.selection()
+    }
+
+    /// Every id, in insertion order.
+    pub fn ids(&self) -> impl ExactSizeIterator<Item = NodeId> + use<St> {
+        (0..self.len() as u32).map(NodeId)
+    }
+
+    fn check(&self, id: NodeId) -> Result<usize, Error> {
+        let i = id.index();
+        if i < self.len() {
+            Ok(i)
+        } else {
+            Err(Error::Malformed { what: "node id", detail: format!("{} not in a tree of {} nodes", id.0, self.len()) })
+        }
+    }
+
+    /// Appends a child of `parent` in O(log n). Its selection weight uses the standardisation
+    /// (mean, spread) fixed at the last [`Tree::refresh_selection`]; after a refresh every
+    /// probability is exactly the softmax of the current novelty column.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(&mut self, parent: NodeId, state: St, obs: &[f32], action: &[f32], seed: u64, novelty: f32, batch: u32) -> Result<NodeId, Error> {
+        let p = self.check(parent)?;
+        if obs.len() != self.obs_dim {
+            return Err(Error::Dimension { what: "node observation", expected: self.obs_dim, got: obs.len() });
+        }
+        if action.len() != self.action_dim {
+            return Err(Error::Dimension { what: "node action", expected: self.action_dim, got: action.len() });
+        }
+        if !novelty.is_finite() {
+            return Err(Error::NonFinite("node novelty"));
+        }
+        if self.len() >= NO_PARENT as usize {
+            return Err(Error::InvalidConfig("tree is full (2^32 - 1 nodes)".into()));
+        }
+        let id = NodeId(self.len() as u32);
+        self.parent.push(p as u32);
+        self.depth.push(self.depth[p] + 1);
+        self.novelty.push(novelty);
+        self.seed.push(seed);
+        self.batch.push(batch);
+        self.live.push(true);
+        self.obs.extend_from_slice(obs);
+        self.actions.extend_from_slice(action);
+        self.states.push(state);
+        if self.sampler.push(novelty) {
+            self.sampler.rebuild(&self.novelty, &self.live);
+        }
+        Ok(id)
+    }
+
+    /// Parent of `id` (`None` for the root).
+    #[inline]
+    pub fn parent(&self, id: NodeId) -> Option<NodeId> {
+        let p = self.parent[id.index()];
+        (p != NO_PARENT).then_some(NodeId(p))
+    }
+
+    /// Number of edges from the root.
+    #[inline]
+    pub fn depth(&self, id: NodeId) -> u32 {
+        self.depth[id.index()]
+    }
+
+    /// Novelty last assigned to `id`.
+    #[inline]
+    pub fn novelty(&self, id: NodeId) -> f32 {
+        self.novelty[id.index()]
+    }
+
+    /// The expansion seed of the edge into `id` (0 for the root).
+    #[inline]
+    pub fn seed(&self, id: NodeId) -> u64 {
+        self.seed[id.index()]
+    }
+
+    /// The batch step that inserted `id` (0 for the root).
+    #[inline]
+    pub fn batch(&self, id: NodeId) -> u32 {
+        self.batch[id.index()]
+    }
+
+    /// Whether `id` can still be sampled.
+    #[inline]
+    pub fn is_live(&self, id: NodeId) -> bool {
+        self.live[id.index()]
+    }
+
+    /// Observation row of `id`.
+    #[inline]
+    pub fn obs(&self, id: NodeId) -> &[f32] {
+        let i = id.index();
+        &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    /// Every observation row, node-major.
+    pub fn all_obs(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Every edge-action row, node-major (the root's is zeros).
+    pub fn all_actions(&self) -> &[f32] {
+        &self.actions
+    }
+
+    /// Raw action on the edge into `id`.
+    #[inline]
+    pub fn action(&self, id: NodeId) -> &[f32] {
+        let i = id.index();
+        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    }
+
+    /// State payload of `id`.
+    #[inline]
+    pub fn state(&self, id: NodeId) -> &St {
+        &self.states[id.index()]
+    }
+
+    /// Ids from the root to `id`, root first, written into `out` (cleared first).
+    pub fn path_into(&self, id: NodeId, out: &mut Vec<NodeId>) {
+        out.clear();
+        let mut k = id.0;
+        while k != NO_PARENT {
+            out.push(NodeId(k));
+            k = self.parent[k as usize];
+        }
+        out.reverse();
+    }
+
+    /// Ids from the root to `id`, root first.
+    pub fn path(&self, id: NodeId) -> Vec<NodeId> {
+        let mut v = Vec::with_capacity(self.depth(id) as usize + 1);
+        self.path_into(id, &mut v);
+        v
+    }
+
+    /// Sets the novelty of every node at once (one batched rescoring pass) and recomputes the
+    /// selection distribution. Non-finite scores become 0.
+    pub fn set_all_novelty(&mut self, novelty: impl IntoIterator<Item = f32>) {
+        for (dst, v) in self.novelty.iter_mut().zip(novelty) {
+            *dst = if v.is_finite() { v } else { 0.0 };
+        }
+        self.sampler.rebuild(&self.novelty, &self.live);
+    }
+
+    /// Sets the novelty of one node and its selection weight in O(log n) (a full recomputation
+    /// only when the new value would overflow the current reference point).
+    pub fn set_novelty(&mut self, id: NodeId, novelty: f32) {
+        let i = id.index();
+        let v = if novelty.is_finite() { novelty } else { 0.0 };
+        self.novelty[i] = v;
+        if self.live[i] && self.sampler.set(i, v) {
+            self.sampler.rebuild(&self.novelty, &self.live);
+        }
+    }
+
+    /// Mutable access to the novelty column for in-place rescoring; call
+    /// [`Tree::refresh_selection`] afterwards.
+    pub fn novelty_mut(&mut self) -> &mut [f32] {
+        &mut self.novelty
+    }
+
+    /// Recomputes the selection distribution from the current novelty column.
+    pub fn refresh_selection(&mut self) {
+        for v in &mut self.novelty {
+            if !v.is_finite() {
+                *v = 0.0;
+            }
+        }
+        self.sampler.rebuild(&self.novelty, &self.live);
+    }
+
+    /// Prunes `id`: it stays in the tree (its descendants' paths run through it) but is never
+    /// sampled again. The root cannot be pruned.
+    pub fn prune(&mut self, id: NodeId) -> Result<(), Error> {
+        let i = self.check(id)?;
+        if i == 0 {
+            return Err(Error::InvalidConfig("the root cannot be pruned".into()));
+        }
+        self.live[i] = false;
+        self.sampler.remove(i);
+        Ok(())
+    }
+
+    /// Prunes the least probable live nodes whose probabilities add up to at most `mass` (the
+    /// paper's "discard vertices with low probability"). Returns how many were pruned. Uses
+    /// `scratch` for the ordering so it does not allocate once `scratch` has grown.
+    pub fn prune_low_probability(&mut self, mass: f64, scratch: &mut Vec<u32>) -> usize {
+        scratch.clear();
+        scratch.extend((1..self.len() as u32).filter(|&i| self.live[i as usize]));
+        let sampler = &self.sampler;
+        scratch.sort_unstable_by(|&a, &b| sampler.weight(a as usize).total_cmp(&sampler.weight(b as usize)).then(a.cmp(&b)));
+        let total = self.sampler.total();
+        let (mut acc, mut pruned) = (0.0, 0);
+        for k in 0..scratch.len() {
+            let i = scratch[k] as usize;
+            acc += self.sampler.weight(i) / total;
+            if acc > mass {
+                break;
+            }
+            self.live[i] = false;
+            self.sampler.remove(i);
+            pruned += 1;
+        }
+        pruned
+    }
+
+    /// Probability that [`Tree::sample`] returns `id`.
+    pub fn probability(&self, id: NodeId) -> f64 {
+        let t = self.sampler.total();
+        if t > 0.0 { self.sampler.weight(id.index()) / t } else { 0.0 }
+    }
+
+    /// Draws a node from P(V). O(log n); never a pruned node.
+    #[inline]
+    pub fn sample(&self, rng: &mut PlanRng) -> NodeId {
+        // The root is never pruned and the most novel live node weighs 1 after every rebuild,
+        // so the total is positive; the fallback only guards an impossible state.
+        NodeId(self.sampler.sample(rng).unwrap_or(0) as u32)
+    }
+
+    /// Bytes of heap this tree holds per node beyond the state payloads' own heap data.
+    pub fn bytes_per_node(&self) -> f64 {
+        let cap = self.parent.capacity();
+        let bytes = cap * (4 + 4 + 4 + 8 + 4 + 1 + std::mem::size_of::<St>())
+            + self.obs.capacity() * 4
+            + self.actions.capacity() * 4
+            + self.sampler_bytes();
+        bytes as f64 / self.len() as f64
+    }
+
+    fn sampler_bytes(&self) -> usize {
+        self.sampler.heap_bytes()
+    }
+
+    /// Reserves room for `extra` more nodes.
+    pub fn reserve(&mut self, extra: usize) {
+        self.parent.reserve(extra);
+        self.depth.reserve(extra);
+        self.novelty.reserve(extra);
+        self.seed.reserve(extra);
+        self.batch.reserve(extra);
+        self.live.reserve(extra);
+        self.obs.reserve(extra * self.obs_dim);
+        self.actions.reserve(extra * self.action_dim);
+        self.states.reserve(extra);
+    }
+
+    /// Maps the payloads, keeping everything else.
+    pub fn map_states<T>(self, f: impl FnMut(St) -> T) -> Tree<T> {
+        Tree {
+            obs_dim: self.obs_dim,
+            action_dim: self.action_dim,
+            parent: self.parent,
+            depth: self.depth,
+            novelty: self.novelty,
+            seed: self.seed,
+            batch: self.batch,
+            live: self.live,
+            obs: self.obs,
+            actions: self.actions,
+            states: self.states.into_iter().map(f).collect(),
+            sampler: self.sampler,
+        }
+    }
+
+}

@@ -1,0 +1,128 @@
+//! After `reserve` and one warm-up round, training, scoring, acting and policy updates allocate
+//! nothing (counted by a global allocator, per thread).
+
+use curio::nn::{curiosity_by_name, policy_by_name};
+use curio::rng::{stream, uniform_f32};
+use curio::{Feedback, Samples, SimSpec};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<Option<usize>> = const { Cell::new(None) };
+}
+
+// SAFETY: delegates to the system allocator; the bookkeeping touches only a const-initialised
+// thread-local Cell, which never allocates.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(Some(0)));
+    f();
+    COUNT.with(|c| c.replace(None)).unwrap()
+}
+
+struct Buffer {
+    parent: Vec<f32>,
+    actions: Vec<f32>,
+    child: Vec<f32>,
+    feasible: Vec<bool>,
+}
+
+impl Buffer {
+    fn new(spec: &SimSpec, n: usize, seed: u64) -> Self {
+        let mut r = stream(seed, 0);
+        let mut v = |k: usize| (0..k).map(|_| uniform_f32(&mut r, -1.0, 1.0)).collect::<Vec<f32>>();
+        let parent = v(n * spec.obs_dim);
+        let actions = v(n * spec.action_dim);
+        let child = v(n * spec.obs_dim);
+        Self { parent, actions, child, feasible: (0..n).map(|i| i % 7 != 3).collect() }
+    }
+
+    fn samples(&self, spec: &SimSpec, n: usize) -> Samples<'_> {
+        Samples {
+            obs_dim: spec.obs_dim,
+            action_dim: spec.action_dim,
+            parent_obs: &self.parent[..n * spec.obs_dim],
+            actions: &self.actions[..n * spec.action_dim],
+            child_obs: &self.child[..n * spec.obs_dim],
+            feasible: &self.feasible[..n],
+        }
+    }
+}
+
+#[test]
+fn no_allocation_after_reserve() {
+    // The counter sees this thread's allocations.
+    assert_eq!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))), 1);
+    let spec = SimSpec::new(12, 9).with_predict_mask(vec![0, 1, 2, 6, 7, 8]);
+    let cap = 1500;
+    let buf = Buffer::new(&spec, cap, 1);
+    let mut rng = stream(2, 0);
+    let mut novelty = vec![0.0f32; cap];
+    for reference in [false, true] {
+        for name in ["rnd", "rnd-mlp", "fd"] {
+            let mut c = curiosity_by_name(name, &spec, reference, 3).unwrap();
+            c.reserve(&spec, cap);
+            // Warm-up, then growing buffers as in the adaptive gate, up to the reserved cap.
+            c.train(buf.samples(&spec, 128), &mut rng);
+            let n = allocations(|| {
+                for len in [128, 256, 1024, 1500] {
+                    let s = buf.samples(&spec, len);
+                    c.train(s, &mut rng);
+                    c.score(s, &mut novelty[..len], &mut rng);
+                    c.rescore(s, &mut novelty[..len], &mut rng);
+                }
+            });
+            assert_eq!(n, 0, "{name} (reference {reference}) allocated {n} times");
+        }
+        for name in ["ppo", "a2c"] {
+            let mut p = policy_by_name(name, &spec, reference, 4).unwrap();
+            let batch = 128;
+            p.reserve(&spec, batch);
+            let mut actions = vec![0.0f32; batch * spec.action_dim];
+            let obs = &buf.parent[..batch * spec.obs_dim];
+            let rewards: Vec<f32> = (0..batch).map(|i| (i % 5) as f32 * 0.1).collect();
+            let mut round = |p: &mut Box<dyn curio::nn::PolicyNets>, rows: usize, rng: &mut curio::PlanRng| {
+                p.act(&obs[..rows * spec.obs_dim], &mut actions[..rows * spec.action_dim], rng);
+                let fb = Feedback {
+                    obs_dim: spec.obs_dim,
+                    rewards: &rewards[..rows],
+                    next_obs: &buf.child[..rows * spec.obs_dim],
+                    feasible: &buf.feasible[..rows],
+                };
+                p.feedback(fb, rng);
+            };
+            // Warm-up past the first update (1024 rows).
+            for _ in 0..9 {
+                round(&mut p, batch, &mut rng);
+            }
+            let n = allocations(|| {
+                // Uneven batches cross the rollout boundary; batch 1 is the latency path.
+                for rows in [1, 100, 128, 77, 128, 128, 128, 128, 128, 128, 128, 128, 1] {
+                    round(&mut p, rows, &mut rng);
+                }
+            });
+            assert_eq!(n, 0, "{name} (reference {reference}) allocated {n} times");
+        }
+    }
+}

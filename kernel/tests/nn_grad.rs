@@ -1,0 +1,199 @@
+//! Gradients of every layer type, activation and loss against central finite differences in f64.
+
+use curio::nn::gaussian;
+use curio::nn::loss::masked_mse;
+use curio::nn::{ActorCritic, AdamConfig, Activation, Algo, Backend, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
+use curio::rng::{normal_f32, stream};
+
+fn randn(n: usize, seed: u64) -> Vec<f64> {
+    let mut r = stream(seed, 0);
+    (0..n).map(|_| normal_f32(&mut r) as f64).collect()
+}
+
+fn assert_close(what: &str, analytic: &[f64], numeric: &[f64], tol: f64) {
+    assert_eq!(analytic.len(), numeric.len());
+    for (i, (&a, &n)) in analytic.iter().zip(numeric).enumerate() {
+        let err = (a - n).abs() / (1e-6 + a.abs().max(n.abs()));
+        assert!(err < tol || (a - n).abs() < 1e-9, "{what}[{i}]: analytic {a:e} vs numeric {n:e}");
+    }
+}
+
+/// Central differences of `f` with respect to every element of `params`.
+fn numeric_grad(params: &[f64], mut f: impl FnMut(&[f64]) -> f64) -> Vec<f64> {
+    let h = 1e-6;
+    let mut p = params.to_vec();
+    (0..p.len())
+        .map(|i| {
+            let orig = p[i];
+            p[i] = orig + h;
+            let up = f(&p);
+            p[i] = orig - h;
+            let down = f(&p);
+            p[i] = orig;
+            (up - down) / (2.0 * h)
+        })
+        .collect()
+}
+
+/// Masked MSE through an MLP, as RND (input = state) and FD (input = state ⊕ action) use it.
+fn check_mlp_mse(input: usize, hidden: &[usize], act: Activation, out: usize, mask: &[usize], backend: Backend, seed: u64) {
+    let rows = 5;
+    let mut rng = stream(seed, 1);
+    let mut net: Mlp<f64> = Mlp::new(input, &MlpConfig::new(hidden, act), out, Init::Default, &mut rng).unwrap();
+    net.set_backend(backend);
+    let x = randn(rows * input, seed + 1);
+    let target = randn(rows * mask.len(), seed + 2);
+    let mut work = MlpWork::new(&net, rows);
+    net.forward(&x, rows, &mut work);
+    let (o, d) = work.output_and_grad(rows);
+    let o = o.to_vec();
+    masked_mse(&o, out, mask, &target, rows, None, Some(d));
+    let mut grads = vec![0.0; net.num_params()];
+    net.backward(&x, rows, &mut work, &mut grads, false);
+    let base = net.params().to_vec();
+    let numeric = numeric_grad(&base, |p| {
+        let mut n2 = net.clone();
+        n2.params_mut().copy_from_slice(p);
+        let mut w = MlpWork::new(&n2, rows);
+        let o = n2.forward(&x, rows, &mut w).to_vec();
+        masked_mse(&o, out, mask, &target, rows, None, None)
+    });
+    assert_close(&format!("mlp {input}-{hidden:?}-{out} {act:?} {backend:?}"), &grads, &numeric, 1e-6);
+}
+
+#[test]
+fn mlp_gradients_every_activation_and_backend() {
+    for (k, act) in [Activation::Tanh, Activation::Relu, Activation::Identity].into_iter().enumerate() {
+        for backend in [Backend::Hand, Backend::Faer] {
+            // RND shape: state → state, loss on a subset of the outputs.
+            check_mlp_mse(6, &[7, 5], act, 6, &[0, 2, 3, 5], backend, 10 + k as u64);
+            // FD shape: state ⊕ action → state; a deeper net.
+            check_mlp_mse(6 + 3, &[8, 8, 4], act, 6, &[1, 4], backend, 20 + k as u64);
+        }
+    }
+}
+
+#[test]
+fn masked_mse_value_and_gradient() {
+    let (rows, out) = (4, 5);
+    let mask = [1, 3, 4];
+    let o = randn(rows * out, 3);
+    let t = randn(rows * mask.len(), 4);
+    let mut per = vec![0.0; rows];
+    let mut d = vec![0.0; rows * out];
+    let l = masked_mse(&o, out, &mask, &t, rows, Some(&mut per), Some(&mut d));
+    let mut manual = 0.0;
+    for b in 0..rows {
+        let s: f64 = mask.iter().enumerate().map(|(i, &m)| (o[b * out + m] - t[b * 3 + i]).powi(2)).sum::<f64>() / 3.0;
+        assert!((per[b] - s).abs() < 1e-12);
+        manual += s / rows as f64;
+    }
+    assert!((l - manual).abs() < 1e-12);
+    let numeric = numeric_grad(&o, |p| masked_mse(p, out, &mask, &t, rows, None, None));
+    assert_close("masked mse", &d, &numeric, 1e-7);
+}
+
+#[test]
+fn gaussian_log_prob_gradient() {
+    let a = 6;
+    let mu = randn(a, 5);
+    let ls: Vec<f64> = randn(a, 6).iter().map(|v| 0.3 * v).collect();
+    let u = randn(a, 7);
+    let g = 0.7;
+    let mut d_mu = vec![0.0; a];
+    let mut d_ls = vec![0.0; a];
+    gaussian::grad_log_prob(&mu, &ls, &u, g, &mut d_mu, &mut d_ls);
+    let n_mu = numeric_grad(&mu, |p| g * gaussian::log_prob(p, &ls, &u));
+    let n_ls = numeric_grad(&ls, |p| g * gaussian::log_prob(&mu, p, &u));
+    assert_close("d log_prob / d mu", &d_mu, &n_mu, 1e-7);
+    assert_close("d log_prob / d log_std", &d_ls, &n_ls, 1e-7);
+    // Against the closed form of a 1-D normal density.
+    let lp = gaussian::log_prob(&mu[..1], &ls[..1], &u[..1]);
+    let s = ls[0].exp();
+    let pdf = (-(u[0] - mu[0]).powi(2) / (2.0 * s * s)).exp() / (s * (2.0 * std::f64::consts::PI).sqrt());
+    assert!((lp - pdf.ln()).abs() < 1e-12);
+}
+
+/// All parameters of an actor-critic, flattened (actor, critic, log-std).
+fn flat(ac: &ActorCritic<f64>) -> Vec<f64> {
+    let mut v = ac.actor.params().to_vec();
+    v.extend_from_slice(ac.critic.params());
+    v.extend_from_slice(&ac.log_std);
+    v
+}
+
+fn set_flat(ac: &mut ActorCritic<f64>, p: &[f64]) {
+    let na = ac.actor.num_params();
+    let nc = ac.critic.num_params();
+    ac.actor.params_mut().copy_from_slice(&p[..na]);
+    ac.critic.params_mut().copy_from_slice(&p[na..na + nc]);
+    ac.log_std.copy_from_slice(&p[na + nc..]);
+}
+
+fn check_actor_critic(algo: Algo, entropy_coef: f64) {
+    let (d, a, rows) = (5, 3, 7);
+    let mut config = PolicyConfig::paper(algo);
+    config.hidden = MlpConfig::new(&[6, 6], Activation::Tanh);
+    config.actor_head_gain = 1.0;
+    config.entropy_coef = entropy_coef;
+    let mut rng = stream(40, 0);
+    let mut ac: ActorCritic<f64> = ActorCritic::new(d, a, &config, rows, &mut rng).unwrap();
+    for (i, v) in ac.log_std.iter_mut().enumerate() {
+        *v = 0.1 * i as f64 - 0.1;
+    }
+    let obs = randn(rows * d, 41);
+    let u = randn(rows * a, 42);
+    let adv = randn(rows, 43);
+    let ret = randn(rows, 44);
+    // Old log-probs chosen so that some ratios fall inside the clip range and some outside.
+    let mut old = vec![0.0; rows];
+    {
+        let mu = ac.means(&obs, rows).to_vec();
+        for b in 0..rows {
+            let lp = gaussian::log_prob(&mu[b * a..(b + 1) * a], &ac.log_std, &u[b * a..(b + 1) * a]);
+            old[b] = lp + [-0.5, -0.1, 0.05, 0.0, 0.4, -0.3, 0.12][b];
+        }
+    }
+    let weight = 1.0 / rows as f64;
+    ac.zero_grad();
+    let (loss, _, _) = ac.accumulate_loss(config.loss(), &obs, &u, &old, &adv, &ret, rows, weight);
+    let mut analytic = ac.g_actor.clone();
+    analytic.extend_from_slice(&ac.g_critic);
+    analytic.extend_from_slice(&ac.g_log_std);
+    let base = flat(&ac);
+    let mut probe = ac.clone();
+    let numeric = numeric_grad(&base, |p| {
+        set_flat(&mut probe, p);
+        probe.zero_grad();
+        probe.accumulate_loss(config.loss(), &obs, &u, &old, &adv, &ret, rows, weight).0
+    });
+    assert!(loss.is_finite());
+    assert_close(&format!("{algo:?} loss, entropy {entropy_coef}"), &analytic, &numeric, 1e-5);
+}
+
+#[test]
+fn ppo_clipped_surrogate_and_value_gradient() {
+    check_actor_critic(Algo::Ppo, 0.0);
+    check_actor_critic(Algo::Ppo, 0.01);
+}
+
+#[test]
+fn a2c_loss_gradient() {
+    check_actor_critic(Algo::A2c, 0.0);
+    check_actor_critic(Algo::A2c, 0.01);
+}
+
+#[test]
+fn gradient_clipping_caps_the_global_norm() {
+    let mut adam = curio::nn::Adam::<f64>::new(AdamConfig { max_grad_norm: Some(0.5), ..AdamConfig::with_lr(0.1) }, 4);
+    let mut p1 = vec![0.0; 2];
+    let mut p2 = vec![0.0; 2];
+    let mut g1 = vec![3.0, 0.0];
+    let mut g2 = vec![0.0, 4.0];
+    let norm = adam.step(&mut [(&mut p1[..], &mut g1[..]), (&mut p2[..], &mut g2[..])]);
+    assert!((norm - 5.0).abs() < 1e-12);
+    let clipped = (g1[0] * g1[0] + g2[1] * g2[1]).sqrt();
+    assert!((clipped - 0.5).abs() < 1e-6, "clipped norm {clipped}");
+    // Adam's first step moves every parameter with a non-zero gradient by ≈ lr.
+    assert!((p1[0] + 0.1).abs() < 1e-6 && (p2[1] + 0.1).abs() < 1e-6 && p1[1] == 0.0);
+}

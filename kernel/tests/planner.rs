@@ -1,0 +1,205 @@
+//! The planner loop on toy simulators: solving, determinism, thread-count independence,
+//! resumability, exact sample budgets, bad configurations and replay divergence.
+
+use curio::{
+    Curiosity, Error, Infeasible, MaxNodes, MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, PlanRng, RandomPolicy, Samples, SimSpec,
+    Simulator, Status, StopFlag, StopReason, TerminationExt,
+};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A walk on a line: the action moves the point by a decoded step; reaching x > 2.5 is the goal.
+/// Steps with |a| > 0.9 are infeasible, to exercise that path.
+#[derive(Clone)]
+struct Line;
+
+impl Simulator for Line {
+    type State = f32;
+    type MacroAction = f32;
+    fn spec(&self) -> SimSpec {
+        SimSpec::new(1, 1)
+    }
+    fn observe(&self, s: &f32, obs: &mut [f32]) {
+        obs[0] = *s;
+    }
+    fn decode(&self, raw: &[f32]) -> Option<f32> {
+        Some(raw[0])
+    }
+    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
+        if a.abs() > 0.9 {
+            return Outcome::Infeasible(Infeasible::Unreachable);
+        }
+        // The seed perturbs the step a little, so plans depend on it.
+        Outcome::Child(s + a * 0.5 + (seed % 7) as f32 * 1e-3)
+    }
+    fn is_goal(&self, s: &f32) -> bool {
+        *s > 2.5
+    }
+}
+
+/// Novelty = distance from the origin, so the search is pushed outwards (a stand-in for a
+/// learned module that makes selection non-uniform).
+struct Distance;
+impl Curiosity for Distance {
+    fn name(&self) -> &str {
+        "distance"
+    }
+    fn score(&mut self, s: Samples<'_>, out: &mut [f32], _rng: &mut PlanRng) {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = s.child(i)[0].abs();
+        }
+    }
+    fn train(&mut self, _s: Samples<'_>, _rng: &mut PlanRng) -> f32 {
+        0.0
+    }
+}
+
+fn plan_of<S: Simulator<MacroAction = f32>>(st: &Status<S>) -> Vec<(Vec<f32>, u64, Vec<f32>)> {
+    match st {
+        Status::Solved(p) => p.steps.iter().map(|s| (s.raw_action.clone(), s.seed, s.obs.clone())).collect(),
+        _ => Vec::new(),
+    }
+}
+
+#[test]
+fn solves_the_line_and_replays_the_plan() {
+    let mut p = Planner::new(Line, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(16), 3).unwrap();
+    let st = p.solve(&MaxSamples(100_000), &mut ()).unwrap();
+    let Status::Solved(plan) = st else { panic!("not solved: {st:?}") };
+    assert!(plan.steps.len() >= 6, "needs at least 6 steps of 0.45");
+    assert!(Line.is_goal(&plan.steps.last().unwrap().state));
+    assert!(plan.samples <= p.progress().samples);
+    // Every step but the last is a tree node whose parent is the previous step.
+    for w in plan.steps.windows(2) {
+        if let (Some(a), Some(b)) = (w[0].node, w[1].node) {
+            assert_eq!(p.tree().parent(b), Some(a));
+        }
+    }
+    assert!(plan.steps.last().unwrap().node.is_none());
+}
+
+#[test]
+fn same_seed_same_plan_any_thread_count() {
+    let run = |threads: usize, seed: u64| {
+        let mut p = Planner::new(Line, Distance, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(32).with_threads(threads), seed).unwrap();
+        let st = p.solve(&MaxSamples(200_000), &mut ()).unwrap();
+        (plan_of(&st), p.progress().samples, p.export())
+    };
+    let a = run(1, 11);
+    assert!(!a.0.is_empty());
+    assert_eq!(a, run(1, 11));
+    assert_eq!(a, run(2, 11));
+    assert_eq!(a, run(3, 11));
+    assert_ne!(a.0, run(1, 12).0);
+}
+
+#[test]
+fn sample_budget_is_exact_and_solve_resumes() {
+    // An unreachable goal: the search can only run out.
+    #[derive(Clone)]
+    struct Never;
+    impl Simulator for Never {
+        type State = f32;
+        type MacroAction = f32;
+        fn spec(&self) -> SimSpec {
+            SimSpec::new(1, 1)
+        }
+        fn observe(&self, s: &f32, o: &mut [f32]) {
+            o[0] = *s;
+        }
+        fn decode(&self, raw: &[f32]) -> Option<f32> {
+            Some(raw[0])
+        }
+        fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
+            Outcome::Child(s + a)
+        }
+        fn is_goal(&self, _s: &f32) -> bool {
+            false
+        }
+    }
+    let mut p = Planner::new(Never, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::reference(), 1).unwrap();
+    let st = p.solve(&MaxSamples(1000), &mut ()).unwrap();
+    assert!(matches!(st, Status::Exhausted(StopReason::Samples)));
+    assert_eq!(p.progress().samples, 1000);
+    let nodes = p.tree().len();
+    assert!(nodes > 1);
+    let st = p.solve(&MaxSamples(1500), &mut ()).unwrap();
+    assert!(matches!(st, Status::Exhausted(StopReason::Samples)));
+    assert_eq!(p.progress().samples, 1500);
+    assert!(p.tree().len() > nodes);
+    let st = p.solve(&MaxSamples(u64::MAX).or(MaxNodes(nodes + 20)), &mut ()).unwrap();
+    assert!(matches!(st, Status::Exhausted(StopReason::Nodes)));
+    let flag = StopFlag::new();
+    flag.raise();
+    assert!(matches!(p.solve(&MaxSamples(u64::MAX).or(flag), &mut ()).unwrap(), Status::Aborted));
+}
+
+#[test]
+fn infeasible_samples_count_and_score_zero_in_the_paper_profile() {
+    struct Record(Arc<AtomicU64>);
+    impl curio::Policy for Record {
+        fn name(&self) -> &str {
+            "record"
+        }
+        fn act(&mut self, _o: &[f32], a: &mut [f32], _r: &mut PlanRng) {
+            a.fill(0.95); // always infeasible for Line
+        }
+        fn feedback(&mut self, f: curio::Feedback<'_>, _r: &mut PlanRng) {
+            assert!(f.rewards.iter().all(|&r| r == 0.0));
+            assert!(f.feasible.iter().all(|&x| !x));
+            self.0.fetch_add(f.rewards.len() as u64, Ordering::Relaxed);
+        }
+    }
+    let seen = Arc::new(AtomicU64::new(0));
+    let mut p = Planner::new(Line, Distance, Record(seen.clone()), 0.0, PlannerConfig::paper(), 5).unwrap();
+    let st = p.solve(&MaxSamples(500), &mut ()).unwrap();
+    assert!(matches!(st, Status::Exhausted(_)));
+    assert_eq!(p.progress().samples, 500);
+    assert_eq!(p.progress().feasible, 0);
+    assert_eq!(seen.load(Ordering::Relaxed), 500);
+    assert_eq!(p.tree().len(), 1, "infeasible children never join the tree");
+}
+
+#[test]
+fn bad_configurations_are_errors() {
+    let mk = |c: PlannerConfig| Planner::new(Line, NoCuriosity, RandomPolicy, 0.0, c, 0).err();
+    assert!(matches!(mk(PlannerConfig::paper().with_batch_size(0)), Some(Error::InvalidConfig(_))));
+    assert!(matches!(mk(PlannerConfig::paper().with_threads(0)), Some(Error::InvalidConfig(_))));
+    let mut c = PlannerConfig::paper();
+    c.selection.temperature = 0.0;
+    assert!(matches!(mk(c), Some(Error::InvalidConfig(_))));
+    let mut c = PlannerConfig::paper();
+    c.insertion = curio::planner::Insertion::TopFraction(1.5);
+    assert!(matches!(mk(c), Some(Error::InvalidConfig(_))));
+    assert!(matches!(Planner::new(Line, NoCuriosity, RandomPolicy, f32::NAN, PlannerConfig::paper(), 0).err(), Some(Error::InvalidStart(_))));
+}
+
+#[test]
+fn regression_nondeterministic_simulator_is_reported_not_returned() {
+    /// Expansion depends on how often it ran before: the replay of a plan cannot match.
+    #[derive(Clone)]
+    struct Drifting(u64);
+    impl Simulator for Drifting {
+        type State = f32;
+        type MacroAction = f32;
+        fn spec(&self) -> SimSpec {
+            SimSpec::new(1, 1)
+        }
+        fn observe(&self, s: &f32, o: &mut [f32]) {
+            o[0] = *s;
+        }
+        fn decode(&self, raw: &[f32]) -> Option<f32> {
+            Some(raw[0])
+        }
+        fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
+            self.0 += 1;
+            Outcome::Child(s + a.abs() + self.0 as f32 * 1e-4)
+        }
+        fn is_goal(&self, s: &f32) -> bool {
+            *s > 1.5
+        }
+    }
+    let mut p = Planner::new(Drifting(0), NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper(), 2).unwrap();
+    assert!(matches!(p.solve(&MaxSamples(100_000), &mut ()), Err(Error::ReplayDiverged { .. })));
+}
+

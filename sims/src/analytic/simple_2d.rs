@@ -1,0 +1,53 @@
+//! `simple-2d`: the released code's debugging world (original-code.md §3.5) — a point that moves
+//! 0.1 per step in a chosen direction inside [−1, 1]², with the goal x > 0.5 and y > 0.5.
+
+use curio::{Outcome, SimSpec, Simulator};
+use serde::{Deserialize, Serialize};
+
+/// The 2-D point world. State `[x, y]`, start `(0, 0)`; action `[angle, unused]`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Simple2d;
+
+/// Move 0.1 in direction (sin, cos) of `angle`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Move {
+    /// Direction in radians (raw action × π).
+    pub angle: f32,
+}
+
+impl Simple2d {
+    /// Step length of one macro-action.
+    pub const STEP: f32 = 0.1;
+
+    /// The start state `(0, 0)`.
+    pub fn start_state(&self) -> [f32; 2] {
+        [0.0, 0.0]
+    }
+}
+
+impl Simulator for Simple2d {
+    type State = [f32; 2];
+    type MacroAction = Move;
+
+    fn spec(&self) -> SimSpec {
+        SimSpec::new(2, 2)
+    }
+
+    fn observe(&self, state: &[f32; 2], obs: &mut [f32]) {
+        obs.copy_from_slice(state);
+    }
+
+    fn decode(&self, raw: &[f32]) -> Option<Move> {
+        let a = *raw.first()?;
+        a.is_finite().then(|| Move { angle: a * std::f32::consts::PI })
+    }
+
+    fn expand(&mut self, s: &[f32; 2], m: &Move, _seed: u64) -> Outcome<[f32; 2]> {
+        let (sin, cos) = m.angle.sin_cos();
+        Outcome::Child([(s[0] + Self::STEP * sin).clamp(-1.0, 1.0), (s[1] + Self::STEP * cos).clamp(-1.0, 1.0)])
+    }
+
+    fn is_goal(&self, s: &[f32; 2]) -> bool {
+        s[0] > 0.5 && s[1] > 0.5
+    }
+}

@@ -1,0 +1,586 @@
+//! Feasibility of the arm-driven macro-actions as plain function calls: PickPlace (grasp, pick
+//! IK, place IK, collision-free approach / carry / retreat) and AddLink/RemoveLink (the objects
+//! touch and the arm reaches the contact point).
+//!
+//! Every call starts and ends at the arm's home configuration: CSP states hold object poses
+//! only, so the arm's configuration is not part of a node.
+//!
+//! Motion of one PickPlace (`q_home` → … → `q_home`):
+//! - approach: RRT-Connect `home → pre-pick` (the object at `from` is an obstacle), then the
+//!   straight joint-space move down to `pick`;
+//! - carry: straight `pick → pre-pick` lift (the held object is exempt from world checks: it
+//!   starts resting on its support), RRT-Connect `pre-pick → pre-place` holding the object, the
+//!   straight move down to `place` (exempt again: it ends resting on its support);
+//! - retreat: straight `place → pre-place`, then RRT-Connect to home (object at `to` an obstacle).
+//!
+//! Pre-poses are the pick/place TCP poses raised by [`FeasibilityConfig::lift`] along world z.
+
+use super::chain::Frame;
+use super::collision::{ArmWorld, CheckSpec, Placed, WorldCapsule, config_free};
+use super::grasp::{self, Grasp, GraspParams, HeldShape};
+use super::kinematics::{Fk, IkConfig, IkMode, IkSolver};
+use super::{Arm, ArmError};
+use curio::PlanRng;
+use curio::motion::{Bounds, MotionError, Path, RrtConfig, RrtConnect, Validity};
+use glam::{DQuat, DVec3, Vec3};
+use parry3d::math::Pose;
+use parry3d::shape::{Shape, SharedShape};
+
+/// Where in a macro-action the arm failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Stage {
+    /// The home configuration itself collides.
+    Home,
+    /// Grasping at the pick pose (or its pre-pose).
+    Pick,
+    /// Releasing at the place pose (or its pre-pose).
+    Place,
+    /// Moving from home to the object.
+    Approach,
+    /// Moving the held object.
+    Carry,
+    /// Moving back home.
+    Retreat,
+    /// Touching a link's contact point.
+    Link,
+}
+
+/// Why the arm cannot execute a macro-action. Maps onto [`curio::Infeasible`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error, serde::Serialize)]
+#[non_exhaustive]
+pub enum ArmInfeasible {
+    /// A pose or shape is non-finite or degenerate.
+    #[error("invalid input: {0}")]
+    InvalidInput(&'static str),
+    /// No grasp fits the object in the gripper.
+    #[error("no grasp fits the object")]
+    NoGrasp,
+    /// IK found no joint values for a needed tool pose.
+    #[error("unreachable at {0:?}")]
+    Unreachable(Stage),
+    /// The IK solutions collide with the scene or the arm itself.
+    #[error("in collision at {0:?}")]
+    InCollision(Stage),
+    /// RRT-Connect found no collision-free motion within its budget.
+    #[error("no collision-free path for {0:?}")]
+    NoPath(Stage),
+    /// The two objects of a link do not touch.
+    #[error("the objects do not touch")]
+    NotTouching,
+}
+
+impl ArmInfeasible {
+    /// How far along a PickPlace the failure happened (for keeping the most informative one).
+    fn progress(&self) -> u8 {
+        match self {
+            ArmInfeasible::InvalidInput(_) | ArmInfeasible::NoGrasp | ArmInfeasible::NotTouching => 0,
+            ArmInfeasible::Unreachable(Stage::Pick) => 1,
+            ArmInfeasible::InCollision(Stage::Pick) => 2,
+            ArmInfeasible::Unreachable(Stage::Place) => 3,
+            ArmInfeasible::InCollision(Stage::Place) => 4,
+            ArmInfeasible::Unreachable(_) | ArmInfeasible::InCollision(_) => 5,
+            ArmInfeasible::NoPath(_) => 6,
+        }
+    }
+}
+
+impl From<ArmInfeasible> for curio::Infeasible {
+    fn from(e: ArmInfeasible) -> Self {
+        match e {
+            ArmInfeasible::InvalidInput(_) => curio::Infeasible::BadAction,
+            ArmInfeasible::NoGrasp | ArmInfeasible::Unreachable(_) => curio::Infeasible::Unreachable,
+            ArmInfeasible::InCollision(_) | ArmInfeasible::NoPath(_) => curio::Infeasible::NoPath,
+            ArmInfeasible::NotTouching => curio::Infeasible::NotTouching,
+        }
+    }
+}
+
+/// Budgets and tolerances of the feasibility checks. The planner calls these once per sample,
+/// so the defaults favour a quick "no" over an exhaustive search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeasibilityConfig {
+    /// Clearance between the arm / held object and obstacles (m).
+    pub margin: f32,
+    /// Clearance between non-adjacent links (m).
+    pub self_margin: f32,
+    /// Height of the pre-pick / pre-place poses above the pick / place poses (m).
+    pub lift: f32,
+    /// IK for pick and place poses (random restarts included).
+    pub ik: IkConfig,
+    /// IK for the pre-poses, seeded from the pick / place solution (usually no restarts).
+    pub ik_pre: IkConfig,
+    /// Grasps tried per PickPlace, best (most top-down) first.
+    pub max_grasps: usize,
+    /// Tilt of the extra grasps about the closing axis (rad; 0 = straight grasps only).
+    pub grasp_tilt: f32,
+    /// RRT-Connect budgets (configurations in radians).
+    pub rrt: RrtConfig,
+    /// Largest gap at which two objects count as touching for a link (m).
+    pub touch_tolerance: f32,
+}
+
+impl Default for FeasibilityConfig {
+    fn default() -> Self {
+        Self {
+            margin: 0.005,
+            self_margin: 0.0,
+            lift: 0.08,
+            ik: IkConfig { restarts: 6, ..IkConfig::default() },
+            ik_pre: IkConfig { restarts: 1, ..IkConfig::default() },
+            max_grasps: 12,
+            grasp_tilt: 0.5,
+            rrt: RrtConfig { step: 0.4, resolution: 0.05, max_iterations: 300, max_nodes: 1024, shortcut_iterations: 24 },
+            touch_tolerance: 0.001,
+        }
+    }
+}
+
+/// A feasible PickPlace: the grasp, the key configurations and the three joint trajectories.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PickPlacePlan {
+    /// The grasp used (TCP relative to the object).
+    pub grasp: Grasp,
+    /// Joint values grasping the object at its start pose.
+    pub q_pick: Vec<f32>,
+    /// Joint values releasing it at its goal pose.
+    pub q_place: Vec<f32>,
+    /// Home to pick (empty-handed).
+    pub approach: Path,
+    /// Pick to place (holding the object).
+    pub carry: Path,
+    /// Place back to home (empty-handed).
+    pub retreat: Path,
+}
+
+/// A feasible AddLink/RemoveLink: where the objects touch and the arm configuration at it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkPlan {
+    /// The contact point in the world.
+    pub contact: Vec3,
+    /// Joint values putting the TCP at the contact point, pointing down.
+    pub q: Vec<f32>,
+}
+
+/// The arm plus all the workspace its feasibility checks need, sized once: after the first
+/// calls, a check allocates nothing. One per worker thread (it is `Clone`).
+#[derive(Debug, Clone)]
+pub struct ArmPlanner {
+    arm: Arm,
+    cfg: FeasibilityConfig,
+    bounds: Bounds,
+    rrt: RrtConnect,
+    ik: IkSolver,
+    fk: Fk,
+    q64: Vec<f64>,
+    placed: Vec<WorldCapsule>,
+    grasps: Vec<Grasp>,
+    keys: [Vec<f32>; 4],
+    seg: Path,
+    plan: PickPlacePlan,
+}
+
+/// Configuration validity for RRT-Connect: FK, then the collision model under a [`CheckSpec`].
+struct Checker<'a> {
+    arm: &'a Arm,
+    fk: &'a mut Fk,
+    q64: &'a mut [f64],
+    placed: &'a mut Vec<WorldCapsule>,
+    spec: CheckSpec<'a>,
+}
+
+impl Validity for Checker<'_> {
+    fn is_valid(&mut self, q: &[f32]) -> bool {
+        for (d, s) in self.q64.iter_mut().zip(q) {
+            *d = *s as f64;
+        }
+        self.arm.chain.forward(self.q64, self.fk);
+        self.arm.collision.place_all(self.fk, self.placed);
+        let tool = self.fk.frames[self.arm.tcp_frame];
+        config_free(&self.arm.collision, self.placed, &tool, &self.spec)
+    }
+}
+
+fn finite_pose(p: &Pose) -> bool {
+    p.translation.is_finite() && p.rotation.is_finite() && p.rotation.length() > 0.5
+}
+
+fn raised(f: &Frame, dz: f32) -> Frame {
+    Frame::new(f.translation + DVec3::Z * dz as f64, f.rotation)
+}
+
+impl ArmPlanner {
+    /// A planner for `arm` with budgets `cfg`.
+    pub fn new(arm: Arm, cfg: FeasibilityConfig) -> Result<Self, ArmError> {
+        if !(cfg.margin.is_finite() && cfg.margin >= 0.0 && cfg.self_margin.is_finite() && cfg.lift.is_finite() && cfg.lift >= 0.0) {
+            return Err(ArmError::InvalidParameter("margin and lift must be finite and non-negative".into()));
+        }
+        let n = arm.dof();
+        let bounds = Bounds::new(arm.chain.lower().map(|v| v as f32).collect(), arm.chain.upper().map(|v| v as f32).collect())?;
+        let rrt = RrtConnect::new(n, cfg.rrt)?;
+        let ik = IkSolver::new(&arm.chain);
+        let fk = Fk::new(&arm.chain);
+        let plan = PickPlacePlan {
+            grasp: Grasp { tool_in_object: Frame::IDENTITY, width: 0.0, index: 0 },
+            q_pick: vec![0.0; n],
+            q_place: vec![0.0; n],
+            approach: Path::new(n),
+            carry: Path::new(n),
+            retreat: Path::new(n),
+        };
+        let keys = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let placed = Vec::with_capacity(arm.collision.capsules().len());
+        Ok(Self { q64: vec![0.0; n], arm, cfg, bounds, rrt, ik, fk, placed, grasps: Vec::with_capacity(128), keys, seg: Path::new(n), plan })
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// The budgets.
+    pub fn config(&self) -> &FeasibilityConfig {
+        &self.cfg
+    }
+
+    fn grasp_params(&self) -> GraspParams {
+        let g = self.arm.gripper;
+        GraspParams { max_opening: g.max_opening, finger_length: g.finger_length, palm_radius: g.palm_radius, clearance: 2.0 * self.cfg.margin + 0.002, tilt: self.cfg.grasp_tilt }
+    }
+
+    fn spec<'a>(&self, world: &'a ArmWorld, extra: Option<Placed<'a>>, held: Option<(&'a dyn Shape, Pose)>, held_vs_world: bool) -> CheckSpec<'a> {
+        CheckSpec { world, extra, held, held_vs_world, margin: self.cfg.margin, self_margin: self.cfg.self_margin }
+    }
+
+    /// Whether configuration `q` (radians, `dof()` long) is collision-free under `spec`.
+    pub fn config_valid(&mut self, q: &[f32], spec: CheckSpec<'_>) -> bool {
+        if q.len() != self.arm.dof() || q.iter().any(|v| !v.is_finite()) || !self.bounds.contains(q) {
+            return false;
+        }
+        Checker { arm: &self.arm, fk: &mut self.fk, q64: &mut self.q64, placed: &mut self.placed, spec }.is_valid(q)
+    }
+
+    /// The TCP pose for joint values `q`.
+    pub fn tcp_pose(&mut self, q: &[f64]) -> Frame {
+        self.arm.chain.forward(q, &mut self.fk);
+        self.fk.frames[self.arm.tcp_frame]
+    }
+
+    /// IK for the TCP at `target` seeded from `seed`; writes f32 joint values into `keys[slot]`.
+    fn solve_into(&mut self, target: &Frame, mode: IkMode, seed: Seed, cfg: IkConfig, rng: &mut PlanRng, slot: usize) -> bool {
+        let n = self.arm.dof();
+        let mut seed64 = std::mem::take(&mut self.q64);
+        match seed {
+            Seed::Home => seed64.copy_from_slice(&self.arm.home),
+            Seed::Slot(s) => {
+                for (d, v) in seed64.iter_mut().zip(&self.keys[s]) {
+                    *d = *v as f64;
+                }
+            }
+        }
+        let r = self.ik.solve(&self.arm.chain, target, self.arm.tcp_frame, mode, &seed64, rng, &cfg);
+        let ok = match r {
+            Ok(q) => {
+                for (d, v) in self.keys[slot].iter_mut().zip(q).take(n) {
+                    *d = *v as f32;
+                }
+                true
+            }
+            Err(_) => false,
+        };
+        self.q64 = seed64;
+        ok
+    }
+
+    /// Straight joint-space motion `keys[a] → keys[b]` valid under `spec`.
+    fn straight(&mut self, a: usize, b: usize, spec: CheckSpec<'_>) -> bool {
+        let mut checker = Checker { arm: &self.arm, fk: &mut self.fk, q64: &mut self.q64, placed: &mut self.placed, spec };
+        let (ka, kb) = (&self.keys[a], &self.keys[b]);
+        matches!(self.rrt.check_motion(&mut checker, ka, kb), Ok(true))
+    }
+
+    /// RRT-Connect `keys[a] → keys[b]` (or from/to home) into `self.seg`.
+    fn connect(&mut self, from: Key, to: Key, spec: CheckSpec<'_>, rng: &mut PlanRng) -> Result<(), MotionError> {
+        let mut checker = Checker { arm: &self.arm, fk: &mut self.fk, q64: &mut self.q64, placed: &mut self.placed, spec };
+        let home: &[f64] = &self.arm.home;
+        let mut hbuf = [0.0f32; 32];
+        let n = home.len().min(32);
+        for (d, v) in hbuf.iter_mut().zip(home) {
+            *d = *v as f32;
+        }
+        let pick = |k: Key| -> &[f32] {
+            match k {
+                Key::Home => &hbuf[..n],
+                Key::Slot(s) => &self.keys[s],
+            }
+        };
+        let (s, g) = (pick(from), pick(to));
+        self.rrt.plan(&self.bounds, s, g, &mut checker, rng, &mut self.seg).map(|_| ())
+    }
+
+    /// Plans a PickPlace of an object of shape `object` from pose `from` to pose `to` among the
+    /// obstacles of `world` (which must not contain the moved object). Feasible iff some grasp
+    /// has pick IK, place IK and collision-free approach, carry and retreat motions. The result
+    /// borrows the planner's storage (clone it to keep it). Deterministic in `seed`.
+    pub fn plan_pick_place(&mut self, world: &ArmWorld, object: &HeldShape, from: Pose, to: Pose, seed: u64) -> Result<&PickPlacePlan, ArmInfeasible> {
+        if !finite_pose(&from) || !finite_pose(&to) {
+            return Err(ArmInfeasible::InvalidInput("non-finite object pose"));
+        }
+        if !object.is_valid() {
+            return Err(ArmInfeasible::InvalidInput("degenerate object shape"));
+        }
+        if self.arm.dof() > 32 {
+            return Err(ArmInfeasible::InvalidInput("arms with more than 32 joints are not supported"));
+        }
+        let mut rng = curio::rng::stream(seed, 0xA2A1);
+        let shape: SharedShape = object.to_shared();
+        let (from_f, to_f) = (Frame::from_pose(&from), Frame::from_pose(&to));
+        let reach = self.arm.reach() as f32;
+        let anchor = self.arm.base_anchor().as_vec3();
+        for p in [from.translation, to.translation] {
+            if (p - anchor).length() > reach + self.cfg.lift {
+                return Err(ArmInfeasible::Unreachable(if p == from.translation { Stage::Pick } else { Stage::Place }));
+            }
+        }
+        let from_placed = Placed { shape: &*shape, pose: from };
+        let to_placed = Placed { shape: &*shape, pose: to };
+        // Home must be free with the object at its start.
+        {
+            let spec = self.spec(world, Some(from_placed), None, true);
+            let home = &self.arm.home;
+            for (d, v) in self.keys[0].iter_mut().zip(home) {
+                *d = *v as f32;
+            }
+            let q0 = std::mem::take(&mut self.keys[0]);
+            let ok = self.config_valid(&q0, spec);
+            self.keys[0] = q0;
+            if !ok {
+                return Err(ArmInfeasible::InCollision(Stage::Home));
+            }
+        }
+        let params = self.grasp_params();
+        let mut grasps = std::mem::take(&mut self.grasps);
+        grasp::generate(object, &params, &mut grasps);
+        grasp::order_for(&mut grasps, &[from_f, to_f], 0.3, self.arm.base_anchor());
+        if grasps.is_empty() {
+            self.grasps = grasps;
+            return Err(ArmInfeasible::NoGrasp);
+        }
+        let mut worst = ArmInfeasible::NoGrasp;
+        let mut found = None;
+        for g in grasps.iter().take(self.cfg.max_grasps) {
+            match self.try_grasp(world, &shape, from_placed, to_placed, &from_f, &to_f, g, &mut rng) {
+                Ok(()) => {
+                    found = Some(*g);
+                    break;
+                }
+                Err(e) => {
+                    if std::env::var("ARM_DEBUG").is_ok() { eprintln!("  grasp {} -> {:?}", g.index, e); }
+                    if e.progress() >= worst.progress() {
+                        worst = e;
+                    }
+                }
+            }
+        }
+        self.grasps = grasps;
+        match found {
+            Some(g) => {
+                self.plan.grasp = g;
+                Ok(&self.plan)
+            }
+            None => Err(worst),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn try_grasp(
+        &mut self,
+        world: &ArmWorld,
+        shape: &SharedShape,
+        from_placed: Placed<'_>,
+        to_placed: Placed<'_>,
+        from_f: &Frame,
+        to_f: &Frame,
+        g: &Grasp,
+        rng: &mut PlanRng,
+    ) -> Result<(), ArmInfeasible> {
+        const PICK: usize = 0;
+        const PRE_PICK: usize = 1;
+        const PLACE: usize = 2;
+        const PRE_PLACE: usize = 3;
+        let tcp_pick = from_f.mul(&g.tool_in_object);
+        let tcp_place = to_f.mul(&g.tool_in_object);
+        let held: (&dyn Shape, Pose) = (&**shape, g.tool_in_object.inverse().to_pose());
+        let approach_spec = self.spec(world, Some(from_placed), None, true);
+        let carry_spec = self.spec(world, None, Some(held), true);
+        let contact_spec = self.spec(world, None, Some(held), false);
+        let retreat_spec = self.spec(world, Some(to_placed), None, true);
+        let (ik, ik_pre) = (self.cfg.ik, self.cfg.ik_pre);
+
+        // Cheap tests first: the four IK solutions and their straight moves.
+        if !self.solve_into(&tcp_pick, IkMode::Pose, Seed::Home, ik, rng, PICK) {
+            return Err(ArmInfeasible::Unreachable(Stage::Pick));
+        }
+        let q = std::mem::take(&mut self.keys[PICK]);
+        let ok = self.config_valid(&q, approach_spec) && self.config_valid(&q, contact_spec);
+        self.keys[PICK] = q;
+        if !ok {
+            return Err(ArmInfeasible::InCollision(Stage::Pick));
+        }
+        if !self.solve_into(&tcp_place, IkMode::Pose, Seed::Slot(PICK), ik, rng, PLACE) {
+            return Err(ArmInfeasible::Unreachable(Stage::Place));
+        }
+        let q = std::mem::take(&mut self.keys[PLACE]);
+        let ok = self.config_valid(&q, contact_spec) && self.config_valid(&q, retreat_spec);
+        self.keys[PLACE] = q;
+        if !ok {
+            return Err(ArmInfeasible::InCollision(Stage::Place));
+        }
+        if !self.solve_into(&raised(&tcp_pick, self.cfg.lift), IkMode::Pose, Seed::Slot(PICK), ik_pre, rng, PRE_PICK) {
+            return Err(ArmInfeasible::Unreachable(Stage::Pick));
+        }
+        if !self.solve_into(&raised(&tcp_place, self.cfg.lift), IkMode::Pose, Seed::Slot(PLACE), ik_pre, rng, PRE_PLACE) {
+            return Err(ArmInfeasible::Unreachable(Stage::Place));
+        }
+        if !self.straight(PRE_PICK, PICK, approach_spec) || !self.straight(PICK, PRE_PICK, contact_spec) {
+            return Err(ArmInfeasible::InCollision(Stage::Pick));
+        }
+        if !self.straight(PRE_PLACE, PLACE, contact_spec) || !self.straight(PLACE, PRE_PLACE, retreat_spec) {
+            return Err(ArmInfeasible::InCollision(Stage::Place));
+        }
+        let q = std::mem::take(&mut self.keys[PRE_PICK]);
+        let ok = self.config_valid(&q, carry_spec);
+        self.keys[PRE_PICK] = q;
+        if !ok {
+            return Err(ArmInfeasible::InCollision(Stage::Carry));
+        }
+
+        // Then the three searches.
+        let mut approach = std::mem::replace(&mut self.plan.approach, Path::new(0));
+        let mut carry = std::mem::replace(&mut self.plan.carry, Path::new(0));
+        let mut retreat = std::mem::replace(&mut self.plan.retreat, Path::new(0));
+        let n = self.arm.dof();
+        let result = (|| {
+            self.connect(Key::Home, Key::Slot(PRE_PICK), approach_spec, rng).map_err(|e| motion_failure(e, Stage::Approach))?;
+            approach.reset(n);
+            approach.append(&self.seg).map_err(|_| ArmInfeasible::InvalidInput("dimension"))?;
+            push_key(&mut approach, &self.keys[PICK]);
+            self.connect(Key::Slot(PRE_PICK), Key::Slot(PRE_PLACE), carry_spec, rng).map_err(|e| motion_failure(e, Stage::Carry))?;
+            carry.reset(n);
+            push_key(&mut carry, &self.keys[PICK]);
+            carry.append(&self.seg).map_err(|_| ArmInfeasible::InvalidInput("dimension"))?;
+            push_key(&mut carry, &self.keys[PLACE]);
+            self.connect(Key::Slot(PRE_PLACE), Key::Home, retreat_spec, rng).map_err(|e| motion_failure(e, Stage::Retreat))?;
+            retreat.reset(n);
+            push_key(&mut retreat, &self.keys[PLACE]);
+            retreat.append(&self.seg).map_err(|_| ArmInfeasible::InvalidInput("dimension"))?;
+            Ok(())
+        })();
+        self.plan.approach = approach;
+        self.plan.carry = carry;
+        self.plan.retreat = retreat;
+        result?;
+        self.plan.q_pick.copy_from_slice(&self.keys[PICK]);
+        self.plan.q_place.copy_from_slice(&self.keys[PLACE]);
+        Ok(())
+    }
+
+    /// Whether the TCP can reach `point` pointing straight down (any yaw) in a collision-free
+    /// configuration among `world`'s obstacles, ignoring the gripper's palm (it may touch what
+    /// it points at). On success the joint values are returned (valid until the next call).
+    pub fn can_reach(&mut self, world: &ArmWorld, point: Vec3, seed: u64) -> Result<&[f32], ArmInfeasible> {
+        if !point.is_finite() {
+            return Err(ArmInfeasible::InvalidInput("non-finite point"));
+        }
+        let anchor = self.arm.base_anchor().as_vec3();
+        if (point - anchor).length() > self.arm.reach() as f32 {
+            return Err(ArmInfeasible::Unreachable(Stage::Link));
+        }
+        let mut rng = curio::rng::stream(seed, 0xA2A2);
+        let spec = CheckSpec { world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: self.cfg.self_margin };
+        let down = DQuat::from_rotation_x(std::f64::consts::PI);
+        let mut unreachable = true;
+        for k in 0..4 {
+            let yaw = DQuat::from_rotation_z(k as f64 * std::f64::consts::FRAC_PI_2);
+            let target = Frame::new(point.as_dvec3(), (yaw * down).normalize());
+            if !self.solve_into(&target, IkMode::Pose, Seed::Home, self.cfg.ik, &mut rng, 0) {
+                continue;
+            }
+            unreachable = false;
+            if self.arm_free_except_tool(0, spec) {
+                return Ok(&self.keys[0]);
+            }
+        }
+        Err(if unreachable { ArmInfeasible::Unreachable(Stage::Link) } else { ArmInfeasible::InCollision(Stage::Link) })
+    }
+
+    fn arm_free_except_tool(&mut self, slot: usize, spec: CheckSpec<'_>) -> bool {
+        for (d, v) in self.q64.iter_mut().zip(&self.keys[slot]) {
+            *d = *v as f64;
+        }
+        self.arm.chain.forward(&self.q64, &mut self.fk);
+        self.arm.collision.place_all(&self.fk, &mut self.placed);
+        // The palm and the last link point at the contact: only the rest of the arm must be clear.
+        let last = self.arm.collision.capsules().len().saturating_sub(2);
+        for (c, w) in self.arm.collision.capsules().iter().zip(self.placed.iter()).take(last) {
+            if !c.check_world {
+                continue;
+            }
+            for o in spec.world.obstacles() {
+                let cap = parry3d::shape::Capsule::new(w.a, w.b, w.radius + spec.margin);
+                let hit = parry3d::query::intersection_test(&Pose::IDENTITY, &cap, o.pose(), o.shape()).map(|r| r.intersecting).unwrap_or(true);
+                if hit {
+                    return false;
+                }
+            }
+        }
+        for &(i, j) in self.arm.collision.self_pairs() {
+            if super::collision::capsule_distance(&self.placed[i as usize], &self.placed[j as usize]) <= spec.self_margin {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Feasibility of AddLink/RemoveLink between objects `a` and `b` (shapes at poses): they
+    /// must touch (gap ≤ [`FeasibilityConfig::touch_tolerance`]) and the arm must reach their
+    /// contact point ([`ArmPlanner::can_reach`]; `world` = the other obstacles).
+    pub fn plan_link(&mut self, world: &ArmWorld, a: Placed<'_>, b: Placed<'_>, seed: u64) -> Result<LinkPlan, ArmInfeasible> {
+        if !finite_pose(&a.pose) || !finite_pose(&b.pose) {
+            return Err(ArmInfeasible::InvalidInput("non-finite object pose"));
+        }
+        let tol = self.cfg.touch_tolerance;
+        let contact = match parry3d::query::contact(&a.pose, a.shape, &b.pose, b.shape, tol) {
+            Ok(Some(c)) if c.dist <= tol => (c.point1 + c.point2) * 0.5,
+            Ok(_) => return Err(ArmInfeasible::NotTouching),
+            Err(_) => return Err(ArmInfeasible::InvalidInput("unsupported shape pair")),
+        };
+        let q = self.can_reach(world, contact, seed)?.to_vec();
+        Ok(LinkPlan { contact, q })
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Seed {
+    Home,
+    Slot(usize),
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Key {
+    Home,
+    Slot(usize),
+}
+
+fn push_key(p: &mut Path, q: &[f32]) {
+    if p.is_empty() || p.waypoint(p.len() - 1) != q {
+        let _ = p.push(q);
+    }
+}
+
+fn motion_failure(e: MotionError, stage: Stage) -> ArmInfeasible {
+    match e {
+        MotionError::InvalidStart | MotionError::InvalidGoal => ArmInfeasible::InCollision(stage),
+        MotionError::NoPath { .. } => ArmInfeasible::NoPath(stage),
+        _ => ArmInfeasible::InvalidInput("motion planner rejected its input"),
+    }
+}

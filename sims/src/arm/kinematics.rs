@@ -1,0 +1,292 @@
+//! Forward kinematics, the geometric Jacobian and damped-least-squares inverse kinematics for a
+//! [`Chain`], in f64 so that IK converges to 1e-4 m / 1e-3 rad without f32 round-off stalls.
+
+use super::chain::{Chain, Frame, JointKind};
+use curio::PlanRng;
+use curio::rng::unit_f64;
+use glam::{DQuat, DVec3};
+
+/// FK output and workspace: every link frame in the base frame, plus each moving joint's world
+/// axis and anchor (what the Jacobian needs). Sized once per chain.
+#[derive(Debug, Clone)]
+pub struct Fk {
+    /// `frames[0]` is the base link, `frames[k + 1]` the child link of joint `k`.
+    pub frames: Vec<Frame>,
+    /// Per moving joint: (anchor point, unit axis) in the base frame.
+    pub axes: Vec<(DVec3, DVec3)>,
+}
+
+impl Fk {
+    /// Workspace for `chain`.
+    pub fn new(chain: &Chain) -> Self {
+        Self { frames: vec![Frame::IDENTITY; chain.joints().len() + 1], axes: vec![(DVec3::ZERO, DVec3::Z); chain.dof()] }
+    }
+
+    /// The tip link's frame (after [`Chain::forward`]).
+    pub fn tip(&self) -> &Frame {
+        self.frames.last().unwrap_or(&Frame::IDENTITY)
+    }
+}
+
+impl Chain {
+    /// Forward kinematics: fills `fk` with all link frames for joint values `q` (`dof()` long).
+    /// Values are used as given (no clamping); `q` shorter than `dof()` leaves the rest at 0.
+    pub fn forward(&self, q: &[f64], fk: &mut Fk) {
+        let mut t = Frame::IDENTITY;
+        fk.frames[0] = t;
+        let mut m = 0;
+        for (k, j) in self.joints().iter().enumerate() {
+            let jf = t.mul(&j.origin);
+            t = match j.kind {
+                JointKind::Fixed => jf,
+                JointKind::Revolute => {
+                    let v = q.get(m).copied().unwrap_or(0.0);
+                    fk.axes[m] = (jf.translation, jf.rotation * j.axis);
+                    m += 1;
+                    jf.mul(&Frame::new(DVec3::ZERO, DQuat::from_axis_angle(j.axis, v)))
+                }
+                JointKind::Prismatic => {
+                    let v = q.get(m).copied().unwrap_or(0.0);
+                    fk.axes[m] = (jf.translation, jf.rotation * j.axis);
+                    m += 1;
+                    jf.mul(&Frame::new(j.axis * v, DQuat::IDENTITY))
+                }
+            };
+            fk.frames[k + 1] = t;
+        }
+    }
+
+    /// The geometric Jacobian at the point `p` (usually the tip), after [`Chain::forward`]:
+    /// column `i` = (linear; angular) velocity of a point rigidly at `p` per unit of joint `i`.
+    pub fn jacobian(&self, fk: &Fk, p: DVec3, out: &mut [[f64; 6]]) {
+        for ((col, &(anchor, axis)), &ji) in out.iter_mut().zip(&fk.axes).zip(self.moving()) {
+            *col = match self.joints()[ji].kind {
+                JointKind::Prismatic => [axis.x, axis.y, axis.z, 0.0, 0.0, 0.0],
+                _ => {
+                    let v = axis.cross(p - anchor);
+                    [v.x, v.y, v.z, axis.x, axis.y, axis.z]
+                }
+            };
+        }
+    }
+}
+
+/// What the IK target constrains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IkMode {
+    /// Position and orientation of the tip frame.
+    Pose,
+    /// Position only (reachability probes).
+    Position,
+}
+
+/// Damped-least-squares IK budgets and tolerances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkConfig {
+    /// Iterations per attempt.
+    pub max_iterations: u32,
+    /// Random restarts after the seeded attempt fails (0 = seeded attempt only).
+    pub restarts: u32,
+    /// Position tolerance (m).
+    pub position_tolerance: f64,
+    /// Orientation tolerance (rad).
+    pub rotation_tolerance: f64,
+    /// Damping λ of `Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e`.
+    pub damping: f64,
+    /// Largest joint change per iteration (rad or m, max-norm); larger steps are scaled down.
+    pub max_step: f64,
+}
+
+impl Default for IkConfig {
+    fn default() -> Self {
+        Self { max_iterations: 80, restarts: 8, position_tolerance: 1e-4, rotation_tolerance: 1e-3, damping: 0.02, max_step: 0.4 }
+    }
+}
+
+/// Why IK gave up.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IkError {
+    /// A target or seed value is NaN or infinite, or the seed has the wrong length.
+    #[error("invalid IK input: {0}")]
+    InvalidInput(&'static str),
+    /// No attempt converged; the best residual is reported.
+    #[error("IK did not converge (best position error {position_error} m, rotation error {rotation_error} rad)")]
+    NoSolution {
+        /// Smallest position error reached (m).
+        position_error: f64,
+        /// Rotation error at that attempt (rad).
+        rotation_error: f64,
+    },
+}
+
+/// Reusable IK workspace for one chain.
+#[derive(Debug, Clone)]
+pub struct IkSolver {
+    fk: Fk,
+    q: Vec<f64>,
+    best: Vec<f64>,
+    jac: Vec<[f64; 6]>,
+    dq: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+/// The error between the target and the current tip: (position error, rotation vector).
+fn pose_error(target: &Frame, tip: &Frame) -> (DVec3, DVec3) {
+    let dp = target.translation - tip.translation;
+    let mut dr = target.rotation * tip.rotation.conjugate();
+    if dr.w < 0.0 {
+        dr = -dr;
+    }
+    (dp, dr.to_scaled_axis())
+}
+
+impl IkSolver {
+    /// Workspace for `chain`.
+    pub fn new(chain: &Chain) -> Self {
+        let n = chain.dof();
+        Self {
+            fk: Fk::new(chain),
+            q: vec![0.0; n],
+            best: vec![0.0; n],
+            jac: vec![[0.0; 6]; n],
+            dq: vec![0.0; n],
+            lower: chain.lower().collect(),
+            upper: chain.upper().collect(),
+        }
+    }
+
+    /// The FK workspace (holds the frames of the last evaluated configuration).
+    pub fn fk(&self) -> &Fk {
+        &self.fk
+    }
+
+    /// Solves for joint values that put frame `tip_frame` of `chain` (see [`Chain::frame_of`];
+    /// `tip_frame` past the end means the chain's tip) at `target`, within joint limits. The
+    /// first attempt starts at `seed`, each restart at a uniformly random configuration from
+    /// `rng`. On success returns the joint values (valid until the next call).
+    pub fn solve(&mut self, chain: &Chain, target: &Frame, tip_frame: usize, mode: IkMode, seed: &[f64], rng: &mut PlanRng, cfg: &IkConfig) -> Result<&[f64], IkError> {
+        let n = chain.dof();
+        if seed.len() != n {
+            return Err(IkError::InvalidInput("seed length differs from the chain's dof"));
+        }
+        if !(target.translation.is_finite() && target.rotation.is_finite()) || seed.iter().any(|v| !v.is_finite()) {
+            return Err(IkError::InvalidInput("non-finite target or seed"));
+        }
+        let tip_frame = tip_frame.min(self.fk.frames.len() - 1);
+        let target = Frame { rotation: target.rotation.normalize(), translation: target.translation };
+        let mut best_err = (f64::INFINITY, f64::INFINITY);
+        for attempt in 0..=cfg.restarts {
+            if attempt == 0 {
+                for ((q, s), (l, u)) in self.q.iter_mut().zip(seed).zip(self.lower.iter().zip(&self.upper)) {
+                    *q = s.clamp(*l, *u);
+                }
+            } else {
+                for (q, (l, u)) in self.q.iter_mut().zip(self.lower.iter().zip(&self.upper)) {
+                    *q = l + (u - l) * unit_f64(rng);
+                }
+            }
+            let (pe, re) = self.descend(chain, &target, tip_frame, mode, cfg);
+            let ok = pe <= cfg.position_tolerance && (mode == IkMode::Position || re <= cfg.rotation_tolerance);
+            if ok {
+                self.best.copy_from_slice(&self.q);
+                return Ok(&self.best);
+            }
+            if pe < best_err.0 {
+                best_err = (pe, re);
+            }
+        }
+        Err(IkError::NoSolution { position_error: best_err.0, rotation_error: best_err.1 })
+    }
+
+    /// One damped-least-squares descent from `self.q`; returns the final (position, rotation) error.
+    fn descend(&mut self, chain: &Chain, target: &Frame, tip_frame: usize, mode: IkMode, cfg: &IkConfig) -> (f64, f64) {
+        let rows = if mode == IkMode::Pose { 6 } else { 3 };
+        let lambda2 = cfg.damping * cfg.damping;
+        let mut prev = f64::INFINITY;
+        let mut stall = 0;
+        let mut last = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..cfg.max_iterations {
+            chain.forward(&self.q, &mut self.fk);
+            let tip = self.fk.frames[tip_frame];
+            let (dp, dr) = pose_error(target, &tip);
+            let (pe, re) = (dp.length(), dr.length());
+            last = (pe, re);
+            if pe <= cfg.position_tolerance && (mode == IkMode::Position || re <= cfg.rotation_tolerance) {
+                break;
+            }
+            // Give up on an attempt that has stopped improving (joint-limit corner or local
+            // minimum): a restart is cheaper than crawling.
+            let merit = pe + if mode == IkMode::Pose { 0.2 * re } else { 0.0 };
+            if merit > prev * 0.999 {
+                stall += 1;
+                if stall >= 8 {
+                    break;
+                }
+            } else {
+                stall = 0;
+            }
+            prev = prev.min(merit);
+            let e = [dp.x, dp.y, dp.z, dr.x, dr.y, dr.z];
+            chain.jacobian(&self.fk, tip.translation, &mut self.jac);
+            // A = J Jᵀ + λ² I (rows × rows), then solve A y = e by Cholesky.
+            let mut a = [[0.0f64; 6]; 6];
+            for (r, row) in a.iter_mut().enumerate().take(rows) {
+                for (c, v) in row.iter_mut().enumerate().take(rows) {
+                    *v = self.jac.iter().map(|col| col[r] * col[c]).sum::<f64>();
+                }
+                row[r] += lambda2;
+            }
+            let Some(y) = cholesky_solve(&mut a, &e, rows) else { break };
+            let mut max = 0.0f64;
+            for (d, col) in self.dq.iter_mut().zip(&self.jac) {
+                *d = (0..rows).map(|r| col[r] * y[r]).sum::<f64>();
+                max = max.max(d.abs());
+            }
+            let s = if max > cfg.max_step { cfg.max_step / max } else { 1.0 };
+            for (i, q) in self.q.iter_mut().enumerate() {
+                *q = (*q + s * self.dq[i]).clamp(self.lower[i], self.upper[i]);
+            }
+        }
+        last
+    }
+}
+
+/// Solves `A y = b` for symmetric positive definite `A` (top-left `m × m` block) in place.
+fn cholesky_solve(a: &mut [[f64; 6]; 6], b: &[f64; 6], m: usize) -> Option<[f64; 6]> {
+    for j in 0..m {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= a[j][k] * a[j][k];
+        }
+        if d <= 1e-300 || !d.is_finite() {
+            return None;
+        }
+        let d = d.sqrt();
+        a[j][j] = d;
+        for i in j + 1..m {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= a[i][k] * a[j][k];
+            }
+            a[i][j] = s / d;
+        }
+    }
+    let mut y = [0.0; 6];
+    for i in 0..m {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i][k] * y[k];
+        }
+        y[i] = s / a[i][i];
+    }
+    for i in (0..m).rev() {
+        let mut s = y[i];
+        for k in i + 1..m {
+            s -= a[k][i] * y[k];
+        }
+        y[i] = s / a[i][i];
+    }
+    Some(y)
+}

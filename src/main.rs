@@ -1,0 +1,81 @@
+//! The `curio` command line: plan a task, list tasks, replay a saved plan.
+//!
+//! Exit status: 0 when solved (or the command succeeded), 1 when the budget ran out, 2 on bad
+//! input — with one `error:` line on stderr.
+
+mod progress;
+mod run;
+mod tasks;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The Curious Sample Planner.
+#[derive(Debug, Parser)]
+#[command(name = "curio", version, about = "The Curious Sample Planner: curiosity-guided tree search over macro-actions")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Plan a task and write the run folder (run.json, tree.graphml, tree.json).
+    Plan(run::PlanArgs),
+    /// List the tasks with their state and action dimensions.
+    Tasks,
+    /// Re-simulate the plan saved in a run folder from its start state; exit 0 only if the goal holds.
+    Replay {
+        /// The run folder (holding run.json).
+        dir: PathBuf,
+    },
+}
+
+/// A failure the CLI reports as one line.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: exit 2.
+    #[error("{0}")]
+    Input(String),
+}
+
+impl From<curio::Error> for CliError {
+    fn from(e: curio::Error) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // clap's message spans several lines (usage, hints); keep the first, the error itself.
+            let msg = e.to_string();
+            let first = msg.lines().find(|l| !l.trim().is_empty()).unwrap_or("invalid arguments");
+            let first = first.strip_prefix("error: ").unwrap_or(first);
+            eprintln!("error: {first}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Plan(args) => run::plan(&args),
+        Command::Tasks => {
+            tasks::print_tasks();
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Replay { dir } => run::replay(&dir),
+    };
+    match result {
+        Ok(code) => code,
+        Err(CliError::Input(msg)) => {
+            eprintln!("error: {}", msg.replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,325 @@
+//! `curio plan` and `curio replay`: build the task and parts, run the planner, write the run folder
+//! (run.json, tree.graphml, tree.json), and re-simulate a saved plan.
+
+use crate::CliError;
+use crate::progress::Bar;
+use crate::tasks::Task;
+use curio::{Curiosity, MaxSamples, MaxWallTime, NoCuriosity, Planner, PlannerConfig, Policy, Profile, RandomPolicy, Simulator, Status, TerminationExt};
+use serde::{Deserialize, Serialize};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// Stream of the master seed that draws the task's start state.
+const START_STREAM: u64 = 0x57a7;
+
+/// Arguments of `curio plan`.
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// Task name (see `curio tasks`).
+    pub task: String,
+    /// Master seed: start state, networks and search all derive from it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Curiosity module: none.
+    #[arg(long, default_value = "none")]
+    pub curiosity: String,
+    /// Action-selection policy: random.
+    #[arg(long, default_value = "random")]
+    pub policy: String,
+    /// paper (what the paper describes) or reference (what the released code does).
+    #[arg(long, default_value = "paper", value_parser = parse_profile)]
+    pub profile: Profile,
+    /// Sample budget (macro-action attempts); the paper's cap is 10^7.
+    #[arg(long, default_value_t = 10_000_000, value_parser = positive_u64)]
+    pub max_samples: u64,
+    /// Wall-time budget in seconds.
+    #[arg(long, value_parser = positive_f64)]
+    pub max_seconds: Option<f64>,
+    /// Expansion threads; results do not depend on it.
+    #[arg(long, default_value_t = 1, value_parser = positive_usize)]
+    pub threads: usize,
+    /// Samples per batch step (B).
+    #[arg(long, value_parser = positive_usize)]
+    pub batch_size: Option<usize>,
+    /// Run folder (default runs/<task>-seed<seed>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn parse_profile(s: &str) -> Result<Profile, String> {
+    match s {
+        "paper" => Ok(Profile::Paper),
+        "reference" => Ok(Profile::Reference),
+        _ => Err(format!("unknown profile '{s}' (paper, reference)")),
+    }
+}
+
+fn positive_u64(s: &str) -> Result<u64, String> {
+    match s.parse::<i128>() {
+        Ok(v) if v > 0 && v <= u64::MAX as i128 => Ok(v as u64),
+        Ok(v) => Err(format!("must be a positive integer, got {v}")),
+        Err(_) => Err(format!("'{s}' is not an integer")),
+    }
+}
+
+fn positive_usize(s: &str) -> Result<usize, String> {
+    positive_u64(s).and_then(|v| usize::try_from(v).map_err(|_| format!("{v} is too large")))
+}
+
+fn positive_f64(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        Ok(v) => Err(format!("must be a positive number of seconds, got {v}")),
+        Err(_) => Err(format!("'{s}' is not a number")),
+    }
+}
+
+/// One macro-action of a saved plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// The decoded macro-action and its parameters.
+    pub macro_action: serde_json::Value,
+    /// The policy's raw action.
+    pub raw_action: Vec<f32>,
+    /// The expansion seed.
+    pub seed: u64,
+    /// Observation of the state reached.
+    pub state: Vec<f32>,
+}
+
+/// `run.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunFile {
+    /// Task name.
+    pub task: String,
+    /// `paper` or `reference`.
+    pub profile: String,
+    /// Curiosity module name.
+    pub curiosity: String,
+    /// Policy name.
+    pub policy: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Whether a plan was found.
+    pub solved: bool,
+    /// `solved`, `budget:samples`, `budget:wall-time`, …
+    pub status: String,
+    /// Samples spent (to the goal when solved).
+    pub samples: u64,
+    /// Feasible samples.
+    pub feasible_samples: u64,
+    /// Tree size.
+    pub nodes: usize,
+    /// Batch steps run.
+    pub batches: u64,
+    /// Planning wall time (s).
+    pub wall_s: f64,
+    /// Samples per second of wall time.
+    pub samples_per_s: f64,
+    /// Expansion threads.
+    pub threads: usize,
+    /// The planner configuration.
+    pub config: serde_json::Value,
+    /// Observation of the start state.
+    pub start_state: Vec<f32>,
+    /// The plan (empty when not solved).
+    pub plan: Vec<StepRecord>,
+}
+
+/// Runs `curio plan`.
+pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
+    let task = Task::by_name(&args.task).map_err(CliError::Input)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.task, args.seed)));
+    ensure_writable(&out)?;
+    let start_seed = curio::derive_seed(args.seed, START_STREAM);
+    match task {
+        Task::Simple2d => {
+            let sim = curio_sims::analytic::Simple2d;
+            let root = sim.start_state();
+            plan_with(args, &out, sim, root)
+        }
+        Task::Blocks(sim) => {
+            let root = sim.start_state(start_seed);
+            plan_with(args, &out, sim, root)
+        }
+    }
+}
+
+fn config_for(args: &PlanArgs) -> PlannerConfig {
+    let mut c = PlannerConfig::for_profile(args.profile).with_threads(args.threads);
+    if let Some(b) = args.batch_size {
+        c = c.with_batch_size(b);
+        c.buffer_cap = c.buffer_cap.max(b);
+    }
+    c
+}
+
+fn curiosity_for(name: &str) -> Result<Box<dyn Curiosity>, CliError> {
+    match name {
+        "none" => Ok(Box::new(NoCuriosity)),
+        _ => Err(CliError::Input(format!("unknown curiosity '{name}' (none)"))),
+    }
+}
+
+fn policy_for(name: &str) -> Result<Box<dyn Policy>, CliError> {
+    match name {
+        "random" => Ok(Box::new(RandomPolicy)),
+        _ => Err(CliError::Input(format!("unknown policy '{name}' (random)"))),
+    }
+}
+
+fn plan_with<S>(args: &PlanArgs, out: &Path, sim: S, root: S::State) -> Result<ExitCode, CliError>
+where
+    S: Simulator + Clone,
+{
+    let config = config_for(args);
+    let curiosity = curiosity_for(&args.curiosity)?;
+    let policy = policy_for(&args.policy)?;
+    let mut planner = Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?;
+    let mut bar = Bar::new(args.max_samples);
+    let wall = MaxWallTime(args.max_seconds.map(Duration::from_secs_f64).unwrap_or(Duration::MAX));
+    let started = Instant::now();
+    let status = planner.solve(&MaxSamples(args.max_samples).or(wall), &mut bar)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    bar.finish();
+    let p = planner.progress();
+    let (solved, status_name, samples, steps) = match &status {
+        Status::Solved(plan) => (
+            true,
+            "solved".to_string(),
+            plan.samples,
+            plan.steps
+                .iter()
+                .map(|s| StepRecord {
+                    macro_action: serde_json::to_value(&s.macro_action).unwrap_or(serde_json::Value::Null),
+                    raw_action: s.raw_action.clone(),
+                    seed: s.seed,
+                    state: s.obs.clone(),
+                })
+                .collect(),
+        ),
+        Status::Exhausted(r) => (false, format!("budget:{}", reason_name(*r)), p.samples, Vec::new()),
+        Status::Aborted => (false, "aborted".to_string(), p.samples, Vec::new()),
+    };
+    let run = RunFile {
+        task: args.task.clone(),
+        profile: args.profile.name().into(),
+        curiosity: args.curiosity.clone(),
+        policy: args.policy.clone(),
+        seed: args.seed,
+        solved,
+        status: status_name.clone(),
+        samples,
+        feasible_samples: p.feasible,
+        nodes: planner.tree().len(),
+        batches: p.batches,
+        wall_s,
+        samples_per_s: p.samples as f64 / wall_s.max(1e-9),
+        threads: args.threads,
+        config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
+        start_state: planner.tree().obs(curio::NodeId::ROOT).to_vec(),
+        plan: steps,
+    };
+    let tree = planner.export();
+    write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
+    write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
+    write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
+    println!(
+        "{}: {} after {} samples ({} nodes, {:.2} s, {:.0} samples/s) -> {}",
+        args.task,
+        if solved { format!("solved in {} macro-actions", run.plan.len()) } else { status_name },
+        samples,
+        run.nodes,
+        wall_s,
+        run.samples_per_s,
+        out.display()
+    );
+    Ok(if solved { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn reason_name(r: curio::StopReason) -> &'static str {
+    match r {
+        curio::StopReason::Samples => "samples",
+        curio::StopReason::WallTime => "wall-time",
+        curio::StopReason::Nodes => "nodes",
+        curio::StopReason::External => "external",
+    }
+}
+
+/// Creates `dir` and proves a file can be written there, before any planning time is spent.
+fn ensure_writable(dir: &Path) -> Result<(), CliError> {
+    let fail = |e: std::io::Error| CliError::Input(format!("cannot write to output folder '{}': {e}", dir.display()));
+    fs::create_dir_all(dir).map_err(fail)?;
+    let probe = dir.join(".curio-write-test");
+    fs::write(&probe, b"").map_err(fail)?;
+    let _ = fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Writes through a temporary file and a rename, so a failed run never leaves a half-written or
+/// clobbered result.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    let tmp = path.with_extension("tmp");
+    let fail = |e: std::io::Error| CliError::Input(format!("cannot write '{}': {e}", path.display()));
+    fs::write(&tmp, bytes).map_err(fail)?;
+    fs::rename(&tmp, path).map_err(fail)
+}
+
+/// Runs `curio replay DIR`.
+pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
+    let path = dir.join("run.json");
+    let text = fs::read_to_string(&path).map_err(|e| CliError::Input(format!("cannot read '{}': {e}", path.display())))?;
+    let run: RunFile = serde_json::from_str(&text).map_err(|e| CliError::Input(format!("'{}' is not a curio run file: {e}", path.display())))?;
+    if !run.solved || run.plan.is_empty() {
+        return Err(CliError::Input(format!("'{}' holds no plan to replay (status {})", path.display(), run.status)));
+    }
+    let task = Task::by_name(&run.task).map_err(CliError::Input)?;
+    let start_seed = curio::derive_seed(run.seed, START_STREAM);
+    let holds = match task {
+        Task::Simple2d => {
+            let sim = curio_sims::analytic::Simple2d;
+            let root = sim.start_state();
+            replay_with(sim, root, &run)?
+        }
+        Task::Blocks(sim) => {
+            let root = sim.start_state(start_seed);
+            replay_with(sim, root, &run)?
+        }
+    };
+    if holds {
+        println!("{}: replayed {} macro-actions; the goal holds", run.task, run.plan.len());
+        Ok(ExitCode::SUCCESS)
+    } else {
+        println!("{}: replayed {} macro-actions; the goal does not hold", run.task, run.plan.len());
+        Ok(ExitCode::from(1))
+    }
+}
+
+/// Re-simulates `run`'s plan from the start state on a fresh world. Errors when the file does
+/// not fit the task (dimensions, non-finite values, a recorded state the world does not reach).
+fn replay_with<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Result<bool, CliError> {
+    let spec = sim.spec();
+    let mut obs = vec![0.0; spec.obs_dim];
+    sim.observe(&root, &mut obs);
+    if run.start_state.len() != spec.obs_dim || run.start_state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
+        return Err(CliError::Input(format!("run.json's start state does not match task '{}' with seed {}", run.task, run.seed)));
+    }
+    let mut state = root;
+    for (k, step) in run.plan.iter().enumerate() {
+        if step.raw_action.len() != spec.action_dim {
+            return Err(CliError::Input(format!("plan step {k} has {} action values; task '{}' takes {}", step.raw_action.len(), run.task, spec.action_dim)));
+        }
+        let m = sim.decode(&step.raw_action).ok_or_else(|| CliError::Input(format!("plan step {k}'s action does not decode (non-finite values?)")))?;
+        state = match sim.expand(&state, &m, step.seed) {
+            curio::Outcome::Child(c) => c,
+            curio::Outcome::Infeasible(why) => return Err(CliError::Input(format!("plan step {k} is infeasible on a fresh world ({why:?})"))),
+        };
+        sim.observe(&state, &mut obs);
+        if step.state.len() != spec.obs_dim || step.state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
+            return Err(CliError::Input(format!("plan step {k} reaches a different state than recorded")));
+        }
+    }
+    Ok(sim.is_goal(&state))
+}

@@ -1,0 +1,142 @@
+//! The `curio` command line end to end: exit codes, run folders, determinism across runs and
+//! thread counts, replay, and one-line errors on bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn curio(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("curio-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
+}
+
+fn one_error_line(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "expected one error line, got {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err:?}");
+    lines[0].to_string()
+}
+
+#[test]
+fn plan_writes_the_run_folder_and_replays() {
+    let out = tmp("plan");
+    let o = curio(&["plan", "blocks-3", "--seed", "3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = run_json(&out);
+    for key in ["task", "profile", "curiosity", "policy", "seed", "solved", "samples", "nodes", "wall_s", "plan"] {
+        assert!(run.get(key).is_some(), "run.json lacks {key}");
+    }
+    assert_eq!(run["solved"], true);
+    let plan = run["plan"].as_array().unwrap();
+    assert!(plan.len() >= 2);
+    assert!(plan[0]["macro_action"]["object"].is_u64(), "decoded parameters are written");
+    assert!(out.join("tree.graphml").exists() && out.join("tree.json").exists());
+    let graphml = std::fs::read_to_string(out.join("tree.graphml")).unwrap();
+    assert!(graphml.contains("<graphml") && graphml.contains("macro_action"));
+    let tree = curio::TreeData::from_json(&std::fs::read_to_string(out.join("tree.json")).unwrap()).unwrap();
+    assert_eq!(tree.nodes.len() as u64, run["nodes"].as_u64().unwrap());
+    let r = curio(&["replay", out.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stdout));
+}
+
+#[test]
+fn same_seed_same_plan_and_threads_do_not_matter() {
+    let runs: Vec<serde_json::Value> = [("a", "1"), ("b", "1"), ("c", "2")]
+        .iter()
+        .map(|(name, threads)| {
+            let out = tmp(&format!("det-{name}"));
+            let o = curio(&["plan", "blocks-4", "--seed", "5", "--threads", threads, "--out", out.to_str().unwrap()]);
+            assert!(o.status.success());
+            run_json(&out)
+        })
+        .collect();
+    let plan = |r: &serde_json::Value| serde_json::to_string(&r["plan"]).unwrap();
+    assert!(!runs[0]["plan"].as_array().unwrap().is_empty());
+    assert_eq!(plan(&runs[0]), plan(&runs[1]));
+    assert_eq!(plan(&runs[0]), plan(&runs[2]));
+    assert_eq!(runs[0]["samples"], runs[2]["samples"]);
+    let other = tmp("det-other");
+    assert!(curio(&["plan", "blocks-4", "--seed", "6", "--out", other.to_str().unwrap()]).status.success());
+    assert_ne!(plan(&runs[0]), plan(&run_json(&other)));
+}
+
+#[test]
+fn exhausted_budget_exits_one() {
+    let out = tmp("budget");
+    let o = curio(&["plan", "blocks-5", "--max-samples", "300", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let run = run_json(&out);
+    assert_eq!(run["solved"], false);
+    assert_eq!(run["samples"], 300);
+    assert_eq!(run["status"], "budget:samples");
+}
+
+#[test]
+fn bad_input_is_one_line_and_exit_two() {
+    let out = tmp("bad");
+    let o = curio(&["plan", "no-such-task", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("unknown task"));
+    for budget in ["0", "-5", "many"] {
+        let o = curio(&["plan", "blocks-3", "--max-samples", budget, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "budget {budget}");
+        one_error_line(&o);
+    }
+    let o = curio(&["plan", "blocks-3", "--threads", "0", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    one_error_line(&o);
+    // A folder under a regular file cannot be created.
+    let file = tmp("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let o = curio(&["plan", "blocks-3", "--out", file.join("sub").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("cannot write"));
+    let o = curio(&["plan", "blocks-3", "--profile", "fancy", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    one_error_line(&o);
+}
+
+#[test]
+fn replay_rejects_corrupt_and_mismatched_run_folders() {
+    let out = tmp("replay-bad");
+    assert!(curio(&["plan", "blocks-3", "--seed", "1", "--out", out.to_str().unwrap()]).status.success());
+    let good = std::fs::read_to_string(out.join("run.json")).unwrap();
+    std::fs::write(out.join("run.json"), &good[..good.len() / 2]).unwrap();
+    let o = curio(&["replay", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    one_error_line(&o);
+    let mut run: serde_json::Value = serde_json::from_str(&good).unwrap();
+    run["seed"] = 2.into();
+    std::fs::write(out.join("run.json"), run.to_string()).unwrap();
+    let o = curio(&["replay", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("start state"));
+    let mut run: serde_json::Value = serde_json::from_str(&good).unwrap();
+    run["plan"][0]["raw_action"] = serde_json::json!([0.5]);
+    std::fs::write(out.join("run.json"), run.to_string()).unwrap();
+    let o = curio(&["replay", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    one_error_line(&o);
+    let o = curio(&["replay", "/nonexistent/curio/run"]);
+    assert_eq!(o.status.code(), Some(2));
+    one_error_line(&o);
+}
+
+#[test]
+fn tasks_lists_dimensions() {
+    let o = curio(&["tasks"]);
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    let line = s.lines().find(|l| l.starts_with("blocks-3 ")).expect("blocks-3 listed");
+    let cols: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!((cols[1], cols[2]), ("18", "7"));
+}
