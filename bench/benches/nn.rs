@@ -1,1 +1,108 @@
-fn main(){}
+//! Neural-engine benchmarks at the paper-appendix shapes of `shared/anchors/bench_nn.py`
+//! (RND d→64→64→d tanh; PPO actor d→64→64→62, critic d→64→64→1), one thread.
+//!
+//! Run: `cargo bench -p curio-bench --bench nn -- --warm-up-time 1 --measurement-time 3`
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use curio::nn::gemm::{self, Backend};
+use curio::nn::{ActorCriticPolicy, Algo, PolicyConfig, RND_THRESHOLD, WorldConfig, WorldModel};
+use curio::rng::{stream, uniform_f32};
+use curio::{Curiosity, Feedback, Policy, Samples, SimSpec};
+use std::hint::black_box;
+
+const D: usize = 30;
+const A: usize = 62;
+
+fn data(n: usize, seed: u64) -> Vec<f32> {
+    let mut r = stream(seed, 0);
+    (0..n).map(|_| uniform_f32(&mut r, -1.0, 1.0)).collect()
+}
+
+/// The three layer products at the MLP's sizes, hand kernels against faer.
+fn bench_gemm(c: &mut Criterion) {
+    let mut g = c.benchmark_group("gemm");
+    for &(rows, k, n) in &[(1usize, 64usize, 64usize), (4, 64, 64), (16, 64, 64), (128, 64, 64), (128, 30, 64), (128, 64, 62)] {
+        let a = data(rows * k, 1);
+        let b = data(k * n, 2);
+        let dy = data(rows * n, 3);
+        let mut y = vec![0.0f32; rows * n];
+        let mut dw = vec![0.0f32; k * n];
+        let mut dx = vec![0.0f32; rows * k];
+        for backend in [Backend::Hand, Backend::Faer] {
+            let id = format!("{rows}x{k}x{n}/{backend:?}");
+            g.bench_function(BenchmarkId::new("forward", &id), |bch| {
+                bch.iter(|| gemm::nn(backend, black_box(&mut y), &a, &b, rows, k, n, false))
+            });
+            g.bench_function(BenchmarkId::new("weight_grad", &id), |bch| {
+                bch.iter(|| gemm::tn(backend, black_box(&mut dw), &a, &dy, rows, k, n, false))
+            });
+            g.bench_function(BenchmarkId::new("input_grad", &id), |bch| {
+                bch.iter(|| gemm::nt(backend, black_box(&mut dx), &dy, &b, rows, k, n))
+            });
+        }
+    }
+    g.finish();
+}
+
+fn rnd_spec() -> SimSpec {
+    SimSpec::new(D, 9).with_predict_mask((0..D).collect())
+}
+
+fn bench_rnd(c: &mut Criterion) {
+    let spec = rnd_spec();
+    let n = 1024;
+    let parent = data(n * D, 4);
+    let actions = data(n * 9, 5);
+    let child = data(n * D, 6);
+    let feasible = vec![true; n];
+    let samples = Samples { obs_dim: D, action_dim: 9, parent_obs: &parent, actions: &actions, child_obs: &child, feasible: &feasible };
+    // One pass over 1024 samples in minibatches of 128 = torch's "RND 1024-sample update (8x128)".
+    let mut cfg = WorldConfig::paper(RND_THRESHOLD);
+    cfg.epochs = 1;
+    let mut rnd = WorldModel::rnd(&spec, cfg.clone(), 1).unwrap();
+    rnd.reserve(&spec, n);
+    let mut rng = stream(7, 0);
+    c.bench_function("rnd/update_1024_d30", |b| b.iter(|| rnd.train(black_box(samples), &mut rng)));
+    let mut mlp = WorldModel::rnd_mlp(&spec, cfg, 1).unwrap();
+    mlp.reserve(&spec, n);
+    c.bench_function("rnd_mlp/update_1024_d30", |b| b.iter(|| mlp.train(black_box(samples), &mut rng)));
+    let mut nov = vec![0.0f32; n];
+    for batch in [1usize, 128, 1024] {
+        let s = samples.slice(0..batch);
+        c.bench_function(&format!("rnd/score_b{batch}_d30"), |b| b.iter(|| rnd.score(black_box(s), &mut nov[..batch], &mut rng)));
+    }
+}
+
+fn bench_ppo(c: &mut Criterion) {
+    let spec = SimSpec::new(D, A);
+    let obs = data(128 * D, 8);
+    let next = data(128 * D, 9);
+    let rewards = data(128, 10);
+    let feasible = vec![true; 128];
+    let mut actions = vec![0.0f32; 128 * A];
+    let mut rng = stream(11, 0);
+    for algo in [Algo::Ppo, Algo::A2c] {
+        let mut p = ActorCriticPolicy::new(&spec, PolicyConfig::paper(algo), 1).unwrap();
+        p.reserve(&spec, 128);
+        // Eight act(128) + feedback rounds = one rollout of 1024, the eighth runs the update.
+        c.bench_function(&format!("{}/rollout_1024_with_update_d30", algo.name()), |b| {
+            b.iter(|| {
+                for _ in 0..8 {
+                    p.act(&obs, &mut actions, &mut rng);
+                    p.feedback(Feedback { obs_dim: D, rewards: &rewards, next_obs: &next, feasible: &feasible }, &mut rng);
+                }
+            })
+        });
+    }
+    let mut p = ActorCriticPolicy::new(&spec, PolicyConfig::paper(Algo::Ppo), 1).unwrap();
+    p.reserve(&spec, 128);
+    for batch in [1usize, 128] {
+        // act without feedback: the rollout is not advanced, so no update interferes.
+        c.bench_function(&format!("ppo/act_b{batch}_d30"), |b| {
+            b.iter(|| p.act(black_box(&obs[..batch * D]), &mut actions[..batch * A], &mut rng))
+        });
+    }
+}
+
+criterion_group!(benches, bench_gemm, bench_rnd, bench_ppo);
+criterion_main!(benches);

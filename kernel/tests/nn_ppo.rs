@@ -44,7 +44,7 @@ fn ppo_learns_a_contextual_bandit() {
     let last = m[m.len() - 5..].iter().sum::<f64>() / 5.0;
     println!("PPO mean reward: first rollout {first:.3}, last five {last:.3}");
     // σ = 1 at the start: E[r] ≈ −(1 + E[best²]) ≈ −1.33. Measured with this seed: last five
-    // ≈ −0.45 (σ shrinks and the mean tracks the context).
+    // ≈ −0.19 (σ shrinks and the mean tracks the context).
     assert!(first < -1.1, "first {first}");
     assert!(last > -0.7, "PPO did not learn: first {first}, last {last}");
 }

@@ -29,10 +29,11 @@ impl Frame {
         Self { rotation: DQuat::from_euler(EulerRot::ZYX, rpy[2], rpy[1], rpy[0]), translation: DVec3::from_array(xyz) }
     }
 
-    /// `self * other`: `other` expressed in `self`'s parent frame.
+    /// `self * other`: `other` expressed in `self`'s parent frame. (No renormalisation: a
+    /// chain of unit f64 quaternion products drifts by ~1e-15 per product.)
     #[inline]
     pub fn mul(&self, other: &Frame) -> Frame {
-        Frame { rotation: (self.rotation * other.rotation).normalize(), translation: self.translation + self.rotation * other.translation }
+        Frame { rotation: self.rotation * other.rotation, translation: self.translation + self.rotation * other.translation }
     }
 
     /// The inverse transform.

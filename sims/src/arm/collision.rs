@@ -46,6 +46,8 @@ pub struct Obstacle {
     pose: Pose,
     center: Vec3,
     radius: f32,
+    mins: Vec3,
+    maxs: Vec3,
 }
 
 impl std::fmt::Debug for Obstacle {
@@ -95,7 +97,8 @@ impl ArmWorld {
         let pose = Pose::from_parts(pose.translation, pose.rotation.normalize());
         let bs = shape.compute_local_bounding_sphere();
         let center = pose * bs.center;
-        self.obstacles.push(Obstacle { shape, pose, center, radius: bs.radius });
+        let aabb = shape.compute_aabb(&pose);
+        self.obstacles.push(Obstacle { shape, pose, center, radius: bs.radius, mins: aabb.mins, maxs: aabb.maxs });
         Ok(())
     }
 
@@ -198,37 +201,55 @@ pub struct CheckSpec<'a> {
 /// `tool` is collision-free under `spec`.
 pub fn config_free(model: &CollisionModel, placed: &[WorldCapsule], tool: &Frame, spec: &CheckSpec<'_>) -> bool {
     for &(i, j) in &model.self_pairs {
-        if capsule_distance(&placed[i as usize], &placed[j as usize]) <= spec.self_margin {
+        let (ci, cj) = (&placed[i as usize], &placed[j as usize]);
+        // Bounding-sphere reject before the exact segment distance.
+        let gap = ((ci.a + ci.b) - (cj.a + cj.b)).length() * 0.5 - (ci.b - ci.a).length() * 0.5 - (cj.b - cj.a).length() * 0.5;
+        if gap - ci.radius - cj.radius > spec.self_margin {
+            continue;
+        }
+        if capsule_distance(ci, cj) <= spec.self_margin {
             return false;
         }
     }
     let held_pose = spec.held.map(|(_, rel)| tool.to_pose() * rel);
+    let extra_box = spec.extra.map(|e| e.shape.compute_aabb(&e.pose));
+    let held_box = match (spec.held, held_pose) {
+        (Some((shape, _)), Some(hp)) => Some(shape.compute_aabb(&hp)),
+        _ => None,
+    };
     for (c, w) in model.capsules.iter().zip(placed) {
+        let pad = w.radius + spec.margin;
+        let (lo, hi) = (w.a.min(w.b) - pad, w.a.max(w.b) + pad);
+        let apart = |mins: Vec3, maxs: Vec3| lo.cmpgt(maxs).any() || hi.cmplt(mins).any();
         if c.check_world {
             for o in &spec.world.obstacles {
+                // World-AABB cull first: it removes the floor for every link above it.
+                if apart(o.mins, o.maxs) {
+                    continue;
+                }
                 if capsule_hits(w, spec.margin, o.center, o.radius, &o.pose, &*o.shape) {
                     return false;
                 }
             }
-            if let Some(e) = &spec.extra {
-                if capsule_hits(w, spec.margin, e.pose.translation, f32::INFINITY, &e.pose, e.shape) {
+            if let (Some(e), Some(bb)) = (&spec.extra, &extra_box) {
+                if !apart(bb.mins, bb.maxs) && capsule_hits(w, spec.margin, e.pose.translation, f32::INFINITY, &e.pose, e.shape) {
                     return false;
                 }
             }
         }
         if c.check_held {
-            if let (Some((shape, _)), Some(hp)) = (spec.held, held_pose) {
-                if capsule_hits(w, spec.margin, hp.translation, f32::INFINITY, &hp, shape) {
+            if let (Some((shape, _)), Some(hp), Some(bb)) = (spec.held, held_pose, &held_box) {
+                if !apart(bb.mins, bb.maxs) && capsule_hits(w, spec.margin, hp.translation, f32::INFINITY, &hp, shape) {
                     return false;
                 }
             }
         }
     }
     if let (Some((shape, _)), Some(hp), true) = (spec.held, held_pose, spec.held_vs_world) {
-        let bs = shape.compute_local_bounding_sphere();
-        let hc = hp * bs.center;
+        let bb = held_box.unwrap_or_else(|| shape.compute_aabb(&hp));
+        let (lo, hi) = (bb.mins - spec.margin, bb.maxs + spec.margin);
         for o in &spec.world.obstacles {
-            if (hc - o.center).length() > bs.radius + o.radius + spec.margin {
+            if lo.cmpgt(o.maxs).any() || hi.cmplt(o.mins).any() {
                 continue;
             }
             if shapes_closer_than(&hp, shape, &o.pose, &*o.shape, spec.margin) {

@@ -171,6 +171,8 @@ pub struct ArmPlanner {
     rrt: RrtConnect,
     ik: IkSolver,
     fk: Fk,
+    /// Joint anchors and axes in the zero configuration (for seeding the first joint).
+    ik_axes_at_zero: Vec<(DVec3, DVec3)>,
     q64: Vec<f64>,
     placed: Vec<WorldCapsule>,
     grasps: Vec<Grasp>,
@@ -218,7 +220,9 @@ impl ArmPlanner {
         let bounds = Bounds::new(arm.chain.lower().map(|v| v as f32).collect(), arm.chain.upper().map(|v| v as f32).collect())?;
         let rrt = RrtConnect::new(n, cfg.rrt)?;
         let ik = IkSolver::new(&arm.chain);
-        let fk = Fk::new(&arm.chain);
+        let mut fk = Fk::new(&arm.chain);
+        arm.chain.forward(&vec![0.0; n], &mut fk);
+        let ik_axes_at_zero = fk.axes.clone();
         let plan = PickPlacePlan {
             grasp: Grasp { tool_in_object: Frame::IDENTITY, width: 0.0, index: 0 },
             q_pick: vec![0.0; n],
@@ -229,7 +233,7 @@ impl ArmPlanner {
         };
         let keys = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         let placed = Vec::with_capacity(arm.collision.capsules().len());
-        Ok(Self { q64: vec![0.0; n], arm, cfg, bounds, rrt, ik, fk, placed, grasps: Vec::with_capacity(128), keys, seg: Path::new(n), plan })
+        Ok(Self { q64: vec![0.0; n], ik_axes_at_zero, arm, cfg, bounds, rrt, ik, fk, placed, grasps: Vec::with_capacity(128), keys, seg: Path::new(n), plan })
     }
 
     /// The arm.
@@ -277,6 +281,7 @@ impl ArmPlanner {
                 }
             }
         }
+        self.aim_first_joint(&mut seed64, target.translation);
         let r = self.ik.solve(&self.arm.chain, target, self.arm.tcp_frame, mode, &seed64, rng, &cfg);
         let ok = match r {
             Ok(q) => {
@@ -289,6 +294,27 @@ impl ArmPlanner {
         };
         self.q64 = seed64;
         ok
+    }
+
+    /// For an arm whose first joint turns about the vertical (the iiwa and most arms on a
+    /// table), turns that joint of `seed` so the seed's TCP faces `target` in azimuth: IK then
+    /// starts from a configuration that differs from a solution mostly in reach, not in bearing.
+    fn aim_first_joint(&mut self, seed: &mut [f64], target: DVec3) {
+        let Some(&(_, axis)) = self.ik_axes_at_zero.first() else { return };
+        if axis.z.abs() < 0.999 || seed.is_empty() {
+            return;
+        }
+        self.arm.chain.forward(seed, &mut self.fk);
+        let tcp = self.fk.frames[self.arm.tcp_frame].translation;
+        let anchor = self.fk.axes[0].0;
+        let (from, to) = (tcp - anchor, target - anchor);
+        if from.truncate().length() < 1e-3 || to.truncate().length() < 1e-3 {
+            return;
+        }
+        let delta = (to.y.atan2(to.x) - from.y.atan2(from.x)) * axis.z.signum();
+        let wrapped = (delta + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let (lo, hi) = (self.bounds.lower()[0] as f64, self.bounds.upper()[0] as f64);
+        seed[0] = (seed[0] + wrapped).clamp(lo, hi);
     }
 
     /// Straight joint-space motion `keys[a] → keys[b]` valid under `spec`.

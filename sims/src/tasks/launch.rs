@@ -15,40 +15,69 @@ pub const CUBE_MASS: f32 = 0.1;
 /// Reach for this task: the released code raises the height range to 1.2 m (clipped to 1.0).
 pub const REACH: Reach = Reach { radius: [0.45, 0.65], height: [0.1, 1.2], z_clip: 1.0 };
 
-/// Paper-world geometry and masses. The seesaw's pivot splits its 2 m plank into a short near
-/// arm under the bucket and a long far arm carrying the red block, so a falling bucket swings
-/// the far end up fast; the masses put the tipping point between four and five cubes:
-/// torque of bucket + n cubes on the near arm = (0.1 + 0.1 n)·g·0.5 N·m (2.5 for four, 3.0
-/// for five) against plank + block + pivot friction ≈ 0.25·g·0.5 + 0.1·g·1.4 + 0.1 = 2.75.
-pub mod paper {
+/// The paper world's geometry and masses. The bucket hangs by its handle from the pulley rope
+/// (the knot) and, slack by a few millimetres, from a hook on a gallows rising from the
+/// seesaw's near arm. Untying lets the bucket drop onto the hook, so its whole weight acts at
+/// the hook's lever whatever the cubes' places in the bucket: the torque is
+/// (bucket + n cubes)·g·lever, and the far side (plank, block, pivot friction) is set between
+/// the four- and five-cube torques. The far arm is long so the swing throws the block up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaunchParams {
     /// Pivot x.
-    pub const PIVOT_X: f32 = 0.98;
+    pub pivot_x: f32,
     /// Pivot height (plank centre line).
-    pub const PIVOT_Z: f32 = 0.3;
-    /// Near arm length (towards the robot, under the bucket).
-    pub const NEAR: f32 = 0.62;
-    /// Far arm length.
-    pub const FAR: f32 = 1.38;
-    /// Centre x of the level pad on the near arm (the bucket hangs over it).
-    pub const PAD_X: f32 = 0.6;
-    /// Pad length (x) and width (y).
-    pub const PAD: (f32, f32) = (0.44, 0.3);
-    /// Plank mass.
-    pub const PLANK_MASS: f32 = 0.25;
+    pub pivot_z: f32,
+    /// Near arm length (towards the robot, carrying the gallows).
+    pub near: f32,
+    /// Plank length (near + far arm).
+    pub length: f32,
+    /// Plank mass (plank, gallows post and arm together).
+    pub plank_mass: f32,
     /// Pivot friction torque, N·m.
-    pub const PIVOT_FRICTION: f32 = 0.0;
-    /// Red block's distance from the pivot along the plank.
-    pub const RED_ARM: f32 = 1.28;
+    pub pivot_friction: f32,
+    /// The red block's distance from the far end along the plank.
+    pub red_inset: f32,
     /// Red block side and mass.
-    pub const RED: (f32, f32) = (0.1, 0.1);
-    /// Bucket mass.
-    pub const BUCKET_MASS: f32 = 0.1;
+    pub red: (f32, f32),
+    /// Bucket centre x (the hook is above it).
+    pub bucket_x: f32,
     /// Bucket inner width and wall height.
-    pub const BUCKET: (f32, f32) = (0.36, 0.2);
-    /// Gap between the hanging bucket's bottom and the plank's near end.
-    pub const DROP_GAP: f32 = 0.02;
+    pub bucket: (f32, f32),
+    /// Bucket mass.
+    pub bucket_mass: f32,
+    /// Height of the hanging bucket's bottom.
+    pub bucket_z: f32,
+    /// Height of the hook (above the 1.0 m placement clip, so drops miss the gallows).
+    pub hook_z: f32,
+    /// Slack of the hook rope while the knot is tied.
+    pub slack: f32,
+    /// Small cube mass.
+    pub cube_mass: f32,
     /// Clearance above the plank the red block must reach to count as launched.
-    pub const LAUNCH_GAP: f32 = 0.05;
+    pub launch_gap: f32,
+}
+
+impl Default for LaunchParams {
+    fn default() -> Self {
+        Self {
+            pivot_x: 1.1,
+            pivot_z: 0.3,
+            near: 0.79,
+            length: 2.0,
+            plank_mass: 0.4,
+            pivot_friction: 0.1,
+            red_inset: 0.06,
+            red: (0.1, 0.1),
+            bucket_x: 0.55,
+            bucket: (0.28, 0.2),
+            bucket_mass: 0.1,
+            bucket_z: 0.56,
+            hook_z: 1.17,
+            slack: 0.003,
+            cube_mass: CUBE_MASS,
+            launch_gap: 0.05,
+        }
+    }
 }
 
 fn open_box(inner: f32, wall_h: f32, t: f32) -> Vec<Part> {
@@ -65,30 +94,38 @@ fn open_box(inner: f32, wall_h: f32, t: f32) -> Vec<Part> {
 
 const CUBES: [&str; 5] = ["blue", "purple", "green", "red_small", "yellow"];
 
-/// The paper's rope-pulley-bucket-seesaw world.
+/// The paper's rope-pulley-bucket-seesaw world with the default [`LaunchParams`].
 pub fn launch_block(name: &'static str, options: &TaskOptions) -> TaskSpec {
-    use paper::*;
+    launch_block_with(name, options, &LaunchParams::default())
+}
+
+/// The paper's world with explicit geometry and masses (for tuning and tests).
+pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchParams) -> TaskSpec {
     let mut scene = Scene::new();
     scene.add_floor();
-    // Far end down, resting on the floor: tilt about +y by a (positive tilts +x down).
-    let a = (PIVOT_Z / FAR).asin();
+    let far = p.length - p.near;
+    // Far end down on the floor: a tilt about +y by `a` lowers the +x end.
+    let a = (p.pivot_z / far).asin();
     let rot = Quat::from_rotation_y(a);
-    let pivot = Vec3::new(PIVOT_X, 0.0, PIVOT_Z);
-    let plank_centre = pivot + rot * Vec3::new((FAR - NEAR) / 2.0, 0.0, 0.0);
-    let base = scene.add_body(BodyDesc::fixed("seesaw_base", vec![Part::new(Shape::cuboid(0.1, 0.2, PIVOT_Z - 0.03))], Pose::from_translation(Vec3::new(PIVOT_X, 0.0, (PIVOT_Z - 0.03) / 2.0))));
-    // A level pad on the near arm, under the bucket, so the bucket lands flat at a known lever.
-    let surface_z = |x: f32| PIVOT_Z + (PIVOT_X - x) * a.tan() + 0.01 / a.cos();
-    let pad_lo = PAD_X - PAD.0 / 2.0;
-    let pad_world = Pose::from_translation(Vec3::new(PAD_X, 0.0, surface_z(pad_lo) + 0.01));
-    let plank_pose = Pose::from_parts(plank_centre, rot);
+    let pivot = Vec3::new(p.pivot_x, 0.0, p.pivot_z);
+    let plank_pose = Pose::from_parts(pivot + rot * Vec3::new((far - p.near) / 2.0, 0.0, 0.0), rot);
+    let base_h = p.pivot_z - 0.03;
+    let base = scene.add_body(BodyDesc::fixed("seesaw_base", vec![Part::new(Shape::cuboid(0.1, 0.2, base_h))], Pose::from_translation(Vec3::new(p.pivot_x, 0.0, base_h / 2.0))));
+    // The gallows: a post on the near end and an arm over the bucket, vertical at the start.
+    let near_top = pivot + rot * Vec3::new(-p.near + 0.015, 0.0, 0.01);
+    let post_h = p.hook_z + 0.02 - near_top.z;
+    let post = Pose::from_translation(Vec3::new(near_top.x, 0.0, near_top.z + post_h / 2.0));
+    let arm_len = p.bucket_x + 0.03 - (near_top.x - 0.015);
+    let arm = Pose::from_translation(Vec3::new(near_top.x - 0.015 + arm_len / 2.0, 0.0, p.hook_z + 0.01));
     let plank = scene.add_body(BodyDesc {
         name: "seesaw_plank".into(),
         kind: BodyKind::Dynamic,
         parts: vec![
-            Part::new(Shape::cuboid(NEAR + FAR, 0.2, 0.02)),
-            Part { shape: Shape::cuboid(PAD.0, PAD.1, 0.02), local: plank_pose.inv_mul(&pad_world) },
+            Part::new(Shape::cuboid(p.length, 0.2, 0.02)),
+            Part { shape: Shape::cuboid(0.03, 0.06, post_h), local: plank_pose.inv_mul(&post) },
+            Part { shape: Shape::cuboid(arm_len, 0.04, 0.02), local: plank_pose.inv_mul(&arm) },
         ],
-        mass: PLANK_MASS,
+        mass: p.plank_mass,
         material: Material { friction: 1.0, restitution: 0.0 },
         pose: plank_pose,
         damping: 0.0,
@@ -99,48 +136,54 @@ pub fn launch_block(name: &'static str, options: &TaskOptions) -> TaskSpec {
         b: plank,
         kind: JointKind::Hinge {
             axis: Vec3::Y,
-            anchor_a: Vec3::new(0.0, 0.0, PIVOT_Z - (PIVOT_Z - 0.03) / 2.0),
-            anchor_b: Vec3::new(-(FAR - NEAR) / 2.0, 0.0, 0.0),
+            anchor_a: Vec3::new(0.0, 0.0, p.pivot_z - base_h / 2.0),
+            anchor_b: Vec3::new(-(far - p.near) / 2.0, 0.0, 0.0),
             limits: None,
-            friction_torque: PIVOT_FRICTION,
+            friction_torque: p.pivot_friction,
         },
     });
-    let red_at = pivot + rot * Vec3::new(RED_ARM, 0.0, 0.01 + RED.0 / 2.0);
-    let red = scene.add_body(cube("red_target", RED.0, RED.1, Pose::from_parts(red_at, rot)));
-    // The bucket hangs centred over the pad, its bottom just above it.
-    let (inner, wall_h) = BUCKET;
+    let red_at = pivot + rot * Vec3::new(far - p.red_inset - p.red.0 / 2.0, 0.0, 0.01 + p.red.0 / 2.0);
+    let red = scene.add_body(cube("red_target", p.red.0, p.red.1, Pose::from_parts(red_at, rot)));
+    let (inner, wall_h) = p.bucket;
     let t = 0.02;
-    let bucket_x = PAD_X;
-    let bucket_z = pad_world.translation.z + 0.01 + DROP_GAP + t / 2.0;
-    let mut bucket = BodyDesc {
+    let bucket_origin = Vec3::new(p.bucket_x, 0.0, p.bucket_z + t / 2.0);
+    let bucket = scene.add_body(BodyDesc {
         name: "bucket".into(),
         kind: BodyKind::Dynamic,
         parts: open_box(inner, wall_h, t),
-        mass: BUCKET_MASS,
+        mass: p.bucket_mass,
         material: Material::BULLET_DEFAULT,
-        pose: Pose::from_translation(Vec3::new(bucket_x, 0.0, bucket_z)),
-        damping: 0.5,
-    };
-    bucket.material.friction = 0.5;
-    let bucket = scene.add_body(bucket);
-    let pulley_at = Vec3::new(bucket_x, 0.0, 1.45);
+        pose: Pose::from_translation(bucket_origin),
+        // Rope and air friction: a hanging bucket stops swinging within a second or so.
+        damping: 3.0,
+    });
+    let pulley_at = Vec3::new(p.bucket_x, 0.0, p.hook_z + 0.3);
     let pulley = scene.add_body(BodyDesc::fixed(
         "pulley",
         vec![Part { shape: Shape::Cylinder { half_height: 0.02, radius: 0.06 }, local: Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)) }],
         Pose::from_translation(pulley_at),
     ));
     scene.add_body(BodyDesc::fixed("anchor", vec![Part::new(Shape::cuboid(0.1, 0.1, 0.1))], Pose::from_translation(Vec3::new(-0.1, -0.8, 0.05))));
-    // The rope runs from the bucket over the pulley to the knot at the anchor block; while the
+    // The handle: the point above the bucket both ropes tie to.
+    let handle_local = Vec3::new(0.0, 0.0, t / 2.0 + wall_h + 0.1);
+    let handle = bucket_origin + handle_local;
+    let pulley_anchor = Vec3::new(0.0, 0.0, -0.06);
+    // The rope runs from the handle over the pulley to the knot at the anchor block; while the
     // knot is tied the bucket hangs at this length, untying lets the rope run free.
-    let hang = Vec3::new(0.0, 0.0, t / 2.0 + wall_h + 0.25);
-    let length = (pulley_at - Vec3::new(0.0, 0.0, 0.06)).distance(Vec3::new(bucket_x, 0.0, bucket_z) + hang);
     let rope = scene.add_joint(JointDesc {
         name: "rope_knot".into(),
         a: pulley,
         b: bucket,
-        kind: JointKind::Rope { anchor_a: Vec3::new(0.0, 0.0, -0.06), anchor_b: hang, length },
+        kind: JointKind::Rope { anchor_a: pulley_anchor, anchor_b: handle_local, length: (pulley_at + pulley_anchor).distance(handle) },
     });
-    let objects: Vec<_> = CUBES.iter().map(|n| scene.add_body(cube(n, CUBE, CUBE_MASS, Pose::IDENTITY))).collect();
+    let hook_world = Vec3::new(p.bucket_x, 0.0, p.hook_z);
+    scene.add_joint(JointDesc {
+        name: "hook_rope".into(),
+        a: plank,
+        b: bucket,
+        kind: JointKind::Rope { anchor_a: plank_pose.inverse_transform_point(hook_world), anchor_b: handle_local, length: hook_world.distance(handle) + p.slack },
+    });
+    let objects: Vec<_> = CUBES.iter().map(|n| scene.add_body(cube(n, CUBE, p.cube_mass, Pose::IDENTITY))).collect();
     let spec = TaskSpec {
         name,
         profile: options.profile,
@@ -153,17 +196,13 @@ pub fn launch_block(name: &'static str, options: &TaskOptions) -> TaskSpec {
         start_z: vec![CUBE / 2.0; 5],
         settle_start: true,
         reach: REACH,
-        goal: Goal::Launched { target: red, surface: plank, gap: LAUNCH_GAP },
+        goal: Goal::Launched { target: red, surface: plank, gap: p.launch_gap },
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,
         codec: Codec::Paper,
         reset_each_expand: vec![],
     };
-    let mut spec = apply_profile(spec, options);
-    // This world exists only in the paper's form; the reference profile changes the settle rule
-    // and codec but keeps the knot and the launch goal.
-    spec.profile = options.profile;
-    spec
+    apply_profile(spec, options)
 }
 
 /// The released planning world: a fixed cup at (0.7, 0.1, 1.0), no rope; goal: all five small
