@@ -19,7 +19,11 @@ impl Bar {
         if std::io::stderr().is_terminal() {
             bar.set_draw_target(ProgressDrawTarget::stderr());
         }
-        bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} samples  {msg}").expect("static template").progress_chars("=> "));
+        bar.set_style(
+            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} samples  {msg}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
         Self { bar, started: Instant::now() }
     }
 

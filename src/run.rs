@@ -4,7 +4,8 @@
 use crate::CliError;
 use crate::progress::Bar;
 use crate::tasks::Task;
-use curio::{Curiosity, MaxSamples, MaxWallTime, NoCuriosity, Planner, PlannerConfig, Policy, Profile, RandomPolicy, Simulator, Status, TerminationExt};
+use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
+use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, Simulator, Status, TerminationExt};
 use serde::{Deserialize, Serialize};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -13,6 +14,10 @@ use std::time::{Duration, Instant};
 
 /// Stream of the master seed that draws the task's start state.
 const START_STREAM: u64 = 0x57a7;
+/// Stream of the master seed that initialises the curiosity networks.
+const CURIOSITY_STREAM: u64 = 0xc0;
+/// Stream of the master seed that initialises the policy networks.
+const POLICY_STREAM: u64 = 0x90;
 
 /// Arguments of `curio plan`.
 #[derive(Debug, clap::Args)]
@@ -22,11 +27,11 @@ pub struct PlanArgs {
     /// Master seed: start state, networks and search all derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Curiosity module: none.
-    #[arg(long, default_value = "none")]
+    /// Curiosity module: rnd, rnd-mlp, fd or none.
+    #[arg(long, default_value = "rnd")]
     pub curiosity: String,
-    /// Action-selection policy: random.
-    #[arg(long, default_value = "random")]
+    /// Action-selection policy: ppo, a2c or random.
+    #[arg(long, default_value = "ppo")]
     pub policy: String,
     /// paper (what the paper describes) or reference (what the released code does).
     #[arg(long, default_value = "paper", value_parser = parse_profile)]
@@ -46,6 +51,12 @@ pub struct PlanArgs {
     /// Run folder (default runs/<task>-seed<seed>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Save the trained curiosity and policy networks (safetensors) into this folder at the end.
+    #[arg(long)]
+    pub save_nets: Option<PathBuf>,
+    /// Start from the networks saved in this folder (e.g. trained on another task).
+    #[arg(long)]
+    pub load_nets: Option<PathBuf>,
 }
 
 fn parse_profile(s: &str) -> Result<Profile, String> {
@@ -156,18 +167,34 @@ fn config_for(args: &PlanArgs) -> PlannerConfig {
     c
 }
 
-fn curiosity_for(name: &str) -> Result<Box<dyn Curiosity>, CliError> {
-    match name {
-        "none" => Ok(Box::new(NoCuriosity)),
-        _ => Err(CliError::Input(format!("unknown curiosity '{name}' (none)"))),
+fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<(Box<dyn CuriosityNets>, Box<dyn PolicyNets>), CliError> {
+    let reference = args.profile == Profile::Reference;
+    let mut curiosity = curio::nn::curiosity_by_name(&args.curiosity, spec, reference, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
+    let mut policy = curio::nn::policy_by_name(&args.policy, spec, reference, curio::derive_seed(args.seed, POLICY_STREAM))?;
+    if let Some(dir) = &args.load_nets {
+        let load = |nets: &mut dyn Nets, file: &str| -> Result<(), CliError> {
+            if nets.has_nets() {
+                let path = dir.join(file);
+                nets.load(&path).map_err(|e| CliError::Input(format!("cannot load '{}': {e}", path.display())))?;
+            }
+            Ok(())
+        };
+        load(&mut curiosity, CURIOSITY_FILE)?;
+        load(&mut policy, POLICY_FILE)?;
     }
+    Ok((curiosity, policy))
 }
 
-fn policy_for(name: &str) -> Result<Box<dyn Policy>, CliError> {
-    match name {
-        "random" => Ok(Box::new(RandomPolicy)),
-        _ => Err(CliError::Input(format!("unknown policy '{name}' (random)"))),
+fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), CliError> {
+    let fail = |e: String| CliError::Input(format!("cannot save networks to '{}': {e}", dir.display()));
+    fs::create_dir_all(dir).map_err(|e| fail(e.to_string()))?;
+    if curiosity.has_nets() {
+        curiosity.save(&dir.join(CURIOSITY_FILE)).map_err(|e| fail(e.to_string()))?;
     }
+    if policy.has_nets() {
+        policy.save(&dir.join(POLICY_FILE)).map_err(|e| fail(e.to_string()))?;
+    }
+    Ok(())
 }
 
 fn plan_with<S>(args: &PlanArgs, out: &Path, sim: S, root: S::State) -> Result<ExitCode, CliError>
@@ -175,8 +202,10 @@ where
     S: Simulator + Clone,
 {
     let config = config_for(args);
-    let curiosity = curiosity_for(&args.curiosity)?;
-    let policy = policy_for(&args.policy)?;
+    if let Some(dir) = &args.save_nets {
+        ensure_writable(dir)?;
+    }
+    let (curiosity, policy) = nets_for(args, &sim.spec())?;
     let mut planner = Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?;
     let mut bar = Bar::new(args.max_samples);
     let wall = MaxWallTime(args.max_seconds.map(Duration::from_secs_f64).unwrap_or(Duration::MAX));
@@ -222,6 +251,9 @@ where
         start_state: planner.tree().obs(curio::NodeId::ROOT).to_vec(),
         plan: steps,
     };
+    if let Some(dir) = &args.save_nets {
+        save_nets(dir, planner.curiosity(), planner.policy())?;
+    }
     let tree = planner.export();
     write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
     write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
@@ -271,7 +303,8 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
     let path = dir.join("run.json");
     let text = fs::read_to_string(&path).map_err(|e| CliError::Input(format!("cannot read '{}': {e}", path.display())))?;
-    let run: RunFile = serde_json::from_str(&text).map_err(|e| CliError::Input(format!("'{}' is not a curio run file: {e}", path.display())))?;
+    let run: RunFile =
+        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("'{}' is not a curio run file: {e}", path.display())))?;
     if !run.solved || run.plan.is_empty() {
         return Err(CliError::Input(format!("'{}' holds no plan to replay (status {})", path.display(), run.status)));
     }
@@ -309,12 +342,21 @@ fn replay_with<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Resul
     let mut state = root;
     for (k, step) in run.plan.iter().enumerate() {
         if step.raw_action.len() != spec.action_dim {
-            return Err(CliError::Input(format!("plan step {k} has {} action values; task '{}' takes {}", step.raw_action.len(), run.task, spec.action_dim)));
+            return Err(CliError::Input(format!(
+                "plan step {k} has {} action values; task '{}' takes {}",
+                step.raw_action.len(),
+                run.task,
+                spec.action_dim
+            )));
         }
-        let m = sim.decode(&step.raw_action).ok_or_else(|| CliError::Input(format!("plan step {k}'s action does not decode (non-finite values?)")))?;
+        let m = sim
+            .decode(&step.raw_action)
+            .ok_or_else(|| CliError::Input(format!("plan step {k}'s action does not decode (non-finite values?)")))?;
         state = match sim.expand(&state, &m, step.seed) {
             curio::Outcome::Child(c) => c,
-            curio::Outcome::Infeasible(why) => return Err(CliError::Input(format!("plan step {k} is infeasible on a fresh world ({why:?})"))),
+            curio::Outcome::Infeasible(why) => {
+                return Err(CliError::Input(format!("plan step {k} is infeasible on a fresh world ({why:?})")));
+            }
         };
         sim.observe(&state, &mut obs);
         if step.state.len() != spec.obs_dim || step.state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {

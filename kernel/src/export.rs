@@ -102,12 +102,20 @@ impl TreeData {
                 None if i != 0 => return bad(format!("node {i} has no parent but is not the root")),
                 Some(_) if i == 0 => return bad("the root has a parent".into()),
                 Some(p) if p as usize >= i => return bad(format!("node {i}'s parent {p} does not precede it")),
-                Some(p) if self.nodes[p as usize].depth + 1 != n.depth => return bad(format!("node {i} has depth {} under a parent of depth {}", n.depth, self.nodes[p as usize].depth)),
+                Some(p) if self.nodes[p as usize].depth + 1 != n.depth => {
+                    return bad(format!("node {i} has depth {} under a parent of depth {}", n.depth, self.nodes[p as usize].depth));
+                }
                 None if n.depth != 0 => return bad("the root's depth is not 0".into()),
                 _ => {}
             }
             if n.obs.len() != self.obs_dim || n.action.len() != self.action_dim {
-                return bad(format!("node {i} has {} observation and {} action values; expected {} and {}", n.obs.len(), n.action.len(), self.obs_dim, self.action_dim));
+                return bad(format!(
+                    "node {i} has {} observation and {} action values; expected {} and {}",
+                    n.obs.len(),
+                    n.action.len(),
+                    self.obs_dim,
+                    self.action_dim
+                ));
             }
             if !n.novelty.is_finite() || n.obs.iter().chain(&n.action).any(|v| !v.is_finite()) {
                 return bad(format!("node {i} holds a non-finite value"));

@@ -27,6 +27,8 @@
 //! ```
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
+// `!(x > 0.0)` is the NaN-rejecting check we mean wherever it appears.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod curiosity;
 pub mod error;

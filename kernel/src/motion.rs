@@ -174,6 +174,11 @@ impl Path {
         Self { dim, points: Vec::new() }
     }
 
+    /// An empty path with room for `waypoints` waypoints (so filling it never allocates).
+    pub fn with_capacity(dim: usize, waypoints: usize) -> Self {
+        Self { dim, points: Vec::with_capacity(dim * waypoints) }
+    }
+
     /// The dimension of each waypoint.
     pub fn dim(&self) -> usize {
         self.dim
@@ -344,17 +349,7 @@ impl RrtConnect {
             t.reserve(dim, config.max_nodes);
         }
         let z = vec![0.0; dim];
-        Ok(Self {
-            dim,
-            config,
-            trees,
-            sample: z.clone(),
-            target: z.clone(),
-            near: z.clone(),
-            q_new: z.clone(),
-            interp: z,
-            checks: 0,
-        })
+        Ok(Self { dim, config, trees, sample: z.clone(), target: z.clone(), near: z.clone(), q_new: z.clone(), interp: z, checks: 0 })
     }
 
     /// The configuration dimension.
@@ -462,7 +457,13 @@ impl RrtConnect {
     /// Shortcuts `path` in place: `iterations` times, picks two waypoints at random and, when
     /// the straight motion between them is valid, drops the waypoints in between. Endpoints are
     /// kept. Returns the number of validity checks made.
-    pub fn shortcut<V: Validity + ?Sized>(&mut self, path: &mut Path, valid: &mut V, iterations: u32, rng: &mut PlanRng) -> Result<u64, MotionError> {
+    pub fn shortcut<V: Validity + ?Sized>(
+        &mut self,
+        path: &mut Path,
+        valid: &mut V,
+        iterations: u32,
+        rng: &mut PlanRng,
+    ) -> Result<u64, MotionError> {
         if path.dim != self.dim {
             return Err(MotionError::Dimension { expected: self.dim, got: path.dim });
         }

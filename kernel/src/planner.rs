@@ -706,7 +706,15 @@ where
         for j in 0..k {
             let i = b.order[j] as usize;
             let Some(state) = b.state[i].take() else { continue };
-            match self.tree.push(b.parent[i], state, &b.child_obs[i * d..(i + 1) * d], &b.actions[i * a..(i + 1) * a], b.seed[i], b.novelty[i], batch) {
+            match self.tree.push(
+                b.parent[i],
+                state,
+                &b.child_obs[i * d..(i + 1) * d],
+                &b.actions[i * a..(i + 1) * a],
+                b.seed[i],
+                b.novelty[i],
+                batch,
+            ) {
                 Ok(id) => {
                     inserted += 1;
                     observer.node_added(&self.tree, id);
@@ -763,7 +771,9 @@ where
         let r = &mut self.round;
         let parent = r.ids[row];
         let path = self.tree.path(parent);
-        let mut edges: Vec<(Option<NodeId>, Vec<f32>, u64, Vec<f32>)> =
+        // (node reached, raw action, seed, recorded observation) per edge, root first.
+        type Edge = (Option<NodeId>, Vec<f32>, u64, Vec<f32>);
+        let mut edges: Vec<Edge> =
             path[1..].iter().map(|&id| (Some(id), self.tree.action(id).to_vec(), self.tree.seed(id), self.tree.obs(id).to_vec())).collect();
         edges.push((None, r.actions[row * a..(row + 1) * a].to_vec(), r.seeds[row], r.child_obs[row * d..(row + 1) * d].to_vec()));
         for e in r.results.iter_mut() {

@@ -83,12 +83,7 @@ impl NoveltySampler {
         let std = if n > 0 { (dev2 / n as f64).sqrt() } else { 0.0 };
         self.inv_std = if std > 0.0 && std.is_finite() { 1.0 / std } else { 0.0 };
         self.z_ref = 0.0;
-        let z_max = novelty
-            .iter()
-            .zip(live)
-            .filter(|(_, l)| **l)
-            .map(|(&v, _)| self.z(v))
-            .fold(f64::NEG_INFINITY, f64::max);
+        let z_max = novelty.iter().zip(live).filter(|(_, l)| **l).map(|(&v, _)| self.z(v)).fold(f64::NEG_INFINITY, f64::max);
         self.z_ref = if z_max.is_finite() { z_max } else { 0.0 };
         for i in 0..self.cap {
             let w = if i < self.len && live[i] { self.exponent(novelty[i]).exp() } else { 0.0 };

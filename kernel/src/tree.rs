@@ -132,7 +132,16 @@ impl<St> Tree<St> {
     /// (mean, spread) fixed at the last [`Tree::refresh_selection`]; after a refresh every
     /// probability is exactly the softmax of the current novelty column.
     #[allow(clippy::too_many_arguments)]
-    pub fn push(&mut self, parent: NodeId, state: St, obs: &[f32], action: &[f32], seed: u64, novelty: f32, batch: u32) -> Result<NodeId, Error> {
+    pub fn push(
+        &mut self,
+        parent: NodeId,
+        state: St,
+        obs: &[f32],
+        action: &[f32],
+        seed: u64,
+        novelty: f32,
+        batch: u32,
+    ) -> Result<NodeId, Error> {
         let p = self.check(parent)?;
         if obs.len() != self.obs_dim {
             return Err(Error::Dimension { what: "node observation", expected: self.obs_dim, got: obs.len() });
@@ -305,8 +314,8 @@ impl<St> Tree<St> {
         scratch.sort_unstable_by(|&a, &b| sampler.weight(a as usize).total_cmp(&sampler.weight(b as usize)).then(a.cmp(&b)));
         let total = self.sampler.total();
         let (mut acc, mut pruned) = (0.0, 0);
-        for k in 0..scratch.len() {
-            let i = scratch[k] as usize;
+        for &i in scratch.iter() {
+            let i = i as usize;
             acc += self.sampler.weight(i) / total;
             if acc > mass {
                 break;
@@ -376,5 +385,4 @@ impl<St> Tree<St> {
             sampler: self.sampler,
         }
     }
-
 }

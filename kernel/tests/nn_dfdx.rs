@@ -162,7 +162,8 @@ fn check_actor_critic(algo: Algo) {
     let ret = randn(B, 504);
     let mu = ac.means(&obs, B).to_vec();
     let offsets = [-0.5, 0.1, 0.0, 0.3];
-    let old: Vec<f64> = (0..B).map(|b| gaussian::log_prob(&mu[b * A..(b + 1) * A], &ac.log_std, &u[b * A..(b + 1) * A]) + offsets[b]).collect();
+    let old: Vec<f64> =
+        (0..B).map(|b| gaussian::log_prob(&mu[b * A..(b + 1) * A], &ac.log_std, &u[b * A..(b + 1) * A]) + offsets[b]).collect();
 
     let mut model: AcModel = (to_dfdx(&dev, &ac.actor), to_dfdx(&dev, &ac.critic), dev.tensor_from_vec(ac.log_std.clone(), (Const::<A>,)));
 

@@ -2,7 +2,7 @@
 
 use curio::nn::gaussian;
 use curio::nn::loss::masked_mse;
-use curio::nn::{ActorCritic, AdamConfig, Activation, Algo, Backend, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
+use curio::nn::{Activation, ActorCritic, AdamConfig, Algo, Backend, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
 use curio::rng::{normal_f32, stream};
 
 fn randn(n: usize, seed: u64) -> Vec<f64> {

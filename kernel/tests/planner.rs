@@ -2,8 +2,8 @@
 //! resumability, exact sample budgets, bad configurations and replay divergence.
 
 use curio::{
-    Curiosity, Error, Infeasible, MaxNodes, MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, PlanRng, RandomPolicy, Samples, SimSpec,
-    Simulator, Status, StopFlag, StopReason, TerminationExt,
+    Curiosity, Error, Infeasible, MaxNodes, MaxSamples, NoCuriosity, Outcome, PlanRng, Planner, PlannerConfig, RandomPolicy, Samples,
+    SimSpec, Simulator, Status, StopFlag, StopReason, TerminationExt,
 };
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -81,7 +81,8 @@ fn solves_the_line_and_replays_the_plan() {
 #[test]
 fn same_seed_same_plan_any_thread_count() {
     let run = |threads: usize, seed: u64| {
-        let mut p = Planner::new(Line, Distance, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(32).with_threads(threads), seed).unwrap();
+        let mut p = Planner::new(Line, Distance, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(32).with_threads(threads), seed)
+            .unwrap();
         let st = p.solve(&MaxSamples(200_000), &mut ()).unwrap();
         (plan_of(&st), p.progress().samples, p.export())
     };
@@ -171,7 +172,10 @@ fn bad_configurations_are_errors() {
     let mut c = PlannerConfig::paper();
     c.insertion = curio::planner::Insertion::TopFraction(1.5);
     assert!(matches!(mk(c), Some(Error::InvalidConfig(_))));
-    assert!(matches!(Planner::new(Line, NoCuriosity, RandomPolicy, f32::NAN, PlannerConfig::paper(), 0).err(), Some(Error::InvalidStart(_))));
+    assert!(matches!(
+        Planner::new(Line, NoCuriosity, RandomPolicy, f32::NAN, PlannerConfig::paper(), 0).err(),
+        Some(Error::InvalidStart(_))
+    ));
 }
 
 #[test]
@@ -202,4 +206,3 @@ fn regression_nondeterministic_simulator_is_reported_not_returned() {
     let mut p = Planner::new(Drifting(0), NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper(), 2).unwrap();
     assert!(matches!(p.solve(&MaxSamples(100_000), &mut ()), Err(Error::ReplayDiverged { .. })));
 }
-

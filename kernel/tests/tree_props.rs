@@ -16,7 +16,8 @@ fn build(ops: &[(u32, f32)], selection: Selection) -> Tree<u32> {
 }
 
 fn selection() -> impl Strategy<Value = Selection> {
-    (prop_oneof![Just(0.1f64), Just(1.0), Just(7.5), Just(1e4)], any::<bool>()).prop_map(|(temperature, standardize)| Selection { temperature, standardize })
+    (prop_oneof![Just(0.1f64), Just(1.0), Just(7.5), Just(1e4)], any::<bool>())
+        .prop_map(|(temperature, standardize)| Selection { temperature, standardize })
 }
 
 proptest! {
@@ -120,10 +121,14 @@ fn sampler_frequencies_match_softmax_weights() {
         for _ in 0..draws {
             counts[t.sample(&mut rng).index()] += 1;
         }
-        let chi2: f64 = counts.iter().zip(&w).map(|(&c, wi)| {
-            let e = draws as f64 * wi / total;
-            (c as f64 - e).powi(2) / e
-        }).sum();
+        let chi2: f64 = counts
+            .iter()
+            .zip(&w)
+            .map(|(&c, wi)| {
+                let e = draws as f64 * wi / total;
+                (c as f64 - e).powi(2) / e
+            })
+            .sum();
         // 40 degrees of freedom: the 99.9th percentile of chi-square(40) is 73.4.
         assert!(chi2 < 73.4, "chi-square {chi2} for {sel:?}");
     }

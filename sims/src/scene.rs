@@ -67,9 +67,7 @@ impl Shape {
             Shape::Ball { radius: r } => 4.0 / 3.0 * PI * r * r * r,
             Shape::Capsule { half_height, radius: r } => PI * r * r * (2.0 * half_height + 4.0 / 3.0 * r),
             Shape::Cylinder { half_height, radius: r } => PI * r * r * 2.0 * half_height,
-            Shape::ConvexHull { .. } => {
-                self.to_parry().map(|s| s.mass_properties(1.0).mass()).unwrap_or(0.0)
-            }
+            Shape::ConvexHull { .. } => self.to_parry().map(|s| s.mass_properties(1.0).mass()).unwrap_or(0.0),
         }
     }
 
@@ -78,9 +76,7 @@ impl Shape {
     pub fn to_parry(&self) -> Option<SharedShape> {
         let pos = |v: f32| v.is_finite() && v > 0.0;
         match self {
-            Shape::Cuboid { half_extents: h } => {
-                (pos(h.x) && pos(h.y) && pos(h.z)).then(|| SharedShape::cuboid(h.x, h.y, h.z))
-            }
+            Shape::Cuboid { half_extents: h } => (pos(h.x) && pos(h.y) && pos(h.z)).then(|| SharedShape::cuboid(h.x, h.y, h.z)),
             Shape::Ball { radius } => pos(*radius).then(|| SharedShape::ball(*radius)),
             Shape::Capsule { half_height, radius } => {
                 (pos(*half_height) && pos(*radius)).then(|| SharedShape::capsule_z(*half_height, *radius))
@@ -312,7 +308,11 @@ impl Scene {
 
     /// The released floor: an 8 × 8 × 0.1 m fixed box with its top face at z = 0.
     pub fn add_floor(&mut self) -> BodyId {
-        self.add_body(BodyDesc::fixed("floor", vec![Part::new(Shape::cuboid(8.0, 8.0, 0.1))], Pose::from_translation(Vec3::new(0.0, 0.0, -0.05))))
+        self.add_body(BodyDesc::fixed(
+            "floor",
+            vec![Part::new(Shape::cuboid(8.0, 8.0, 0.1))],
+            Pose::from_translation(Vec3::new(0.0, 0.0, -0.05)),
+        ))
     }
 
     /// Checks every value an engine would trip over.
@@ -416,7 +416,12 @@ mod tests {
         assert!(matches!(s.validate(), Err(SceneError::BadBody { index: 0, .. })));
         s.bodies[0].mass = 0.1;
         assert!(s.validate().is_ok());
-        s.add_joint(JointDesc { name: "self".into(), a: 0, b: 0, kind: JointKind::Fixed { frame_a: Pose::IDENTITY, frame_b: Pose::IDENTITY } });
+        s.add_joint(JointDesc {
+            name: "self".into(),
+            a: 0,
+            b: 0,
+            kind: JointKind::Fixed { frame_a: Pose::IDENTITY, frame_b: Pose::IDENTITY },
+        });
         assert!(matches!(s.validate(), Err(SceneError::BadJoint { index: 0, .. })));
     }
 }

@@ -3,7 +3,9 @@
 //! collision-free when re-checked finely, and results are reproducible from the seed.
 
 use curio_sims::arm::collision::capsule_distance;
-use curio_sims::arm::{Arm, ArmInfeasible, ArmPlanner, ArmWorld, CheckSpec, FeasibilityConfig, Fk, Frame, HeldShape, PickPlacePlan, Placed, Stage};
+use curio_sims::arm::{
+    Arm, ArmInfeasible, ArmPlanner, ArmWorld, CheckSpec, FeasibilityConfig, Fk, Frame, HeldShape, PickPlacePlan, Placed, Stage,
+};
 use glam::{Quat, Vec3};
 use parry3d::math::Pose;
 use parry3d::shape::{Shape, SharedShape};
@@ -130,7 +132,10 @@ fn blocked_placements_and_bad_input_are_infeasible() {
     assert_eq!(curio::Infeasible::from(e), curio::Infeasible::NoPath);
     // An object too wide for the gripper.
     let wide = HeldShape::Cuboid { half_extents: Vec3::splat(0.2) };
-    assert_eq!(p.plan_pick_place(&floor(), &wide, on_floor(0.55, 0.0, 0.0), on_floor(0.55, 1.0, 0.0), 3).unwrap_err(), ArmInfeasible::NoGrasp);
+    assert_eq!(
+        p.plan_pick_place(&floor(), &wide, on_floor(0.55, 0.0, 0.0), on_floor(0.55, 1.0, 0.0), 3).unwrap_err(),
+        ArmInfeasible::NoGrasp
+    );
     // Non-finite poses and degenerate shapes.
     let nan = Pose::from_translation(Vec3::new(f32::NAN, 0.0, 0.0));
     let e = p.plan_pick_place(&world, &CUBE, nan, to, 3).unwrap_err();
@@ -194,7 +199,8 @@ fn links_need_touching_objects_within_reach() {
     assert_eq!(e, ArmInfeasible::NotTouching);
     assert_eq!(curio::Infeasible::from(e), curio::Infeasible::NotTouching);
     // Touching, but 1.6 m away.
-    let e = p.plan_link(&world, Placed { shape: &*cube, pose: at(1.6, -0.05) }, Placed { shape: &*cube, pose: at(1.6, 0.05) }, 2).unwrap_err();
+    let e =
+        p.plan_link(&world, Placed { shape: &*cube, pose: at(1.6, -0.05) }, Placed { shape: &*cube, pose: at(1.6, 0.05) }, 2).unwrap_err();
     assert_eq!(e, ArmInfeasible::Unreachable(Stage::Link));
     assert!(p.can_reach(&world, Vec3::new(0.5, 0.2, 0.1), 0).is_ok());
     assert!(p.can_reach(&world, Vec3::new(f32::NAN, 0.2, 0.1), 0).is_err());

@@ -19,10 +19,16 @@ fn main() {
     let o = s0.obs().to_vec();
     let (x, y) = (o[0], o[1]);
     let a1 = pp(1, x, y, 0.16, 0.0);
-    let c1 = match sim.expand(&s0, &a1, 0) { Outcome::Child(c) => c, Outcome::Infeasible(e) => panic!("{e:?}") };
+    let c1 = match sim.expand(&s0, &a1, 0) {
+        Outcome::Child(c) => c,
+        Outcome::Infeasible(e) => panic!("{e:?}"),
+    };
     println!("c1 steps {} obs {:?} goal {}", c1.settle_steps(), &c1.obs()[..], sim.is_goal(&c1));
     let a2 = pp(2, x, y, 0.26, 0.0);
-    let c2 = match sim.expand(&c1, &a2, 0) { Outcome::Child(c) => c, Outcome::Infeasible(e) => panic!("{e:?}") };
+    let c2 = match sim.expand(&c1, &a2, 0) {
+        Outcome::Child(c) => c,
+        Outcome::Infeasible(e) => panic!("{e:?}"),
+    };
     println!("c2 steps {} obs {:?} goal {} ev {:?}", c2.settle_steps(), &c2.obs()[..], sim.is_goal(&c2), c2.evidence());
     // random samples timing
     let mut rng = curio::rng::stream(5, 0);
@@ -33,9 +39,26 @@ fn main() {
     let mut steps = 0u64;
     let mut hist = [0u32; 4];
     for i in 0..n {
-        for r in raw.iter_mut() { *r = curio::rng::uniform_f32(&mut rng, -1.0, 1.0); }
+        for r in raw.iter_mut() {
+            *r = curio::rng::uniform_f32(&mut rng, -1.0, 1.0);
+        }
         let a = sim.decode(&raw).unwrap();
-        match sim.expand(&s0, &a, i) { Outcome::Child(c) => { steps += c.settle_steps() as u64; let s = c.settle_steps(); hist[if s < 50 {0} else if s < 200 {1} else if s < 1000 {2} else {3}] += 1; } Outcome::Infeasible(_) => {} }
+        match sim.expand(&s0, &a, i) {
+            Outcome::Child(c) => {
+                steps += c.settle_steps() as u64;
+                let s = c.settle_steps();
+                hist[if s < 50 {
+                    0
+                } else if s < 200 {
+                    1
+                } else if s < 1000 {
+                    2
+                } else {
+                    3
+                }] += 1;
+            }
+            Outcome::Infeasible(_) => {}
+        }
     }
     let el = t.elapsed();
     {
@@ -43,13 +66,19 @@ fn main() {
         let mut w = sim.world().clone();
         let snap = w.snapshot();
         let t = Instant::now();
-        for _ in 0..10000 { w.restore(&snap); }
+        for _ in 0..10000 {
+            w.restore(&snap);
+        }
         println!("restore {:.2} us", t.elapsed().as_secs_f64() * 1e6 / 1e4);
         let t = Instant::now();
-        for _ in 0..10000 { std::hint::black_box(w.snapshot()); }
+        for _ in 0..10000 {
+            std::hint::black_box(w.snapshot());
+        }
         println!("snapshot {:.2} us", t.elapsed().as_secs_f64() * 1e6 / 1e4);
         let t = Instant::now();
-        for _ in 0..10000 { w.step(); }
+        for _ in 0..10000 {
+            w.step();
+        }
         println!("step (resting) {:.2} us", t.elapsed().as_secs_f64() * 1e6 / 1e4);
     }
     println!("{n} samples {:.3} ms/sample, mean steps {:.1}, hist {:?}", el.as_secs_f64() * 1e3 / n as f64, steps as f64 / n as f64, hist);

@@ -14,11 +14,11 @@
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
+use curio_sims::ReplayError;
 use curio_sims::manip::{ManipSim, ReplayReport, ReplayStep};
 use curio_sims::physics::{Physics, PhysicsError, StepParams, Velocity};
 use curio_sims::scene::{BodyId, BodyKind, FrictionCombine, JointId, JointKind, Pose, Scene};
 use curio_sims::tasks::{TaskError, TaskOptions};
-use curio_sims::ReplayError;
 use rapier3d::prelude::*;
 use std::sync::Arc;
 
@@ -142,7 +142,8 @@ impl Physics for RapierWorld {
             let (ha, hb) = (handles[j.a], handles[j.b]);
             let data: GenericJoint = match j.kind {
                 JointKind::Hinge { axis, anchor_a, anchor_b, limits, friction_torque } => {
-                    let mut r = RevoluteJointBuilder::new(axis.normalize()).local_anchor1(anchor_a).local_anchor2(anchor_b).contacts_enabled(false);
+                    let mut r =
+                        RevoluteJointBuilder::new(axis.normalize()).local_anchor1(anchor_a).local_anchor2(anchor_b).contacts_enabled(false);
                     if let Some(l) = limits {
                         r = r.limits(l);
                     }
@@ -156,11 +157,14 @@ impl Physics for RapierWorld {
                 JointKind::Rope { anchor_a, anchor_b, length } => {
                     RopeJointBuilder::new(length).local_anchor1(anchor_a).local_anchor2(anchor_b).build().into()
                 }
-                JointKind::Fixed { frame_a, frame_b } => FixedJointBuilder::new().local_frame1(frame_a).local_frame2(frame_b).build().into(),
+                JointKind::Fixed { frame_a, frame_b } => {
+                    FixedJointBuilder::new().local_frame1(frame_a).local_frame2(frame_b).build().into()
+                }
             };
             scene_joints.push(Some(impulse_joints.insert(ha, hb, data, true)));
         }
-        let integration = IntegrationParameters { dt: params.dt, num_solver_iterations: params.solver_iterations, ..IntegrationParameters::default() };
+        let integration =
+            IntegrationParameters { dt: params.dt, num_solver_iterations: params.solver_iterations, ..IntegrationParameters::default() };
         Ok(Self {
             sets: Snapshot {
                 islands: IslandManager::new(),

@@ -7,8 +7,8 @@ use super::mlp::Mlp;
 use super::norm::RunningNorm;
 use super::real::Real;
 use crate::error::Error;
-use safetensors::tensor::{SafeTensors, TensorView};
 use safetensors::Dtype;
+use safetensors::tensor::{SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::path::Path;
 

@@ -163,7 +163,8 @@ impl<T: Real> ActorCritic<T> {
     /// Fresh networks (orthogonal init, zero biases, log-std 0) with workspaces of `rows` rows.
     pub fn new(obs_dim: usize, action_dim: usize, config: &PolicyConfig, rows: usize, rng: &mut PlanRng) -> Result<Self, Error> {
         let g = std::f64::consts::SQRT_2;
-        let actor = Mlp::new(obs_dim, &config.hidden, action_dim, Init::Orthogonal { hidden_gain: g, out_gain: config.actor_head_gain }, rng)?;
+        let actor =
+            Mlp::new(obs_dim, &config.hidden, action_dim, Init::Orthogonal { hidden_gain: g, out_gain: config.actor_head_gain }, rng)?;
         let critic = Mlp::new(obs_dim, &config.hidden, 1, Init::Orthogonal { hidden_gain: g, out_gain: 1.0 }, rng)?;
         Ok(Self::from_parts(actor, critic, vec![T::ZERO; action_dim], config.adam, rows))
     }
@@ -399,13 +400,8 @@ impl ActorCriticPolicy {
         r.order = (0..self.config.rollout as u32).collect();
         r.cap = cap;
         let mb = self.config.minibatch;
-        self.mb = Minibatch {
-            obs: vec![0.0; mb * d],
-            u: vec![0.0; mb * a],
-            old_log_prob: vec![0.0; mb],
-            adv: vec![0.0; mb],
-            ret: vec![0.0; mb],
-        };
+        self.mb =
+            Minibatch { obs: vec![0.0; mb * d], u: vec![0.0; mb * a], old_log_prob: vec![0.0; mb], adv: vec![0.0; mb], ret: vec![0.0; mb] };
     }
 
     fn gather(&mut self, idx: impl Fn(usize) -> usize, rows: usize) {
@@ -467,7 +463,8 @@ impl ActorCriticPolicy {
                         self.rollout.order = order;
                         self.ac.zero_grad();
                         let m = &self.mb;
-                        let (_, p, v) = self.ac.accumulate_loss(cfg, &m.obs, &m.u, &m.old_log_prob, &m.adv, &m.ret, rows, 1.0 / rows as f32);
+                        let (_, p, v) =
+                            self.ac.accumulate_loss(cfg, &m.obs, &m.u, &m.old_log_prob, &m.adv, &m.ret, rows, 1.0 / rows as f32);
                         self.ac.step();
                         pl += p as f64;
                         vl += v as f64;

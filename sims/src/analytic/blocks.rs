@@ -130,7 +130,11 @@ impl Blocks {
         let mut s = BlocksState { k: self.k as u8, blocks: [BlockPose::default(); MAX_BLOCKS] };
         s.blocks[..self.k].copy_from_slice(blocks);
         for (i, b) in blocks.iter().enumerate() {
-            let ok = if b.on == FLOOR { b.level == 0 } else { (b.on as usize) < self.k && b.on as usize != i && blocks[b.on as usize].level + 1 == b.level };
+            let ok = if b.on == FLOOR {
+                b.level == 0
+            } else {
+                (b.on as usize) < self.k && b.on as usize != i && blocks[b.on as usize].level + 1 == b.level
+            };
             if !ok {
                 return None;
             }

@@ -39,7 +39,7 @@ impl Simulator for Simple2d {
 
     fn decode(&self, raw: &[f32]) -> Option<Move> {
         let a = *raw.first()?;
-        a.is_finite().then(|| Move { angle: a * std::f32::consts::PI })
+        a.is_finite().then_some(Move { angle: a * std::f32::consts::PI })
     }
 
     fn expand(&mut self, s: &[f32; 2], m: &Move, _seed: u64) -> Outcome<[f32; 2]> {

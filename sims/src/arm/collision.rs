@@ -262,11 +262,7 @@ pub fn config_free(model: &CollisionModel, placed: &[WorldCapsule], tool: &Frame
 
 fn place(c: &LinkCapsule, frames: &[Frame]) -> WorldCapsule {
     let f = &frames[c.frame.min(frames.len() - 1)];
-    WorldCapsule {
-        a: f.transform_point(c.a.as_dvec3()).as_vec3(),
-        b: f.transform_point(c.b.as_dvec3()).as_vec3(),
-        radius: c.radius,
-    }
+    WorldCapsule { a: f.transform_point(c.a.as_dvec3()).as_vec3(), b: f.transform_point(c.b.as_dvec3()).as_vec3(), radius: c.radius }
 }
 
 /// Capsule vs shape within `margin`, culled by bounding spheres first (`radius` = the shape's

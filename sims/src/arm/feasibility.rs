@@ -24,7 +24,7 @@ use curio::PlanRng;
 use curio::motion::{Bounds, MotionError, Path, RrtConfig, RrtConnect, Validity};
 use glam::{DQuat, DVec3, Vec3};
 use parry3d::math::Pose;
-use parry3d::shape::{Shape, SharedShape};
+use parry3d::shape::Shape;
 
 /// Where in a macro-action the arm failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -125,10 +125,10 @@ impl Default for FeasibilityConfig {
             margin: 0.005,
             self_margin: 0.0,
             lift: 0.08,
-            ik: IkConfig { restarts: 6, ..IkConfig::default() },
+            ik: IkConfig { restarts: 2, max_iterations: 60, ..IkConfig::default() },
             ik_pre: IkConfig { restarts: 1, ..IkConfig::default() },
-            max_grasps: 12,
-            grasp_tilt: 0.5,
+            max_grasps: 24,
+            grasp_tilt: 0.4,
             rrt: RrtConfig { step: 0.4, resolution: 0.05, max_iterations: 300, max_nodes: 1024, shortcut_iterations: 24 },
             touch_tolerance: 0.001,
         }
@@ -223,17 +223,33 @@ impl ArmPlanner {
         let mut fk = Fk::new(&arm.chain);
         arm.chain.forward(&vec![0.0; n], &mut fk);
         let ik_axes_at_zero = fk.axes.clone();
+        // A raw RRT-Connect path has at most one waypoint per tree node, plus the key poses.
+        let cap = 2 * cfg.rrt.max_nodes + 4;
         let plan = PickPlacePlan {
             grasp: Grasp { tool_in_object: Frame::IDENTITY, width: 0.0, index: 0 },
             q_pick: vec![0.0; n],
             q_place: vec![0.0; n],
-            approach: Path::new(n),
-            carry: Path::new(n),
-            retreat: Path::new(n),
+            approach: Path::with_capacity(n, cap),
+            carry: Path::with_capacity(n, cap),
+            retreat: Path::with_capacity(n, cap),
         };
         let keys = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         let placed = Vec::with_capacity(arm.collision.capsules().len());
-        Ok(Self { q64: vec![0.0; n], ik_axes_at_zero, arm, cfg, bounds, rrt, ik, fk, placed, grasps: Vec::with_capacity(128), keys, seg: Path::new(n), plan })
+        Ok(Self {
+            q64: vec![0.0; n],
+            ik_axes_at_zero,
+            arm,
+            cfg,
+            bounds,
+            rrt,
+            ik,
+            fk,
+            placed,
+            grasps: Vec::with_capacity(256),
+            keys,
+            seg: Path::with_capacity(n, cap),
+            plan,
+        })
     }
 
     /// The arm.
@@ -248,10 +264,22 @@ impl ArmPlanner {
 
     fn grasp_params(&self) -> GraspParams {
         let g = self.arm.gripper;
-        GraspParams { max_opening: g.max_opening, finger_length: g.finger_length, palm_radius: g.palm_radius, clearance: 2.0 * self.cfg.margin + 0.002, tilt: self.cfg.grasp_tilt }
+        GraspParams {
+            max_opening: g.max_opening,
+            finger_length: g.finger_length,
+            palm_radius: g.palm_radius,
+            clearance: 2.0 * self.cfg.margin + 0.002,
+            tilt: self.cfg.grasp_tilt,
+        }
     }
 
-    fn spec<'a>(&self, world: &'a ArmWorld, extra: Option<Placed<'a>>, held: Option<(&'a dyn Shape, Pose)>, held_vs_world: bool) -> CheckSpec<'a> {
+    fn spec<'a>(
+        &self,
+        world: &'a ArmWorld,
+        extra: Option<Placed<'a>>,
+        held: Option<(&'a dyn Shape, Pose)>,
+        held_vs_world: bool,
+    ) -> CheckSpec<'a> {
         CheckSpec { world, extra, held, held_vs_world, margin: self.cfg.margin, self_margin: self.cfg.self_margin }
     }
 
@@ -347,7 +375,14 @@ impl ArmPlanner {
     /// obstacles of `world` (which must not contain the moved object). Feasible iff some grasp
     /// has pick IK, place IK and collision-free approach, carry and retreat motions. The result
     /// borrows the planner's storage (clone it to keep it). Deterministic in `seed`.
-    pub fn plan_pick_place(&mut self, world: &ArmWorld, object: &HeldShape, from: Pose, to: Pose, seed: u64) -> Result<&PickPlacePlan, ArmInfeasible> {
+    pub fn plan_pick_place(
+        &mut self,
+        world: &ArmWorld,
+        object: &HeldShape,
+        from: Pose,
+        to: Pose,
+        seed: u64,
+    ) -> Result<&PickPlacePlan, ArmInfeasible> {
         if !finite_pose(&from) || !finite_pose(&to) {
             return Err(ArmInfeasible::InvalidInput("non-finite object pose"));
         }
@@ -358,7 +393,8 @@ impl ArmPlanner {
             return Err(ArmInfeasible::InvalidInput("arms with more than 32 joints are not supported"));
         }
         let mut rng = curio::rng::stream(seed, 0xA2A1);
-        let shape: SharedShape = object.to_shared();
+        let parry = object.to_parry();
+        let shape: &dyn Shape = parry.as_shape();
         let (from_f, to_f) = (Frame::from_pose(&from), Frame::from_pose(&to));
         let reach = self.arm.reach() as f32;
         let anchor = self.arm.base_anchor().as_vec3();
@@ -367,8 +403,8 @@ impl ArmPlanner {
                 return Err(ArmInfeasible::Unreachable(if p == from.translation { Stage::Pick } else { Stage::Place }));
             }
         }
-        let from_placed = Placed { shape: &*shape, pose: from };
-        let to_placed = Placed { shape: &*shape, pose: to };
+        let from_placed = Placed { shape, pose: from };
+        let to_placed = Placed { shape, pose: to };
         // Home must be free with the object at its start.
         {
             let spec = self.spec(world, Some(from_placed), None, true);
@@ -394,13 +430,15 @@ impl ArmPlanner {
         let mut worst = ArmInfeasible::NoGrasp;
         let mut found = None;
         for g in grasps.iter().take(self.cfg.max_grasps) {
-            match self.try_grasp(world, &shape, from_placed, to_placed, &from_f, &to_f, g, &mut rng) {
+            match self.try_grasp(world, shape, from_placed, to_placed, &from_f, &to_f, g, &mut rng) {
                 Ok(()) => {
                     found = Some(*g);
                     break;
                 }
                 Err(e) => {
-                    if std::env::var("ARM_DEBUG").is_ok() { eprintln!("  grasp {} -> {:?}", g.index, e); }
+                    if std::env::var("ARM_DEBUG").is_ok() {
+                        eprintln!("  grasp {} -> {:?}", g.index, e);
+                    }
                     if e.progress() >= worst.progress() {
                         worst = e;
                     }
@@ -421,7 +459,7 @@ impl ArmPlanner {
     fn try_grasp(
         &mut self,
         world: &ArmWorld,
-        shape: &SharedShape,
+        shape: &dyn Shape,
         from_placed: Placed<'_>,
         to_placed: Placed<'_>,
         from_f: &Frame,
@@ -435,7 +473,7 @@ impl ArmPlanner {
         const PRE_PLACE: usize = 3;
         let tcp_pick = from_f.mul(&g.tool_in_object);
         let tcp_place = to_f.mul(&g.tool_in_object);
-        let held: (&dyn Shape, Pose) = (&**shape, g.tool_in_object.inverse().to_pose());
+        let held: (&dyn Shape, Pose) = (shape, g.tool_in_object.inverse().to_pose());
         let approach_spec = self.spec(world, Some(from_placed), None, true);
         let carry_spec = self.spec(world, None, Some(held), true);
         let contact_spec = self.spec(world, None, Some(held), false);
@@ -553,7 +591,8 @@ impl ArmPlanner {
             }
             for o in spec.world.obstacles() {
                 let cap = parry3d::shape::Capsule::new(w.a, w.b, w.radius + spec.margin);
-                let hit = parry3d::query::intersection_test(&Pose::IDENTITY, &cap, o.pose(), o.shape()).map(|r| r.intersecting).unwrap_or(true);
+                let hit =
+                    parry3d::query::intersection_test(&Pose::IDENTITY, &cap, o.pose(), o.shape()).map(|r| r.intersecting).unwrap_or(true);
                 if hit {
                     return false;
                 }

@@ -7,7 +7,7 @@
 
 use super::chain::Frame;
 use glam::{DMat3, DQuat, DVec3, Vec3};
-use parry3d::shape::SharedShape;
+use parry3d::shape::{Ball, Cuboid, Cylinder, Shape, SharedShape};
 
 /// The shape of an object the arm may pick (its own frame: parry conventions, cylinders along y).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,12 +42,43 @@ impl HeldShape {
         }
     }
 
-    /// The parry shape for collision checks.
+    /// The parry shape by value (no allocation), for collision checks.
+    pub fn to_parry(&self) -> ParryHeld {
+        match *self {
+            HeldShape::Cuboid { half_extents } => ParryHeld::Cuboid(Cuboid::new(half_extents)),
+            HeldShape::Cylinder { half_height, radius } => ParryHeld::Cylinder(Cylinder::new(half_height, radius)),
+            HeldShape::Ball { radius } => ParryHeld::Ball(Ball::new(radius)),
+        }
+    }
+
+    /// The parry shape behind an `Arc`, for an [`super::ArmWorld`] obstacle.
     pub fn to_shared(&self) -> SharedShape {
         match *self {
             HeldShape::Cuboid { half_extents: h } => SharedShape::cuboid(h.x, h.y, h.z),
             HeldShape::Cylinder { half_height, radius } => SharedShape::cylinder(half_height, radius),
             HeldShape::Ball { radius } => SharedShape::ball(radius),
+        }
+    }
+}
+
+/// A [`HeldShape`] as a parry shape held by value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ParryHeld {
+    /// A box.
+    Cuboid(Cuboid),
+    /// A cylinder along y.
+    Cylinder(Cylinder),
+    /// A ball.
+    Ball(Ball),
+}
+
+impl ParryHeld {
+    /// The shape as a parry trait object.
+    pub fn as_shape(&self) -> &dyn Shape {
+        match self {
+            ParryHeld::Cuboid(s) => s,
+            ParryHeld::Cylinder(s) => s,
+            ParryHeld::Ball(s) => s,
         }
     }
 }

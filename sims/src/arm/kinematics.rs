@@ -166,7 +166,16 @@ impl IkSolver {
     /// `tip_frame` past the end means the chain's tip) at `target`, within joint limits. The
     /// first attempt starts at `seed`, each restart at a uniformly random configuration from
     /// `rng`. On success returns the joint values (valid until the next call).
-    pub fn solve(&mut self, chain: &Chain, target: &Frame, tip_frame: usize, mode: IkMode, seed: &[f64], rng: &mut PlanRng, cfg: &IkConfig) -> Result<&[f64], IkError> {
+    pub fn solve(
+        &mut self,
+        chain: &Chain,
+        target: &Frame,
+        tip_frame: usize,
+        mode: IkMode,
+        seed: &[f64],
+        rng: &mut PlanRng,
+        cfg: &IkConfig,
+    ) -> Result<&[f64], IkError> {
         let n = chain.dof();
         if seed.len() != n {
             return Err(IkError::InvalidInput("seed length differs from the chain's dof"));

@@ -23,7 +23,12 @@ pub use feasibility::{ArmInfeasible, ArmPlanner, FeasibilityConfig, LinkPlan, Pi
 pub use grasp::{Grasp, GraspParams, HeldShape};
 pub use kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver};
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
+/// The math and shape types of this module's API (glam 0.33 / parry3d 0.31), re-exported so
+/// callers need no direct dependency on the same versions.
+pub use glam::{Quat, Vec3};
+pub use parry3d::math::Pose;
+pub use parry3d::shape::SharedShape;
 
 /// A simple parallel gripper on the flange: a palm (one capsule) and two fingers whose tips
 /// define the TCP. Dimensions are before the arm's scale is applied.
@@ -49,7 +54,12 @@ impl Default for Gripper {
 
 impl Gripper {
     fn scaled(&self, s: f32) -> Self {
-        Self { palm_length: self.palm_length * s, palm_radius: self.palm_radius * s, finger_length: self.finger_length * s, max_opening: self.max_opening * s }
+        Self {
+            palm_length: self.palm_length * s,
+            palm_radius: self.palm_radius * s,
+            finger_length: self.finger_length * s,
+            max_opening: self.max_opening * s,
+        }
     }
 
     fn is_valid(&self) -> bool {
@@ -136,14 +146,28 @@ impl Arm {
                 continue;
             }
             let r = radii[k.min(radii.len() - 1)] * s;
-            capsules.push(LinkCapsule { frame: k, a: Vec3::ZERO, b: next, radius: r, check_world: k != 0, check_held: k < held_exempt_from });
+            capsules.push(LinkCapsule {
+                frame: k,
+                a: Vec3::ZERO,
+                b: next,
+                radius: r,
+                check_world: k != 0,
+                check_held: k < held_exempt_from,
+            });
         }
         let pr = g.palm_radius;
         // The capsule must end at the palm face (the grasps keep their clearance from it); on a
         // palm shorter than its diameter it pokes back into the flange link instead.
         let pb = g.palm_length - pr;
         let pa = pr.min(pb);
-        capsules.push(LinkCapsule { frame: flange_frame, a: Vec3::Z * pa, b: Vec3::Z * pb, radius: pr, check_world: true, check_held: false });
+        capsules.push(LinkCapsule {
+            frame: flange_frame,
+            a: Vec3::Z * pa,
+            b: Vec3::Z * pb,
+            radius: pr,
+            check_world: true,
+            check_held: false,
+        });
         let mut fk = Fk::new(&chain);
         chain.forward(&vec![0.0; chain.dof()], &mut fk);
         let collision = CollisionModel::new(capsules, &fk, 0.0);

@@ -48,7 +48,12 @@ pub fn bookshelf(name: &'static str, options: &TaskOptions) -> TaskSpec {
     let r2 = scene.add_body(rod("blue_rod_2"));
     // The book mesh at globalScaling 0.15 lies flat: ~0.108 × 0.133 × 0.02 m, overhanging the
     // shelf front by a few centimetres.
-    let book = scene.add_body(BodyDesc::dynamic("book", Shape::cuboid(0.108, 0.133, 0.02), 0.3, Pose::from_translation(Vec3::from_array(BOOK_AT))));
+    let book = scene.add_body(BodyDesc::dynamic(
+        "book",
+        Shape::cuboid(0.108, 0.133, 0.02),
+        0.3,
+        Pose::from_translation(Vec3::from_array(BOOK_AT)),
+    ));
     let spec = TaskSpec {
         name,
         profile: options.profile,

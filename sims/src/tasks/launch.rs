@@ -19,8 +19,10 @@ pub const REACH: Reach = Reach { radius: [0.45, 0.65], height: [0.1, 1.2], z_cli
 /// (the knot) and, slack by a few millimetres, from a hook on a gallows rising from the
 /// seesaw's near arm. Untying lets the bucket drop onto the hook, so its whole weight acts at
 /// the hook's lever whatever the cubes' places in the bucket: the torque is
-/// (bucket + n cubes)·g·lever, and the far side (plank, block, pivot friction) is set between
-/// the four- and five-cube torques. The far arm is long so the swing throws the block up.
+/// (bucket + n cubes)·g·0.55 m = 2.75 N·m for four cubes and 3.3 N·m for five, against the far
+/// side (block ≈ 1.07 N·m, plank) plus 1.85 N·m of pivot friction. Measured in rapier: four
+/// cubes do not move the seesaw at all, five throw the block 6–8 cm clear of the plank
+/// (the goal asks for 4 cm). The far arm is long so the swing throws the block up.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LaunchParams {
     /// Pivot x.
@@ -65,7 +67,7 @@ impl Default for LaunchParams {
             near: 0.79,
             length: 2.0,
             plank_mass: 0.4,
-            pivot_friction: 0.1,
+            pivot_friction: 1.85,
             red_inset: 0.06,
             red: (0.1, 0.1),
             bucket_x: 0.55,
@@ -75,7 +77,7 @@ impl Default for LaunchParams {
             hook_z: 1.17,
             slack: 0.003,
             cube_mass: CUBE_MASS,
-            launch_gap: 0.05,
+            launch_gap: 0.04,
         }
     }
 }
@@ -110,7 +112,11 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
     let pivot = Vec3::new(p.pivot_x, 0.0, p.pivot_z);
     let plank_pose = Pose::from_parts(pivot + rot * Vec3::new((far - p.near) / 2.0, 0.0, 0.0), rot);
     let base_h = p.pivot_z - 0.03;
-    let base = scene.add_body(BodyDesc::fixed("seesaw_base", vec![Part::new(Shape::cuboid(0.1, 0.2, base_h))], Pose::from_translation(Vec3::new(p.pivot_x, 0.0, base_h / 2.0))));
+    let base = scene.add_body(BodyDesc::fixed(
+        "seesaw_base",
+        vec![Part::new(Shape::cuboid(0.1, 0.2, base_h))],
+        Pose::from_translation(Vec3::new(p.pivot_x, 0.0, base_h / 2.0)),
+    ));
     // The gallows: a post on the near end and an arm over the bucket, vertical at the start.
     let near_top = pivot + rot * Vec3::new(-p.near + 0.015, 0.0, 0.01);
     let post_h = p.hook_z + 0.02 - near_top.z;
@@ -160,28 +166,40 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
     let pulley_at = Vec3::new(p.bucket_x, 0.0, p.hook_z + 0.3);
     let pulley = scene.add_body(BodyDesc::fixed(
         "pulley",
-        vec![Part { shape: Shape::Cylinder { half_height: 0.02, radius: 0.06 }, local: Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)) }],
+        vec![Part {
+            shape: Shape::Cylinder { half_height: 0.02, radius: 0.06 },
+            local: Pose::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)),
+        }],
         Pose::from_translation(pulley_at),
     ));
-    scene.add_body(BodyDesc::fixed("anchor", vec![Part::new(Shape::cuboid(0.1, 0.1, 0.1))], Pose::from_translation(Vec3::new(-0.1, -0.8, 0.05))));
+    scene.add_body(BodyDesc::fixed(
+        "anchor",
+        vec![Part::new(Shape::cuboid(0.1, 0.1, 0.1))],
+        Pose::from_translation(Vec3::new(-0.1, -0.8, 0.05)),
+    ));
     // The handle: the point above the bucket both ropes tie to.
     let handle_local = Vec3::new(0.0, 0.0, t / 2.0 + wall_h + 0.1);
     let handle = bucket_origin + handle_local;
-    let pulley_anchor = Vec3::new(0.0, 0.0, -0.06);
-    // The rope runs from the handle over the pulley to the knot at the anchor block; while the
-    // knot is tied the bucket hangs at this length, untying lets the rope run free.
+    // The rope runs from the handle over the pulley to the knot at the anchor block. While the
+    // knot is tied the taut rope holds the bucket still (a rigid hold: a swinging bucket on a
+    // rope, loaded by falling cubes, never comes to rest in the solver); untying lets the rope
+    // run free and the bucket drops onto the hook.
     let rope = scene.add_joint(JointDesc {
         name: "rope_knot".into(),
         a: pulley,
         b: bucket,
-        kind: JointKind::Rope { anchor_a: pulley_anchor, anchor_b: handle_local, length: (pulley_at + pulley_anchor).distance(handle) },
+        kind: JointKind::Fixed { frame_a: Pose::from_translation(bucket_origin - pulley_at), frame_b: Pose::IDENTITY },
     });
     let hook_world = Vec3::new(p.bucket_x, 0.0, p.hook_z);
     scene.add_joint(JointDesc {
         name: "hook_rope".into(),
         a: plank,
         b: bucket,
-        kind: JointKind::Rope { anchor_a: plank_pose.inverse_transform_point(hook_world), anchor_b: handle_local, length: hook_world.distance(handle) + p.slack },
+        kind: JointKind::Rope {
+            anchor_a: plank_pose.inverse_transform_point(hook_world),
+            anchor_b: handle_local,
+            length: hook_world.distance(handle) + p.slack,
+        },
     });
     let objects: Vec<_> = CUBES.iter().map(|n| scene.add_body(cube(n, CUBE, p.cube_mass, Pose::IDENTITY))).collect();
     let spec = TaskSpec {
@@ -210,15 +228,34 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
 pub fn launch_block_reference(name: &'static str, options: &TaskOptions) -> TaskSpec {
     let mut scene = Scene::new();
     scene.add_floor();
-    let base = scene.add_body(BodyDesc::fixed("seesaw_base", vec![Part::new(Shape::cuboid(0.1, 0.2, 0.15))], Pose::from_translation(Vec3::new(1.7, 0.0, 0.075))));
-    let plank = scene.add_body(BodyDesc::dynamic("seesaw_plank", Shape::cuboid(2.0, 0.2, 0.01), 1.0, Pose::from_translation(Vec3::new(1.7, 0.0, 0.2))));
+    let base = scene.add_body(BodyDesc::fixed(
+        "seesaw_base",
+        vec![Part::new(Shape::cuboid(0.1, 0.2, 0.15))],
+        Pose::from_translation(Vec3::new(1.7, 0.0, 0.075)),
+    ));
+    let plank = scene.add_body(BodyDesc::dynamic(
+        "seesaw_plank",
+        Shape::cuboid(2.0, 0.2, 0.01),
+        1.0,
+        Pose::from_translation(Vec3::new(1.7, 0.0, 0.2)),
+    ));
     scene.add_joint(JointDesc {
         name: "seesaw_hinge".into(),
         a: base,
         b: plank,
-        kind: JointKind::Hinge { axis: Vec3::Y, anchor_a: Vec3::new(0.0, 0.0, 0.125), anchor_b: Vec3::ZERO, limits: None, friction_torque: 0.0 },
+        kind: JointKind::Hinge {
+            axis: Vec3::Y,
+            anchor_a: Vec3::new(0.0, 0.0, 0.125),
+            anchor_b: Vec3::ZERO,
+            limits: None,
+            friction_torque: 0.0,
+        },
     });
-    let anchor = scene.add_body(BodyDesc::fixed("anchor", vec![Part::new(Shape::cuboid(0.1, 0.1, 0.1))], Pose::from_translation(Vec3::new(-0.1, -0.8, 0.05))));
+    let anchor = scene.add_body(BodyDesc::fixed(
+        "anchor",
+        vec![Part::new(Shape::cuboid(0.1, 0.1, 0.1))],
+        Pose::from_translation(Vec3::new(-0.1, -0.8, 0.05)),
+    ));
     let red = scene.add_body(cube("red_target", 0.1, 0.1, Pose::from_translation(Vec3::new(2.6, 0.0, 0.5))));
     // The cup mesh (~0.52 × 0.56 m across, ~0.25 m deep) as an open box with friction 1.0.
     let mut cup = BodyDesc::fixed("cup", open_box(0.48, 0.23, 0.02), Pose::from_translation(Vec3::new(0.7, 0.1, 0.88)));

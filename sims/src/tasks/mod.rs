@@ -96,7 +96,11 @@ const TASKS: &[TaskInfo] = &[
     TaskInfo { name: "push-away-sticky", summary: "Push-Away with a high-friction cube as the target", objects: 4 },
     TaskInfo { name: "push-away-5obj", summary: "Push-Away with a third large cube (transfer variant)", objects: 5 },
     TaskInfo { name: "bookshelf", summary: "knock a book off a far shelf with two linkable rods", objects: 2 },
-    TaskInfo { name: "launch-block", summary: "fill a hanging bucket with 5 cubes and untie it to launch a block off a seesaw", objects: 5 },
+    TaskInfo {
+        name: "launch-block",
+        summary: "fill a hanging bucket with 5 cubes and untie it to launch a block off a seesaw",
+        objects: 5,
+    },
     TaskInfo { name: "launch-block-reference", summary: "the released world: put all 5 cubes into a fixed cup", objects: 5 },
 ];
 
@@ -122,10 +126,7 @@ pub fn task_spec(name: &str, options: &TaskOptions) -> Result<TaskSpec, TaskErro
         "launch-block" => launch::launch_block("launch-block", options),
         "launch-block-reference" => launch::launch_block_reference("launch-block-reference", options),
         _ => {
-            return Err(TaskError::Unknown {
-                name: name.to_string(),
-                valid: TASKS.iter().map(|t| t.name).collect::<Vec<_>>().join(", "),
-            });
+            return Err(TaskError::Unknown { name: name.to_string(), valid: TASKS.iter().map(|t| t.name).collect::<Vec<_>>().join(", ") });
         }
     })
 }

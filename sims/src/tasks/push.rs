@@ -25,13 +25,15 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
     scene.add_floor();
     let (t, t_z) = match target {
         Target::Cube => (cube("blue_target", 0.05, 0.1, Pose::IDENTITY), 0.025),
-        Target::Sticky => (cube("blue_target", 0.05, 0.1, Pose::IDENTITY).with_material(Material { friction: 1.0, restitution: 0.0 }), 0.025),
+        Target::Sticky => {
+            (cube("blue_target", 0.05, 0.1, Pose::IDENTITY).with_material(Material { friction: 1.0, restitution: 0.0 }), 0.025)
+        }
         Target::Sphere => {
             let mut b = BodyDesc::dynamic("blue_sphere", Shape::Ball { radius: 0.025 }, 0.1, Pose::IDENTITY)
                 .with_material(Material { friction: 0.1, restitution: 0.0 });
             // rapier has no rolling resistance; a little damping stands in for it so a rolling
             // ball comes to rest instead of rolling until the settle cap.
-            b.damping = 0.3;
+            b.damping = 1.0;
             (b, 0.025)
         }
     };
