@@ -57,6 +57,17 @@ pub struct PlanArgs {
     /// Start from the networks saved in this folder (e.g. trained on another task).
     #[arg(long)]
     pub load_nets: Option<PathBuf>,
+    /// Physical tasks in the paper profile: teleport objects instead of checking each macro-action
+    /// with the arm's IK and motion planning (the reference profile never uses the arm).
+    #[arg(long)]
+    pub no_arm: bool,
+}
+
+impl PlanArgs {
+    /// Whether the arm decides feasibility: the paper profile's default on physical tasks.
+    fn arm(&self) -> bool {
+        self.profile == Profile::Paper && !self.no_arm
+    }
 }
 
 fn parse_profile(s: &str) -> Result<Profile, String> {
@@ -131,6 +142,9 @@ pub struct RunFile {
     pub samples_per_s: f64,
     /// Expansion threads.
     pub threads: usize,
+    /// Whether the arm decided feasibility (physical tasks).
+    #[serde(default)]
+    pub arm: bool,
     /// The planner configuration.
     pub config: serde_json::Value,
     /// Observation of the start state.
@@ -154,6 +168,18 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
         Task::Blocks(sim) => {
             let root = sim.start_state(start_seed);
             plan_with(args, &out, sim, root)
+        }
+        Task::Physical(name) => {
+            let options = crate::tasks::options(args.profile);
+            if args.arm() {
+                let mut sim = crate::tasks::build_with_arm(name, &options).map_err(CliError::Input)?;
+                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+                plan_with(args, &out, sim, root)
+            } else {
+                let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
+                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+                plan_with(args, &out, sim, root)
+            }
         }
     }
 }
@@ -247,6 +273,7 @@ where
         wall_s,
         samples_per_s: p.samples as f64 / wall_s.max(1e-9),
         threads: args.threads,
+        arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
         config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
         start_state: planner.tree().obs(curio::NodeId::ROOT).to_vec(),
         plan: steps,
@@ -319,6 +346,19 @@ pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
         Task::Blocks(sim) => {
             let root = sim.start_state(start_seed);
             replay_with(sim, root, &run)?
+        }
+        Task::Physical(name) => {
+            let profile = parse_profile(&run.profile).map_err(CliError::Input)?;
+            let options = crate::tasks::options(profile);
+            if run.arm {
+                let mut sim = crate::tasks::build_with_arm(name, &options).map_err(CliError::Input)?;
+                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+                replay_with(sim, root, &run)?
+            } else {
+                let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
+                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+                replay_with(sim, root, &run)?
+            }
         }
     };
     if holds {

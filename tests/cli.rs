@@ -54,7 +54,8 @@ fn same_seed_same_plan_and_threads_do_not_matter() {
         .iter()
         .map(|(name, threads)| {
             let out = tmp(&format!("det-{name}"));
-            let o = curio(&["plan", "blocks-4", "--seed", "5", "--threads", threads, "--out", out.to_str().unwrap()]);
+            // The default parts (RND curiosity, PPO policy) learn online: determinism covers training.
+            let o = curio(&["plan", "blocks-3", "--seed", "5", "--threads", threads, "--out", out.to_str().unwrap()]);
             assert!(o.status.success());
             run_json(&out)
         })
@@ -65,14 +66,29 @@ fn same_seed_same_plan_and_threads_do_not_matter() {
     assert_eq!(plan(&runs[0]), plan(&runs[2]));
     assert_eq!(runs[0]["samples"], runs[2]["samples"]);
     let other = tmp("det-other");
-    assert!(curio(&["plan", "blocks-4", "--seed", "6", "--out", other.to_str().unwrap()]).status.success());
+    assert!(curio(&["plan", "blocks-3", "--seed", "6", "--out", other.to_str().unwrap()]).status.success());
     assert_ne!(plan(&runs[0]), plan(&run_json(&other)));
+}
+
+#[test]
+fn networks_save_and_load_across_tasks() {
+    let nets = tmp("nets");
+    let out = tmp("nets-run");
+    let o = curio(&["plan", "blocks-3", "--seed", "2", "--save-nets", nets.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(nets.join("curiosity.safetensors").exists() && nets.join("policy.safetensors").exists());
+    let o = curio(&["plan", "blocks-3", "--seed", "4", "--load-nets", nets.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Networks for 3 blocks do not fit a 4-block task: a clear error, exit 2.
+    let o = curio(&["plan", "blocks-4", "--load-nets", nets.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("cannot load"));
 }
 
 #[test]
 fn exhausted_budget_exits_one() {
     let out = tmp("budget");
-    let o = curio(&["plan", "blocks-5", "--max-samples", "300", "--out", out.to_str().unwrap()]);
+    let o = curio(&["plan", "blocks-5", "--max-samples", "300", "--curiosity", "none", "--policy", "random", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let run = run_json(&out);
     assert_eq!(run["solved"], false);
@@ -103,6 +119,11 @@ fn bad_input_is_one_line_and_exit_two() {
     let o = curio(&["plan", "blocks-3", "--profile", "fancy", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     one_error_line(&o);
+    for (flag, value) in [("--curiosity", "telepathy"), ("--policy", "oracle")] {
+        let o = curio(&["plan", "blocks-3", flag, value, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(one_error_line(&o).contains("unknown"));
+    }
 }
 
 #[test]

@@ -6,7 +6,11 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use curio::rng::stream;
-use curio_sims::arm::{Arm, ArmPlanner, ArmWorld, FeasibilityConfig, Fk, HeldShape, IkConfig, IkMode, IkSolver, Placed, Pose, Quat, SharedShape, Vec3};
+use curio_sims::arm::{
+    Arm, ArmPlanner, ArmWorld, FeasibilityConfig, Fk, HeldShape, IkConfig, IkMode, IkSolver, IkTarget, Placed, Pose, Quat, SharedShape,
+    Vec3,
+};
+use std::f32::consts::PI;
 use std::hint::black_box;
 
 const CUBE: HeldShape = HeldShape::Cuboid { half_extents: Vec3::splat(0.05) };
@@ -41,7 +45,11 @@ fn ik(c: &mut Criterion) {
     c.bench_function("arm/ik_solve_pose", |b| {
         b.iter(|| {
             k = (k + 1) % targets.len();
-            black_box(solver.solve(chain, &targets[k], arm.tcp_frame(), IkMode::Pose, arm.home(), &mut rng, &cfg).is_ok())
+            black_box(
+                solver
+                    .solve(chain, &IkTarget { pose: targets[k], frame: arm.tcp_frame(), mode: IkMode::Pose }, arm.home(), &mut rng, &cfg)
+                    .is_ok(),
+            )
         })
     });
 }
@@ -51,7 +59,12 @@ fn pick_place(c: &mut Criterion) {
     let open = floor();
     let mut walled = floor();
     let theta = 0.7f32;
-    walled.push(SharedShape::cuboid(0.25, 0.02, 0.2), Pose::from_parts(Vec3::new(0.6 * theta.cos(), 0.6 * theta.sin(), 0.2), Quat::from_rotation_z(theta))).unwrap();
+    walled
+        .push(
+            SharedShape::cuboid(0.25, 0.02, 0.2),
+            Pose::from_parts(Vec3::new(0.6 * theta.cos(), 0.6 * theta.sin(), 0.2), Quat::from_rotation_z(theta)),
+        )
+        .unwrap();
     let mut seed = 0u64;
     c.bench_function("arm/pick_place_over_wall", |b| {
         b.iter(|| {
@@ -64,9 +77,9 @@ fn pick_place(c: &mut Criterion) {
     let poses: Vec<(Pose, Pose)> = (0..64)
         .map(|_| {
             let mut pose = || {
-                let th = curio::rng::uniform_f32(&mut rng, -3.14, 3.14);
+                let th = curio::rng::uniform_f32(&mut rng, -PI, PI);
                 let r = curio::rng::uniform_f32(&mut rng, 0.45, 0.65);
-                on_floor(r, th, curio::rng::uniform_f32(&mut rng, -3.14, 3.14))
+                on_floor(r, th, curio::rng::uniform_f32(&mut rng, -PI, PI))
             };
             (pose(), pose())
         })

@@ -3,15 +3,28 @@
 
 use curio::motion::{Bounds, Path, RrtConfig, RrtConnect};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Per thread: the test harness's own threads may allocate while the test runs.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+fn count() {
+    // `try_with`: the allocator also runs while thread-locals are being torn down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
 
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -20,7 +33,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -39,7 +52,7 @@ fn queries_after_warm_up_do_not_allocate() {
     let mut valid = wall;
     let mut rng = curio::rng::stream(1, 0);
     rrt.plan(&bounds, &[0.1, 0.1], &[0.9, 0.1], &mut valid, &mut rng, &mut path).unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     let mut solved = 0;
     for seed in 0..20 {
         let mut rng = curio::rng::stream(seed, 3);
@@ -47,6 +60,6 @@ fn queries_after_warm_up_do_not_allocate() {
             solved += 1;
         }
     }
-    assert_eq!(ALLOCS.load(Ordering::Relaxed), before, "RRT-Connect allocated after warm-up");
+    assert_eq!(allocs(), before, "RRT-Connect allocated after warm-up");
     assert_eq!(solved, 20);
 }

@@ -107,6 +107,14 @@ fn gaussian_log_prob_gradient() {
     let n_ls = numeric_grad(&ls, |p| g * gaussian::log_prob(&mu, p, &u));
     assert_close("d log_prob / d mu", &d_mu, &n_mu, 1e-7);
     assert_close("d log_prob / d log_std", &d_ls, &n_ls, 1e-7);
+    // The batched form (inverse std and normaliser prepared once) agrees.
+    let mut inv = vec![0.0; a];
+    let norm = gaussian::prepare(&ls, &mut inv);
+    assert!((gaussian::log_prob_with(&mu, &u, &inv, norm) - gaussian::log_prob(&mu, &ls, &u)).abs() < 1e-12);
+    let (mut d_mu2, mut d_ls2) = (vec![0.0; a], vec![0.0; a]);
+    gaussian::grad_log_prob_with(&mu, &u, &inv, g, &mut d_mu2, &mut d_ls2);
+    assert_close("batched d mu", &d_mu2, &d_mu, 1e-12);
+    assert_close("batched d log_std", &d_ls2, &d_ls, 1e-12);
     // Against the closed form of a 1-D normal density.
     let lp = gaussian::log_prob(&mu[..1], &ls[..1], &u[..1]);
     let s = ls[0].exp();
@@ -186,10 +194,10 @@ fn a2c_loss_gradient() {
 #[test]
 fn gradient_clipping_caps_the_global_norm() {
     let mut adam = curio::nn::Adam::<f64>::new(AdamConfig { max_grad_norm: Some(0.5), ..AdamConfig::with_lr(0.1) }, 4);
-    let mut p1 = vec![0.0; 2];
-    let mut p2 = vec![0.0; 2];
-    let mut g1 = vec![3.0, 0.0];
-    let mut g2 = vec![0.0, 4.0];
+    let mut p1 = [0.0; 2];
+    let mut p2 = [0.0; 2];
+    let mut g1 = [3.0, 0.0];
+    let mut g2 = [0.0, 4.0];
     let norm = adam.step(&mut [(&mut p1[..], &mut g1[..]), (&mut p2[..], &mut g2[..])]);
     assert!((norm - 5.0).abs() < 1e-12);
     let clipped = (g1[0] * g1[0] + g2[1] * g2[1]).sqrt();

@@ -25,6 +25,24 @@ pub enum TaskProfile {
     Reference,
 }
 
+impl From<curio::Profile> for TaskProfile {
+    fn from(p: curio::Profile) -> Self {
+        match p {
+            curio::Profile::Paper => TaskProfile::Paper,
+            curio::Profile::Reference => TaskProfile::Reference,
+        }
+    }
+}
+
+impl From<TaskProfile> for curio::Profile {
+    fn from(p: TaskProfile) -> Self {
+        match p {
+            TaskProfile::Paper => curio::Profile::Paper,
+            TaskProfile::Reference => curio::Profile::Reference,
+        }
+    }
+}
+
 /// When settling stops.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum SettleRule {
@@ -212,7 +230,8 @@ pub enum Goal {
     },
 }
 
-/// An extra observation: the angle of a hinged body about its axis (the seesaw angle).
+/// An extra observation: the angle of a hinged body about its axis relative to its scene pose
+/// (the seesaw angle), wrapped to (−π, π].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HingeObs {
     /// The hinged body.
@@ -408,7 +427,6 @@ pub struct Evidence {
 }
 
 /// A node's state: a snapshot of the world plus its observation and bookkeeping.
-#[derive(Debug)]
 pub struct ManipState<S> {
     snapshot: Arc<S>,
     obs: Arc<[f32]>,
@@ -416,6 +434,18 @@ pub struct ManipState<S> {
     untied: u32,
     evidence: Evidence,
     settle_steps: u32,
+}
+
+impl<S> std::fmt::Debug for ManipState<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ManipState")
+            .field("obs", &&*self.obs)
+            .field("links", &self.links)
+            .field("untied", &self.untied)
+            .field("evidence", &self.evidence)
+            .field("settle_steps", &self.settle_steps)
+            .finish_non_exhaustive()
+    }
 }
 
 impl<S> Clone for ManipState<S> {
@@ -702,7 +732,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                     if calm >= window {
                         break;
                     }
-                    if steps % 32 == 0 && !self.world_sane() {
+                    if steps.is_multiple_of(32) && !self.world_sane() {
                         return Err(Infeasible::PhysicsBlowUp);
                     }
                 }
@@ -1016,4 +1046,80 @@ where
     }
     let goal_reached = sim.goal_holds(&state);
     Ok(ReplayReport { states, actions, goal_reached })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tasks::{TaskOptions, task_spec};
+
+    #[test]
+    fn reparameterize_wraps_like_the_released_code() {
+        assert_eq!(reparameterize(-1.0, 0.45, 0.65), 0.45);
+        assert_eq!(reparameterize(1.0, 0.45, 0.65), 0.45);
+        assert!((reparameterize(0.0, 0.45, 0.65) - 0.55).abs() < 1e-6);
+        assert!((reparameterize(2.5, 0.0, 1.0) - reparameterize(0.5, 0.0, 1.0)).abs() < 1e-6);
+        for x in [-1e30f32, -3.7, -1e-9, 0.999_999_9, 7.0, 1e30] {
+            let v = reparameterize(x, -1.0, 2.0);
+            assert!((-1.0..2.0).contains(&v), "{x} -> {v}");
+        }
+    }
+
+    #[test]
+    fn released_codec_overlaps_pair_logits_with_the_pose() {
+        let spec = task_spec("bookshelf", &TaskOptions::profile(TaskProfile::Reference)).unwrap();
+        assert_eq!(spec.action_dim(), 10);
+        // Object logits win: PickPlace of rod 1 with the pose read at offset k = 2.
+        let a = spec.decode(&[0.0, 0.9, 0.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0, 5.0]).unwrap();
+        match a {
+            MacroAction::PickPlace { object, position, .. } => {
+                assert_eq!(object, 1);
+                let r = position[0].hypot(position[1]);
+                assert!((r - 0.55).abs() < 1e-5, "r = {r}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // a[k + 1] is the largest of a[0..k + k²]: pair 1 = (0, 1). a[6..10] is never read.
+        let a = spec.decode(&[0.0, 0.0, 0.0, 0.9, 0.0, 0.0, 9.0, 9.0, 9.0, 9.0]).unwrap();
+        assert_eq!(a, MacroAction::Link { a: 0, b: 1 });
+    }
+
+    #[test]
+    fn paper_codec_has_separate_macro_object_pose_and_pair_blocks() {
+        let spec = task_spec("bookshelf", &TaskOptions::profile(TaskProfile::Paper)).unwrap();
+        assert_eq!(spec.action_dim(), 2 + 2 + 4 + 4);
+        let mut raw = [0.0f32; 12];
+        raw[1] = 1.0; // link macro
+        raw[8 + 2] = 1.0; // pair 2 = (1, 0)
+        assert_eq!(spec.decode(&raw).unwrap(), MacroAction::Link { a: 1, b: 0 });
+        raw[0] = 2.0; // pick-place macro, object argmax = 0
+        assert!(matches!(spec.decode(&raw).unwrap(), MacroAction::PickPlace { object: 0, .. }));
+        let launch = task_spec("launch-block", &TaskOptions::profile(TaskProfile::Paper)).unwrap();
+        let mut raw = [0.0f32; 11];
+        raw[1] = 1.0;
+        assert_eq!(launch.decode(&raw).unwrap(), MacroAction::Untie { knot: 0 });
+    }
+
+    #[test]
+    fn euler_rows_follow_pybullet_order() {
+        let q = Quat::from_euler(EulerRot::ZYX, 0.3, -0.2, 0.1);
+        let row = pose_row(&Pose::from_parts(Vec3::new(1.0, 2.0, 3.0), q));
+        let want = [1.0, 2.0, 3.0, 0.1, -0.2, 0.3];
+        for (a, b) in row.iter().zip(want) {
+            assert!((a - b).abs() < 1e-5, "{row:?}");
+        }
+    }
+
+    #[test]
+    fn heights_above_the_clip_are_clipped() {
+        let spec = task_spec("launch-block-reference", &TaskOptions::profile(TaskProfile::Reference)).unwrap();
+        // h = reparameterize(0.9, 0.1, 1.2) = 1.145 > 1.0.
+        let mut raw = [0.0f32; 9];
+        raw[0] = 1.0;
+        raw[7] = 0.9;
+        match spec.decode(&raw).unwrap() {
+            MacroAction::PickPlace { position, .. } => assert_eq!(position[2], 1.0),
+            other => panic!("{other:?}"),
+        }
+    }
 }

@@ -331,7 +331,7 @@ impl Scene {
             if !(b.material.friction.is_finite() && b.material.friction >= 0.0 && b.material.restitution.is_finite()) {
                 return bad("bad material");
             }
-            if !b.pose.is_finite() || !(b.damping.is_finite() && b.damping >= 0.0) {
+            if !(b.pose.is_finite() && b.damping.is_finite() && b.damping >= 0.0) {
                 return bad("non-finite pose or bad damping");
             }
         }

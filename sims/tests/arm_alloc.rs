@@ -6,15 +6,28 @@ use glam::{Quat, Vec3};
 use parry3d::math::Pose;
 use parry3d::shape::SharedShape;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Per thread: the test harness's own threads may allocate while the test runs.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+fn count() {
+    // `try_with`: the allocator also runs while thread-locals are being torn down.
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
 
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -23,7 +36,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -54,11 +67,11 @@ fn pick_place_checks_after_warm_up_do_not_allocate() {
     for k in 0..3 {
         run(&mut p, k);
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     let mut feasible = 0;
     for k in 0..12 {
         feasible += run(&mut p, k);
     }
-    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "feasibility checks allocated after warm-up");
+    assert_eq!(allocs() - before, 0, "feasibility checks allocated after warm-up");
     assert!(feasible >= 24, "too few feasible calls ({feasible}) for the test to exercise planning");
 }

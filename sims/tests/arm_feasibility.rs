@@ -228,3 +228,64 @@ fn folding_the_arm_into_its_base_is_a_self_collision() {
     assert!(!p.config_valid(&[0.0; 6], spec));
     assert!(!p.config_valid(&[f32::NAN; 7], spec));
 }
+
+#[test]
+fn random_annulus_pick_places_are_almost_always_feasible() {
+    // Pick and place poses drawn like the planner's PickPlace samples: θ ∈ [−π, π),
+    // r ∈ [0.45, 0.65), any yaw. A parallel gripper cannot take every pair (a cube picked at the
+    // inner edge needs a tilted grasp that may point the wrong way at the goal yaw), so a few
+    // percent may fail; more would mean the grasp set or the budgets are broken.
+    let mut p = planner();
+    let world = floor();
+    let mut rng = curio::rng::stream(21, 0);
+    let mut pose = || {
+        let theta = curio::rng::uniform_f32(&mut rng, -std::f32::consts::PI, std::f32::consts::PI);
+        let r = curio::rng::uniform_f32(&mut rng, 0.45, 0.65);
+        on_floor(r, theta, curio::rng::uniform_f32(&mut rng, -std::f32::consts::PI, std::f32::consts::PI))
+    };
+    let trials = 100;
+    let mut feasible = 0;
+    for k in 0..trials {
+        let (from, to) = (pose(), pose());
+        match p.plan_pick_place(&world, &CUBE, from, to, k) {
+            Ok(_) => feasible += 1,
+            Err(e) => assert!(matches!(e, ArmInfeasible::Unreachable(_) | ArmInfeasible::InCollision(_)), "{e:?}"),
+        }
+    }
+    assert!(feasible >= 95, "{feasible} of {trials} feasible");
+}
+
+#[test]
+fn every_obstacle_shape_kind_is_checked_with_the_margin() {
+    let mut p = planner();
+    let home = home32(&p);
+    let home64: Vec<f64> = home.iter().map(|v| *v as f64).collect();
+    let tcp = p.tcp_pose(&home64).translation.as_vec3();
+    let hull = SharedShape::convex_hull(&[
+        Vec3::new(-0.05, -0.05, -0.05),
+        Vec3::new(0.05, -0.05, -0.05),
+        Vec3::new(0.0, 0.05, -0.05),
+        Vec3::new(0.0, 0.0, 0.05),
+    ])
+    .unwrap();
+    let shapes = [
+        ("ball", SharedShape::ball(0.03)),
+        ("cuboid", SharedShape::cuboid(0.03, 0.03, 0.03)),
+        ("cylinder", SharedShape::cylinder(0.03, 0.03)),
+        ("capsule", SharedShape::capsule_z(0.03, 0.02)),
+        ("convex polyhedron", hull),
+    ];
+    for (name, shape) in shapes {
+        // On the palm (0.1 m behind the TCP along the tool axis, which points down): a collision.
+        let mut world = ArmWorld::new();
+        world.push(shape.clone(), Pose::from_translation(tcp + Vec3::Z * 0.1)).unwrap();
+        let spec = CheckSpec { world: &world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0 };
+        assert!(!p.config_valid(&home, spec), "{name} on the palm not detected");
+        // Well below the TCP: free, but within a large margin it counts as a collision.
+        let mut world = ArmWorld::new();
+        world.push(shape, Pose::from_translation(tcp - Vec3::Z * 0.15)).unwrap();
+        let spec = CheckSpec { world: &world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0 };
+        assert!(p.config_valid(&home, spec), "{name} below the TCP reported as a collision");
+        assert!(!p.config_valid(&home, CheckSpec { margin: 0.2, ..spec }), "{name}: margin ignored");
+    }
+}

@@ -2,7 +2,7 @@
 //! damped-least-squares IK: round trips within tolerance and limits, failures reported.
 
 use curio::rng::{stream, unit_f64};
-use curio_sims::arm::{Chain, Fk, Frame, IkConfig, IkError, IkMode, IkSolver};
+use curio_sims::arm::{Chain, Fk, Frame, IkConfig, IkError, IkMode, IkSolver, IkTarget};
 use glam::{DQuat, DVec3};
 
 const OFFSETS: [f64; 8] = [0.1575, 0.2025, 0.2045, 0.2155, 0.1845, 0.2155, 0.081, 0.045];
@@ -99,7 +99,7 @@ fn ik_round_trips_random_reachable_targets() {
     for _ in 0..trials {
         let q = random_q(&chain, &mut rng);
         let target = flange(&chain, &q);
-        if let Ok(sol) = ik.solve(&chain, &target, usize::MAX, IkMode::Pose, &home, &mut rng, &cfg) {
+        if let Ok(sol) = ik.solve(&chain, &IkTarget::tip(target), &home, &mut rng, &cfg) {
             let sol = sol.to_vec();
             for ((v, l), u) in sol.iter().zip(&lower).zip(&upper) {
                 assert!(v >= l && v <= u, "solution outside the joint limits");
@@ -120,7 +120,16 @@ fn ik_position_mode_ignores_orientation() {
     let chain = Chain::iiwa14(1.2).unwrap();
     let mut ik = IkSolver::new(&chain);
     let target = Frame::new(DVec3::new(0.5, 0.2, 0.3), DQuat::from_rotation_x(1.0));
-    let q = ik.solve(&chain, &target, usize::MAX, IkMode::Position, &[0.0; 7], &mut stream(1, 0), &IkConfig::default()).unwrap().to_vec();
+    let q = ik
+        .solve(
+            &chain,
+            &IkTarget { pose: target, frame: usize::MAX, mode: IkMode::Position },
+            &[0.0; 7],
+            &mut stream(1, 0),
+            &IkConfig::default(),
+        )
+        .unwrap()
+        .to_vec();
     assert!((flange(&chain, &q).translation - target.translation).length() <= 1e-4);
 }
 
@@ -131,13 +140,13 @@ fn ik_reports_unreachable_targets_and_bad_input() {
     let cfg = IkConfig::default();
     let mut rng = stream(3, 0);
     let far = Frame::new(DVec3::new(3.0, 0.0, 0.5), DQuat::IDENTITY);
-    match ik.solve(&chain, &far, usize::MAX, IkMode::Pose, &[0.0; 7], &mut rng, &cfg) {
+    match ik.solve(&chain, &IkTarget::tip(far), &[0.0; 7], &mut rng, &cfg) {
         Err(IkError::NoSolution { position_error, .. }) => assert!(position_error > 1.0),
         other => panic!("3 m away should be unreachable: {other:?}"),
     }
     let nan = Frame::new(DVec3::new(f64::NAN, 0.0, 0.5), DQuat::IDENTITY);
-    assert!(matches!(ik.solve(&chain, &nan, usize::MAX, IkMode::Pose, &[0.0; 7], &mut rng, &cfg), Err(IkError::InvalidInput(_))));
-    assert!(matches!(ik.solve(&chain, &far, usize::MAX, IkMode::Pose, &[0.0; 6], &mut rng, &cfg), Err(IkError::InvalidInput(_))));
+    assert!(matches!(ik.solve(&chain, &IkTarget::tip(nan), &[0.0; 7], &mut rng, &cfg), Err(IkError::InvalidInput(_))));
+    assert!(matches!(ik.solve(&chain, &IkTarget::tip(far), &[0.0; 6], &mut rng, &cfg), Err(IkError::InvalidInput(_))));
 }
 
 #[test]
@@ -147,7 +156,7 @@ fn ik_is_deterministic_in_its_rng() {
     let cfg = IkConfig::default();
     let mut a = IkSolver::new(&chain);
     let mut b = IkSolver::new(&chain);
-    let qa = a.solve(&chain, &target, usize::MAX, IkMode::Pose, &[0.0; 7], &mut stream(9, 0), &cfg).unwrap().to_vec();
-    let qb = b.solve(&chain, &target, usize::MAX, IkMode::Pose, &[0.0; 7], &mut stream(9, 0), &cfg).unwrap().to_vec();
+    let qa = a.solve(&chain, &IkTarget::tip(target), &[0.0; 7], &mut stream(9, 0), &cfg).unwrap().to_vec();
+    let qb = b.solve(&chain, &IkTarget::tip(target), &[0.0; 7], &mut stream(9, 0), &cfg).unwrap().to_vec();
     assert_eq!(qa, qb);
 }

@@ -28,8 +28,8 @@ impl Activation {
     #[inline]
     pub fn apply<T: Real>(self, z: &mut [T]) {
         match self {
-            Activation::Tanh => z.iter_mut().for_each(|v| *v = v.tanh_act()),
-            Activation::Relu => z.iter_mut().for_each(|v| *v = v.max(T::ZERO)),
+            Activation::Tanh => super::simd::run(|| z.iter_mut().for_each(|v| *v = v.tanh_act())),
+            Activation::Relu => super::simd::run(|| z.iter_mut().for_each(|v| *v = v.max(T::ZERO))),
             Activation::Identity => {}
         }
     }
@@ -38,11 +38,13 @@ impl Activation {
     #[inline]
     pub fn backprop<T: Real>(self, y: &[T], grad: &mut [T]) {
         match self {
-            Activation::Tanh => grad.iter_mut().zip(y).for_each(|(g, &y)| *g *= T::ONE - y * y),
-            Activation::Relu => grad.iter_mut().zip(y).for_each(|(g, &y)| {
-                if y <= T::ZERO {
-                    *g = T::ZERO
-                }
+            Activation::Tanh => super::simd::run(|| grad.iter_mut().zip(y).for_each(|(g, &y)| *g *= T::ONE - y * y)),
+            Activation::Relu => super::simd::run(|| {
+                grad.iter_mut().zip(y).for_each(|(g, &y)| {
+                    if y <= T::ZERO {
+                        *g = T::ZERO
+                    }
+                })
             }),
             Activation::Identity => {}
         }
@@ -57,6 +59,8 @@ const TANH_CLAMP: f32 = 7.905_311;
 /// reported there: 4.1e-7 near ±6). A [13/6] odd/even rational minimax fit on [-7.9, 7.9] (the form Eigen and
 /// XLA use): one clamp, two short polynomials and a division, no branches, so a loop over a
 /// layer's outputs vectorises. NaN propagates.
+// The coefficients are the published fit's decimal values; f32 rounds them as intended.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 pub fn fast_tanh(x: f32) -> f32 {
     const A1: f32 = 4.893_524_6e-3;

@@ -85,13 +85,15 @@ impl<T: Real> Adam<T> {
             let n = p.len();
             let m = &mut self.m[at..at + n];
             let v = &mut self.v[at..at + n];
-            for (((p, &g), m), v) in p.iter_mut().zip(g.iter()).zip(m.iter_mut()).zip(v.iter_mut()) {
-                *m = b1 * *m + one_b1 * g;
-                *v = b2 * *v + one_b2 * g * g;
-                let mh = *m * inv_bc1;
-                let vh = *v * inv_bc2;
-                *p -= lr * mh / (vh.sqrt() + eps);
-            }
+            super::simd::run(|| {
+                for (((p, &g), m), v) in p.iter_mut().zip(g.iter()).zip(m.iter_mut()).zip(v.iter_mut()) {
+                    *m = b1 * *m + one_b1 * g;
+                    *v = b2 * *v + one_b2 * g * g;
+                    let mh = *m * inv_bc1;
+                    let vh = *v * inv_bc2;
+                    *p -= lr * mh / (vh.sqrt() + eps);
+                }
+            });
             at += n;
         }
         norm

@@ -31,6 +31,39 @@ pub fn grad_log_prob<T: Real>(mu: &[T], log_std: &[T], u: &[T], g: T, d_mu: &mut
     }
 }
 
+/// `exp(−log_std)` into `inv_std` and returns `Σ log_std + n/2 · ln 2π` — what
+/// [`log_prob_with`] and [`grad_log_prob_with`] need, computed once per batch instead of per row.
+pub fn prepare<T: Real>(log_std: &[T], inv_std: &mut [T]) -> T {
+    let c = T::from_f64(0.5 * LN_2PI);
+    let mut norm = T::ZERO;
+    for (i, &ls) in inv_std.iter_mut().zip(log_std) {
+        *i = (-ls).exp();
+        norm += ls + c;
+    }
+    norm
+}
+
+/// [`log_prob`] from [`prepare`]'s outputs.
+#[inline]
+pub fn log_prob_with<T: Real>(mu: &[T], u: &[T], inv_std: &[T], log_norm: T) -> T {
+    let mut s = T::ZERO;
+    for ((&m, &x), &is) in mu.iter().zip(u).zip(inv_std) {
+        let z = (x - m) * is;
+        s += z * z;
+    }
+    -(T::from_f64(0.5) * s) - log_norm
+}
+
+/// [`grad_log_prob`] from [`prepare`]'s `inv_std`.
+#[inline]
+pub fn grad_log_prob_with<T: Real>(mu: &[T], u: &[T], inv_std: &[T], g: T, d_mu: &mut [T], d_log_std: &mut [T]) {
+    for ((((&m, &x), &is), dm), dl) in mu.iter().zip(u).zip(inv_std).zip(d_mu.iter_mut()).zip(d_log_std.iter_mut()) {
+        let z = (x - m) * is;
+        *dm += g * z * is;
+        *dl += g * (z * z - T::ONE);
+    }
+}
+
 /// Entropy of the distribution, summed over the components.
 pub fn entropy<T: Real>(log_std: &[T]) -> T {
     let c = T::from_f64(0.5 + 0.5 * LN_2PI);

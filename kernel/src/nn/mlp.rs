@@ -62,7 +62,7 @@ impl<T: Real> Mlp<T> {
         sizes.push(input);
         sizes.extend_from_slice(&config.hidden);
         sizes.push(output);
-        if sizes.iter().any(|&s| s == 0) {
+        if sizes.contains(&0) {
             return Err(Error::InvalidConfig(format!("MLP layer sizes must be positive, got {sizes:?}")));
         }
         let mut offsets = Vec::with_capacity(sizes.len() - 1);

@@ -22,9 +22,12 @@
 //! the image (im2col + faer matmul for the convolutions) and whose target is the masked state.
 //!
 //! Paper-profile curiosity schedule: with the appendix's lr 5e-5 and a single pass over the 1024
-//! most recent samples per update, the RND loss on blocks-5 does not reach the 5e-4 gate within a
-//! useful number of samples, so [`WorldConfig::paper`] makes [`PAPER_EPOCHS`] passes (measured in
-//! `tests/curiosity_blocks.rs`).
+//! most recent samples per update, the RND loss on blocks-5 never reaches the 5e-4 gate on its own:
+//! over 5 seeds, 0 of 1073 batch steps passed on the threshold (the 31 insertions all came from the
+//! full 4096-sample buffer forcing the gate). 2 passes: 0 of 819; 4 passes: 5 of 679; 8 passes: 81 of
+//! 632 (2 forced), and the median samples to solve fell from 25 342 to 16 642. So
+//! [`WorldConfig::paper`] makes [`PAPER_EPOCHS`] = 8 passes (`tests/curiosity_blocks.rs`,
+//! `paper_gate_by_epochs`, release profile).
 
 pub mod act;
 pub mod adam;
@@ -36,6 +39,7 @@ pub mod mlp;
 pub mod norm;
 pub mod ppo;
 pub mod real;
+pub mod simd;
 pub mod world;
 
 pub use act::{Activation, fast_tanh};

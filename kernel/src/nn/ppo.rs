@@ -157,6 +157,7 @@ pub struct ActorCritic<T: Real = f32> {
     pub g_log_std: Vec<T>,
     aw: MlpWork<T>,
     cw: MlpWork<T>,
+    inv_std: Vec<T>,
 }
 
 impl<T: Real> ActorCritic<T> {
@@ -179,6 +180,7 @@ impl<T: Real> ActorCritic<T> {
             g_critic: vec![T::ZERO; critic.num_params()],
             g_log_std: vec![T::ZERO; log_std.len()],
             adam: Adam::new(adam, n),
+            inv_std: vec![T::ZERO; log_std.len()],
             actor,
             critic,
             log_std,
@@ -231,6 +233,7 @@ impl<T: Real> ActorCritic<T> {
         let vcoef = T::from_f64(config.value_coef);
         let half = T::from_f64(0.5);
         self.actor.forward(obs, rows, &mut self.aw);
+        let log_norm = gaussian::prepare(&self.log_std, &mut self.inv_std);
         let mut policy = T::ZERO;
         {
             let (mu, d_mu) = self.aw.output_and_grad(rows);
@@ -238,7 +241,7 @@ impl<T: Real> ActorCritic<T> {
             for b in 0..rows {
                 let mu_b = &mu[b * a..(b + 1) * a];
                 let u_b = &u[b * a..(b + 1) * a];
-                let lp = gaussian::log_prob(mu_b, &self.log_std, u_b);
+                let lp = gaussian::log_prob_with(mu_b, u_b, &self.inv_std, log_norm);
                 let (term, g_lp) = match config.algo {
                     Algo::Ppo => {
                         let ratio = (lp - old_log_prob[b]).exp();
@@ -256,7 +259,7 @@ impl<T: Real> ActorCritic<T> {
                     Algo::A2c => (-adv[b] * lp, -adv[b]),
                 };
                 policy += term;
-                gaussian::grad_log_prob(mu_b, &self.log_std, u_b, weight * g_lp, &mut d_mu[b * a..(b + 1) * a], &mut self.g_log_std);
+                gaussian::grad_log_prob_with(mu_b, u_b, &self.inv_std, weight * g_lp, &mut d_mu[b * a..(b + 1) * a], &mut self.g_log_std);
             }
         }
         self.actor.backward(obs, rows, &mut self.aw, &mut self.g_actor, true);
@@ -331,6 +334,8 @@ pub struct ActorCriticPolicy {
     config: PolicyConfig,
     ac: ActorCritic<f32>,
     std: Vec<f32>,
+    inv_std: Vec<f32>,
+    log_norm: f32,
     log_scale: f32,
     rollout: Rollout,
     mb: Minibatch,
@@ -353,6 +358,8 @@ impl ActorCriticPolicy {
             log_scale: (config.action_scale as f32).ln(),
             config,
             std: Vec::new(),
+            inv_std: vec![0.0; spec.action_dim],
+            log_norm: 0.0,
             ac,
             rollout: Rollout::default(),
             mb: Minibatch::default(),
@@ -381,6 +388,7 @@ impl ActorCriticPolicy {
     fn refresh_std(&mut self) {
         self.std.clear();
         self.std.extend(self.ac.log_std.iter().map(|l| l.exp()));
+        self.log_norm = gaussian::prepare(&self.ac.log_std, &mut self.inv_std);
     }
 
     fn size_rollout(&mut self, max_batch: usize) {
@@ -572,7 +580,7 @@ impl Policy for ActorCriticPolicy {
                 if slot < cap {
                     let u = &mut self.rollout.u[slot * a..(slot + 1) * a];
                     gaussian::sample(mu_k, &self.std, rng, u);
-                    self.rollout.log_prob[slot] = gaussian::log_prob(mu_k, &self.ac.log_std, u) - correction;
+                    self.rollout.log_prob[slot] = gaussian::log_prob_with(mu_k, u, &self.inv_std, self.log_norm) - correction;
                     self.rollout.obs[slot * d..(slot + 1) * d].copy_from_slice(&obs[row * d..(row + 1) * d]);
                     for (o, &x) in act.iter_mut().zip(u.iter()) {
                         *o = scale * x;

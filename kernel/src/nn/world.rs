@@ -55,10 +55,10 @@ pub struct WorldConfig {
 }
 
 impl WorldConfig {
-    /// The paper's appendix: d→64→64→d tanh, Adam lr 5e-5, minibatch 128, and — because one pass
-    /// at lr 5e-5 does not bring the loss under the RND gate in a reasonable number of samples
-    /// (measured on blocks-5, see the report in `nn/mod.rs`) — 8 passes over the 1024 most recent
-    /// samples per update.
+    /// The paper's appendix: d→64→64→d tanh, Adam lr 5e-5, minibatch 128, over the 1024 most
+    /// recent samples per update — in [`PAPER_EPOCHS`] passes rather than one, because a single
+    /// pass at lr 5e-5 never brings the loss under the RND gate on blocks-5 (measurements in the
+    /// [`crate::nn`] module docs).
     pub fn paper(loss_threshold: f32) -> Self {
         Self {
             arch: MlpConfig::new(&[64, 64], Activation::Tanh),
@@ -297,10 +297,10 @@ impl WorldModel {
         let mean = self.norm.mean();
         for &i in &s.order {
             Self::raw_input(&self.target, samples, i as usize, &mut s.row);
-            for c in 0..input {
-                let d = s.row[c] as f64 - mean[c];
-                s.norm_sum[c] += d;
-                s.norm_sq[c] += d * d;
+            for (((&x, &m), sum), sq) in s.row.iter().zip(mean).zip(s.norm_sum.iter_mut()).zip(s.norm_sq.iter_mut()) {
+                let d = x as f64 - m;
+                *sum += d;
+                *sq += d * d;
             }
         }
         self.norm.update_shifted(n, &s.norm_sum, &s.norm_sq);

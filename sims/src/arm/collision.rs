@@ -231,18 +231,19 @@ pub fn config_free(model: &CollisionModel, placed: &[WorldCapsule], tool: &Frame
                     return false;
                 }
             }
-            if let (Some(e), Some(bb)) = (&spec.extra, &extra_box) {
-                if !apart(bb.mins, bb.maxs) && capsule_hits(w, spec.margin, e.pose.translation, f32::INFINITY, &e.pose, e.shape) {
-                    return false;
-                }
+            if let (Some(e), Some(bb)) = (&spec.extra, &extra_box)
+                && !apart(bb.mins, bb.maxs)
+                && capsule_hits(w, spec.margin, e.pose.translation, f32::INFINITY, &e.pose, e.shape)
+            {
+                return false;
             }
         }
-        if c.check_held {
-            if let (Some((shape, _)), Some(hp), Some(bb)) = (spec.held, held_pose, &held_box) {
-                if !apart(bb.mins, bb.maxs) && capsule_hits(w, spec.margin, hp.translation, f32::INFINITY, &hp, shape) {
-                    return false;
-                }
-            }
+        if c.check_held
+            && let (Some((shape, _)), Some(hp), Some(bb)) = (spec.held, held_pose, &held_box)
+            && !apart(bb.mins, bb.maxs)
+            && capsule_hits(w, spec.margin, hp.translation, f32::INFINITY, &hp, shape)
+        {
+            return false;
         }
     }
     if let (Some((shape, _)), Some(hp), true) = (spec.held, held_pose, spec.held_vs_world) {

@@ -18,7 +18,7 @@
 use super::chain::Frame;
 use super::collision::{ArmWorld, CheckSpec, Placed, WorldCapsule, config_free};
 use super::grasp::{self, Grasp, GraspParams, HeldShape};
-use super::kinematics::{Fk, IkConfig, IkMode, IkSolver};
+use super::kinematics::{Fk, IkConfig, IkMode, IkSolver, IkTarget};
 use super::{Arm, ArmError};
 use curio::PlanRng;
 use curio::motion::{Bounds, MotionError, Path, RrtConfig, RrtConnect, Validity};
@@ -173,10 +173,15 @@ pub struct ArmPlanner {
     fk: Fk,
     /// Joint anchors and axes in the zero configuration (for seeding the first joint).
     ik_axes_at_zero: Vec<(DVec3, DVec3)>,
+    /// [`Arm::base_anchor`] and [`Arm::reach`], cached.
+    pivot: DVec3,
+    reach: f64,
     q64: Vec<f64>,
     placed: Vec<WorldCapsule>,
     grasps: Vec<Grasp>,
     keys: [Vec<f32>; 4],
+    /// The arm's home configuration in f32, where every PickPlace starts and ends.
+    home32: Vec<f32>,
     seg: Path,
     plan: PickPlacePlan,
 }
@@ -234,10 +239,13 @@ impl ArmPlanner {
             retreat: Path::with_capacity(n, cap),
         };
         let keys = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let arm_home32: Vec<f32> = arm.home.iter().map(|v| *v as f32).collect();
         let placed = Vec::with_capacity(arm.collision.capsules().len());
         Ok(Self {
             q64: vec![0.0; n],
             ik_axes_at_zero,
+            pivot: arm.base_anchor(),
+            reach: arm.reach(),
             arm,
             cfg,
             bounds,
@@ -247,6 +255,7 @@ impl ArmPlanner {
             placed,
             grasps: Vec::with_capacity(256),
             keys,
+            home32: arm_home32,
             seg: Path::with_capacity(n, cap),
             plan,
         })
@@ -298,19 +307,20 @@ impl ArmPlanner {
     }
 
     /// IK for the TCP at `target` seeded from `seed`; writes f32 joint values into `keys[slot]`.
-    fn solve_into(&mut self, target: &Frame, mode: IkMode, seed: Seed, cfg: IkConfig, rng: &mut PlanRng, slot: usize) -> bool {
+    fn solve_into(&mut self, target: &Frame, mode: IkMode, seed: Key, cfg: IkConfig, rng: &mut PlanRng, slot: usize) -> bool {
         let n = self.arm.dof();
         let mut seed64 = std::mem::take(&mut self.q64);
         match seed {
-            Seed::Home => seed64.copy_from_slice(&self.arm.home),
-            Seed::Slot(s) => {
+            Key::Home => seed64.copy_from_slice(&self.arm.home),
+            Key::Slot(s) => {
                 for (d, v) in seed64.iter_mut().zip(&self.keys[s]) {
                     *d = *v as f64;
                 }
             }
         }
         self.aim_first_joint(&mut seed64, target.translation);
-        let r = self.ik.solve(&self.arm.chain, target, self.arm.tcp_frame, mode, &seed64, rng, &cfg);
+        let goal = IkTarget { pose: *target, frame: self.arm.tcp_frame, mode };
+        let r = self.ik.solve(&self.arm.chain, &goal, &seed64, rng, &cfg);
         let ok = match r {
             Ok(q) => {
                 for (d, v) in self.keys[slot].iter_mut().zip(q).take(n) {
@@ -355,15 +365,9 @@ impl ArmPlanner {
     /// RRT-Connect `keys[a] → keys[b]` (or from/to home) into `self.seg`.
     fn connect(&mut self, from: Key, to: Key, spec: CheckSpec<'_>, rng: &mut PlanRng) -> Result<(), MotionError> {
         let mut checker = Checker { arm: &self.arm, fk: &mut self.fk, q64: &mut self.q64, placed: &mut self.placed, spec };
-        let home: &[f64] = &self.arm.home;
-        let mut hbuf = [0.0f32; 32];
-        let n = home.len().min(32);
-        for (d, v) in hbuf.iter_mut().zip(home) {
-            *d = *v as f32;
-        }
         let pick = |k: Key| -> &[f32] {
             match k {
-                Key::Home => &hbuf[..n],
+                Key::Home => &self.home32,
                 Key::Slot(s) => &self.keys[s],
             }
         };
@@ -389,40 +393,32 @@ impl ArmPlanner {
         if !object.is_valid() {
             return Err(ArmInfeasible::InvalidInput("degenerate object shape"));
         }
-        if self.arm.dof() > 32 {
-            return Err(ArmInfeasible::InvalidInput("arms with more than 32 joints are not supported"));
-        }
         let mut rng = curio::rng::stream(seed, 0xA2A1);
         let parry = object.to_parry();
         let shape: &dyn Shape = parry.as_shape();
         let (from_f, to_f) = (Frame::from_pose(&from), Frame::from_pose(&to));
-        let reach = self.arm.reach() as f32;
-        let anchor = self.arm.base_anchor().as_vec3();
+        // The TCP sits within the object's bounding sphere for every grasp.
+        let reach = (self.reach + parry.as_shape().compute_local_bounding_sphere().radius as f64) as f32;
+        let anchor = self.pivot.as_vec3();
         for p in [from.translation, to.translation] {
-            if (p - anchor).length() > reach + self.cfg.lift {
+            if (p - anchor).length() > reach {
                 return Err(ArmInfeasible::Unreachable(if p == from.translation { Stage::Pick } else { Stage::Place }));
             }
         }
         let from_placed = Placed { shape, pose: from };
         let to_placed = Placed { shape, pose: to };
         // Home must be free with the object at its start.
-        {
-            let spec = self.spec(world, Some(from_placed), None, true);
-            let home = &self.arm.home;
-            for (d, v) in self.keys[0].iter_mut().zip(home) {
-                *d = *v as f32;
-            }
-            let q0 = std::mem::take(&mut self.keys[0]);
-            let ok = self.config_valid(&q0, spec);
-            self.keys[0] = q0;
-            if !ok {
-                return Err(ArmInfeasible::InCollision(Stage::Home));
-            }
+        let spec = self.spec(world, Some(from_placed), None, true);
+        let home = std::mem::take(&mut self.home32);
+        let ok = self.config_valid(&home, spec);
+        self.home32 = home;
+        if !ok {
+            return Err(ArmInfeasible::InCollision(Stage::Home));
         }
         let params = self.grasp_params();
         let mut grasps = std::mem::take(&mut self.grasps);
         grasp::generate(object, &params, &mut grasps);
-        grasp::order_for(&mut grasps, &[from_f, to_f], 0.3, self.arm.base_anchor());
+        grasp::order_for(&mut grasps, &[from_f, to_f], 0.3, self.pivot);
         if grasps.is_empty() {
             self.grasps = grasps;
             return Err(ArmInfeasible::NoGrasp);
@@ -480,8 +476,16 @@ impl ArmPlanner {
         let retreat_spec = self.spec(world, Some(to_placed), None, true);
         let (ik, ik_pre) = (self.cfg.ik, self.cfg.ik_pre);
 
-        // Cheap tests first: the four IK solutions and their straight moves.
-        if !self.solve_into(&tcp_pick, IkMode::Pose, Seed::Home, ik, rng, PICK) {
+        // Cheap tests first: the reach bound, the four IK solutions and their straight moves.
+        let lift = DVec3::Z * self.cfg.lift as f64;
+        for (tcp, stage) in [(&tcp_pick, Stage::Pick), (&tcp_place, Stage::Place)] {
+            for p in [tcp.translation, tcp.translation + lift] {
+                if (p - self.pivot).length() > self.reach {
+                    return Err(ArmInfeasible::Unreachable(stage));
+                }
+            }
+        }
+        if !self.solve_into(&tcp_pick, IkMode::Pose, Key::Home, ik, rng, PICK) {
             return Err(ArmInfeasible::Unreachable(Stage::Pick));
         }
         let q = std::mem::take(&mut self.keys[PICK]);
@@ -490,7 +494,7 @@ impl ArmPlanner {
         if !ok {
             return Err(ArmInfeasible::InCollision(Stage::Pick));
         }
-        if !self.solve_into(&tcp_place, IkMode::Pose, Seed::Slot(PICK), ik, rng, PLACE) {
+        if !self.solve_into(&tcp_place, IkMode::Pose, Key::Slot(PICK), ik, rng, PLACE) {
             return Err(ArmInfeasible::Unreachable(Stage::Place));
         }
         let q = std::mem::take(&mut self.keys[PLACE]);
@@ -499,10 +503,10 @@ impl ArmPlanner {
         if !ok {
             return Err(ArmInfeasible::InCollision(Stage::Place));
         }
-        if !self.solve_into(&raised(&tcp_pick, self.cfg.lift), IkMode::Pose, Seed::Slot(PICK), ik_pre, rng, PRE_PICK) {
+        if !self.solve_into(&raised(&tcp_pick, self.cfg.lift), IkMode::Pose, Key::Slot(PICK), ik_pre, rng, PRE_PICK) {
             return Err(ArmInfeasible::Unreachable(Stage::Pick));
         }
-        if !self.solve_into(&raised(&tcp_place, self.cfg.lift), IkMode::Pose, Seed::Slot(PLACE), ik_pre, rng, PRE_PLACE) {
+        if !self.solve_into(&raised(&tcp_place, self.cfg.lift), IkMode::Pose, Key::Slot(PLACE), ik_pre, rng, PRE_PLACE) {
             return Err(ArmInfeasible::Unreachable(Stage::Place));
         }
         if !self.straight(PRE_PICK, PICK, approach_spec) || !self.straight(PICK, PRE_PICK, contact_spec) {
@@ -555,8 +559,7 @@ impl ArmPlanner {
         if !point.is_finite() {
             return Err(ArmInfeasible::InvalidInput("non-finite point"));
         }
-        let anchor = self.arm.base_anchor().as_vec3();
-        if (point - anchor).length() > self.arm.reach() as f32 {
+        if (point.as_dvec3() - self.pivot).length() > self.reach {
             return Err(ArmInfeasible::Unreachable(Stage::Link));
         }
         let mut rng = curio::rng::stream(seed, 0xA2A2);
@@ -566,7 +569,7 @@ impl ArmPlanner {
         for k in 0..4 {
             let yaw = DQuat::from_rotation_z(k as f64 * std::f64::consts::FRAC_PI_2);
             let target = Frame::new(point.as_dvec3(), (yaw * down).normalize());
-            if !self.solve_into(&target, IkMode::Pose, Seed::Home, self.cfg.ik, &mut rng, 0) {
+            if !self.solve_into(&target, IkMode::Pose, Key::Home, self.cfg.ik, &mut rng, 0) {
                 continue;
             }
             unreachable = false;
@@ -624,12 +627,7 @@ impl ArmPlanner {
     }
 }
 
-#[derive(Debug, Clone, Copy)]
-enum Seed {
-    Home,
-    Slot(usize),
-}
-
+/// A configuration an IK seed or a motion starts or ends at: home, or one of the key slots.
 #[derive(Debug, Clone, Copy)]
 enum Key {
     Home,

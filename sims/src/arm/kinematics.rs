@@ -80,6 +80,24 @@ pub enum IkMode {
     Position,
 }
 
+/// What IK should achieve: a pose (or position) for one frame of the chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkTarget {
+    /// The target pose in the base frame.
+    pub pose: Frame,
+    /// The frame to place ([`Chain::frame_of`]); past the end means the chain's tip.
+    pub frame: usize,
+    /// Whether orientation counts.
+    pub mode: IkMode,
+}
+
+impl IkTarget {
+    /// The chain's tip at `pose`, position and orientation.
+    pub fn tip(pose: Frame) -> Self {
+        Self { pose, frame: usize::MAX, mode: IkMode::Pose }
+    }
+}
+
 /// Damped-least-squares IK budgets and tolerances.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkConfig {
@@ -162,20 +180,12 @@ impl IkSolver {
         &self.fk
     }
 
-    /// Solves for joint values that put frame `tip_frame` of `chain` (see [`Chain::frame_of`];
-    /// `tip_frame` past the end means the chain's tip) at `target`, within joint limits. The
-    /// first attempt starts at `seed`, each restart at a uniformly random configuration from
-    /// `rng`. On success returns the joint values (valid until the next call).
-    pub fn solve(
-        &mut self,
-        chain: &Chain,
-        target: &Frame,
-        tip_frame: usize,
-        mode: IkMode,
-        seed: &[f64],
-        rng: &mut PlanRng,
-        cfg: &IkConfig,
-    ) -> Result<&[f64], IkError> {
+    /// Solves for joint values that put frame `target.frame` of `chain` at `target.pose`,
+    /// within joint limits. The first attempt starts at `seed`, each restart at a uniformly
+    /// random configuration from `rng`. On success returns the joint values (valid until the
+    /// next call).
+    pub fn solve(&mut self, chain: &Chain, target: &IkTarget, seed: &[f64], rng: &mut PlanRng, cfg: &IkConfig) -> Result<&[f64], IkError> {
+        let IkTarget { pose: ref target, frame: tip_frame, mode } = *target;
         let n = chain.dof();
         if seed.len() != n {
             return Err(IkError::InvalidInput("seed length differs from the chain's dof"));
@@ -263,6 +273,7 @@ impl IkSolver {
 }
 
 /// Solves `A y = b` for symmetric positive definite `A` (top-left `m × m` block) in place.
+#[allow(clippy::needless_range_loop)] // Index form keeps the textbook recurrences legible.
 fn cholesky_solve(a: &mut [[f64; 6]; 6], b: &[f64; 6], m: usize) -> Option<[f64; 6]> {
     for j in 0..m {
         let mut d = a[j][j];

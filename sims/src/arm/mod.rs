@@ -10,18 +10,21 @@
 //! - [`collision`]: a capsule per link, a held object, parry3d checks against an [`ArmWorld`].
 //! - [`ArmPlanner`]: `plan_pick_place`, `plan_link`, `can_reach`, with RRT-Connect from
 //!   [`curio::motion`] between the IK solutions.
+//! - [`ArmExpander`]: the planner behind [`crate::Expander`], for [`crate::ManipSim`].
 
 pub mod chain;
 pub mod collision;
+pub mod expander;
 pub mod feasibility;
 pub mod grasp;
 pub mod kinematics;
 
 pub use chain::{Chain, ChainError, Frame, Joint, JointKind};
 pub use collision::{ArmWorld, CheckSpec, CollisionModel, LinkCapsule, Obstacle, Placed, WorldCapsule, WorldError};
+pub use expander::{ArmExpander, ExpanderError};
 pub use feasibility::{ArmInfeasible, ArmPlanner, FeasibilityConfig, LinkPlan, PickPlacePlan, Stage};
 pub use grasp::{Grasp, GraspParams, HeldShape};
-pub use kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver};
+pub use kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver, IkTarget};
 
 use glam::DVec3;
 /// The math and shape types of this module's API (glam 0.33 / parry3d 0.31), re-exported so
@@ -233,18 +236,35 @@ impl Arm {
         Ok(self)
     }
 
-    /// An upper bound on how far the TCP can be from the first moving joint's anchor: the sum
-    /// of the chain's link offsets after it plus the tool. Points farther away are unreachable
-    /// without running IK.
-    pub fn reach(&self) -> f64 {
-        let first = self.chain.moving().first().copied().unwrap_or(0);
-        self.chain.joints()[first + 1..].iter().map(|j| j.origin.translation.length()).sum()
+    /// The pivot the reach bound is measured from: the second moving joint's anchor if it lies
+    /// on the first joint's axis (the iiwa's shoulder: turning joint 1 does not move it), else
+    /// the first joint's anchor. Zero-pose coordinates, which for that point hold in every pose.
+    pub fn base_anchor(&self) -> DVec3 {
+        self.pivot().1
     }
 
-    /// The anchor of the first moving joint in the zero pose (the shoulder of most arms sits
-    /// on its axis).
-    pub fn base_anchor(&self) -> DVec3 {
-        let first = self.chain.moving().first().copied().unwrap_or(0);
-        self.chain.joints()[..=first].iter().fold(Frame::IDENTITY, |t, j| t.mul(&j.origin)).translation
+    /// An upper bound on how far the TCP can be from [`Arm::base_anchor`]: the sum of the
+    /// chain's link offsets after the pivot joint plus the tool. Farther targets are
+    /// unreachable without running IK. Prismatic travel anywhere in the chain is added.
+    pub fn reach(&self) -> f64 {
+        let (k, _) = self.pivot();
+        let links: f64 = self.chain.joints()[k + 1..].iter().map(|j| j.origin.translation.length()).sum();
+        let travel: f64 =
+            self.chain.joints().iter().filter(|j| j.kind == JointKind::Prismatic).map(|j| j.lower.abs().max(j.upper.abs())).sum();
+        links + travel
+    }
+
+    fn pivot(&self) -> (usize, DVec3) {
+        let mut fk = Fk::new(&self.chain);
+        self.chain.forward(&vec![0.0; self.dof()], &mut fk);
+        let moving = self.chain.moving();
+        let (a0, axis0) = fk.axes[0];
+        if moving.len() > 1 {
+            let (a1, _) = fk.axes[1];
+            if (a1 - a0).cross(axis0).length() < 1e-9 {
+                return (moving[1], a1);
+            }
+        }
+        (moving[0], a0)
     }
 }

@@ -220,7 +220,12 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
         codec: Codec::Paper,
         reset_each_expand: vec![],
     };
-    apply_profile(spec, options)
+    let mut spec = apply_profile(spec, options);
+    // The released codec has no untie macro (original-code.md D10), so this world keeps the
+    // paper's action layout under either profile; the reference profile changes settling and
+    // carrying only.
+    spec.codec = Codec::Paper;
+    spec
 }
 
 /// The released planning world: a fixed cup at (0.7, 0.1, 1.0), no rope; goal: all five small

@@ -12,9 +12,15 @@ pub enum Target {
     Cube,
     /// The paper's low-friction sphere (radius 0.025 m), which rolls away when dropped.
     Sphere,
-    /// The paper's high-friction cube (friction 1.0).
+    /// The paper's high-friction cube ([`STICKY_FRICTION`]).
     Sticky,
 }
+
+/// Friction of the sticky target: 40 % above Bullet's default. Combined by product with the
+/// plank's 0.5 it gives 0.35, so the cube no longer slides off a gentle slope but still slides
+/// down the steepest ramp two stacked cubes and the plank make (≈ 20°, tan = 0.36); at 1.0 no
+/// ramp buildable from these objects is steep enough (measured).
+pub const STICKY_FRICTION: f32 = 0.7;
 
 /// The goal radius.
 pub const GOAL_RADIUS: f32 = 0.95;
@@ -26,7 +32,7 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
     let (t, t_z) = match target {
         Target::Cube => (cube("blue_target", 0.05, 0.1, Pose::IDENTITY), 0.025),
         Target::Sticky => {
-            (cube("blue_target", 0.05, 0.1, Pose::IDENTITY).with_material(Material { friction: 1.0, restitution: 0.0 }), 0.025)
+            (cube("blue_target", 0.05, 0.1, Pose::IDENTITY).with_material(Material { friction: STICKY_FRICTION, restitution: 0.0 }), 0.025)
         }
         Target::Sphere => {
             let mut b = BodyDesc::dynamic("blue_sphere", Shape::Ball { radius: 0.025 }, 0.1, Pose::IDENTITY)

@@ -1,0 +1,238 @@
+//! Expansion is a pure function of (state, action, seed) on rapier: restoring a snapshot gives
+//! bit-identical children whatever ran before, clones are independent worlds, the planner's
+//! result does not depend on the thread count, saved plans replay to the goal, and bad input is
+//! an infeasible outcome or a typed error, never a panic.
+
+use curio::{Infeasible, MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
+use curio_rapier::{RapierSim, build};
+use curio_sims::{MacroAction, ManipState, Physics, ReplayError, ReplayStep, TaskError, TaskOptions, TaskProfile};
+
+type State = ManipState<curio_rapier::Snapshot>;
+
+/// Every body's pose and velocity as raw bits (the snapshot_roundtrip test's byte equality).
+fn fingerprint(sim: &mut RapierSim, s: &State) -> Vec<u32> {
+    sim.load(s);
+    let w = sim.world();
+    let mut out = Vec::new();
+    for b in 0..w.body_count() {
+        let p = w.pose(b);
+        let v = w.velocity(b);
+        for x in p.translation.to_array().into_iter().chain(p.rotation.to_array()).chain(v.linear.to_array()).chain(v.angular.to_array()) {
+            out.push(x.to_bits());
+        }
+    }
+    out.extend(s.obs().iter().map(|x| x.to_bits()));
+    out
+}
+
+fn child(sim: &mut RapierSim, s: &State, a: &MacroAction, seed: u64) -> State {
+    match sim.expand(s, a, seed) {
+        Outcome::Child(c) => c,
+        Outcome::Infeasible(why) => panic!("{a:?}: {why:?}"),
+    }
+}
+
+fn random_actions(sim: &RapierSim, n: usize, seed: u64) -> Vec<MacroAction> {
+    let mut rng = curio::rng::stream(seed, 1);
+    let dim = sim.spec().action_dim;
+    (0..n)
+        .map(|_| {
+            let raw: Vec<f32> = (0..dim).map(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0)).collect();
+            sim.decode(&raw).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn restored_expansions_are_bit_identical_after_interleaving() {
+    for (task, profile) in [
+        ("three-stack", TaskProfile::Paper),
+        ("five-stack", TaskProfile::Reference),
+        ("bookshelf", TaskProfile::Paper),
+        ("launch-block", TaskProfile::Paper),
+    ] {
+        let mut sim = build(task, &TaskOptions::profile(profile)).unwrap();
+        let root = sim.start_state(5).unwrap();
+        // A chain of three feasible children, fingerprinted the first time.
+        let mut chain = vec![root.clone()];
+        let mut first = Vec::new();
+        let mut actions = Vec::new();
+        for a in random_actions(&sim, 40, 9) {
+            if chain.len() == 4 {
+                actions.push(a);
+                if actions.len() == 6 {
+                    break;
+                }
+                continue;
+            }
+            if let Outcome::Child(c) = sim.expand(chain.last().unwrap(), &a, 3) {
+                first.push(fingerprint(&mut sim, &c));
+                chain.push(c);
+                actions.insert(chain.len() - 2, a);
+            }
+        }
+        assert_eq!(actions.len(), 6, "{task}: too few feasible random actions");
+        // Interleave unrelated expansions from other states, then redo the chain's steps.
+        for (i, a) in actions[3..].iter().enumerate() {
+            let _ = sim.expand(&chain[i], a, 77);
+        }
+        for (i, a) in actions[..3].iter().enumerate().rev() {
+            let again = child(&mut sim, &chain[i], a, 3);
+            assert_eq!(fingerprint(&mut sim, &again), first[i], "{task}: step {i} differs after restore");
+            let _ = sim.expand(&root, &actions[5], 1);
+        }
+        // A fresh world built from the same task reproduces the chain too.
+        let mut fresh = build(task, &TaskOptions::profile(profile)).unwrap();
+        let mut s = fresh.start_state(5).unwrap();
+        for (i, a) in actions[..3].iter().enumerate() {
+            s = child(&mut fresh, &s, a, 3);
+            assert_eq!(fingerprint(&mut fresh, &s), first[i], "{task}: fresh world differs at step {i}");
+        }
+    }
+}
+
+#[test]
+fn clones_are_independent_worlds() {
+    let mut sim = build("three-stack", &TaskOptions::default()).unwrap();
+    let root = sim.start_state(2).unwrap();
+    let actions = random_actions(&sim, 4, 4);
+    let mut copy = sim.clone();
+    let first = child(&mut copy, &root, &actions[0], 0);
+    let want = fingerprint(&mut sim, &first);
+    let mut other = sim.clone();
+    let moved = child(&mut other, &root, &actions[1], 0);
+    let _ = child(&mut other, &moved, &actions[2], 0);
+    // The original world is untouched by the clone's work and still reproduces the child.
+    let got = child(&mut sim, &root, &actions[0], 0);
+    assert_eq!(fingerprint(&mut sim, &got), want);
+    let threaded = std::thread::scope(|scope| {
+        let h = scope.spawn(|| {
+            let mut c = sim.clone();
+            let s = child(&mut c, &root, &actions[0], 0);
+            fingerprint(&mut c, &s)
+        });
+        h.join().unwrap()
+    });
+    assert_eq!(threaded, want);
+}
+
+/// (samples, per step (raw action, seed, macro-action), final observation).
+type PlanSummary = (u64, Vec<(Vec<f32>, u64, MacroAction)>, Vec<f32>);
+
+fn plan(threads: usize, budget: u64) -> PlanSummary {
+    let mut sim = build("three-stack", &TaskOptions::default()).unwrap();
+    let root = sim.start_state(1).unwrap();
+    let config = PlannerConfig::paper().with_threads(threads);
+    let mut planner = Planner::new(sim, NoCuriosity, RandomPolicy::new(), root, config, 1).unwrap();
+    match planner.solve(&MaxSamples(budget), &mut ()).unwrap() {
+        Status::Solved(p) => {
+            let last = p.steps.last().unwrap().obs.clone();
+            (p.samples, p.steps.into_iter().map(|s| (s.raw_action, s.seed, s.macro_action)).collect(), last)
+        }
+        other => panic!("three-stack not solved within {budget} samples: {other:?}"),
+    }
+}
+
+/// Measured: seed 1 solves three-stack (paper profile, CSP-No-Curiosity, uniform actions) in 931
+/// samples; the budget leaves room without letting a regression hide.
+const THREE_STACK_BUDGET: u64 = 2_000;
+
+#[test]
+fn planner_solves_three_stack_identically_on_one_and_two_threads() {
+    let (samples1, steps1, last1) = plan(1, THREE_STACK_BUDGET);
+    let (samples2, steps2, last2) = plan(2, THREE_STACK_BUDGET);
+    assert_eq!(samples1, samples2);
+    assert_eq!(steps1, steps2);
+    assert_eq!(last1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), last2.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+    assert!(samples1 <= THREE_STACK_BUDGET);
+
+    // The plan, saved the way run.json holds it, replays to the goal on a fresh world.
+    let saved: Vec<ReplayStep> =
+        steps1.iter().map(|(raw, seed, m)| ReplayStep { raw_action: raw.clone(), seed: *seed, macro_action: Some(m.clone()) }).collect();
+    let json = serde_json::to_string(&saved).unwrap();
+    let loaded: Vec<ReplayStep> = serde_json::from_str(&json).unwrap();
+    assert_eq!(loaded, saved);
+    let report = curio_rapier::replay("three-stack", &TaskOptions::default(), 1, &loaded).unwrap();
+    assert!(report.goal_reached);
+    assert_eq!(report.states.last().unwrap().obs(), &last1[..]);
+    // Without its last step it does not.
+    let short = curio_rapier::replay("three-stack", &TaskOptions::default(), 1, &loaded[..loaded.len() - 1]).unwrap();
+    assert!(!short.goal_reached);
+}
+
+#[test]
+fn replay_rejects_mismatched_plans_with_typed_errors() {
+    let opts = TaskOptions::default();
+    let good = ReplayStep { raw_action: vec![0.5; 7], seed: 0, macro_action: None };
+    assert!(matches!(
+        curio_rapier::replay("nine-stack", &opts, 0, std::slice::from_ref(&good)),
+        Err(ReplayError::Task(TaskError::Unknown { .. }))
+    ));
+    let short = ReplayStep { raw_action: vec![0.5; 6], ..good.clone() };
+    assert!(matches!(
+        curio_rapier::replay("three-stack", &opts, 0, &[good.clone(), short]),
+        Err(ReplayError::Dimension { step: 1, expected: 7, got: 6 })
+    ));
+    let mut nan = good.clone();
+    nan.raw_action[3] = f32::NAN;
+    assert!(matches!(curio_rapier::replay("three-stack", &opts, 0, &[nan]), Err(ReplayError::NonFinite { step: 0 })));
+    let wrong = ReplayStep { macro_action: Some(MacroAction::Untie { knot: 0 }), ..good.clone() };
+    assert!(matches!(curio_rapier::replay("three-stack", &opts, 0, &[wrong]), Err(ReplayError::MacroMismatch { step: 0, .. })));
+    let ok = curio_rapier::replay("three-stack", &opts, 0, &[good]).unwrap();
+    assert_eq!(ok.states.len(), 2);
+}
+
+#[test]
+fn bad_actions_are_infeasible_never_panics() {
+    for task in ["three-stack", "bookshelf", "launch-block", "launch-block-reference"] {
+        for profile in [TaskProfile::Paper, TaskProfile::Reference] {
+            let mut sim = build(task, &TaskOptions::profile(profile)).unwrap();
+            let root = sim.start_state(0).unwrap();
+            let dim = sim.spec().action_dim;
+            for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+                for i in 0..dim {
+                    let mut raw = vec![0.3; dim];
+                    raw[i] = bad;
+                    assert!(sim.decode(&raw).is_none(), "{task}: {bad} at {i} decoded");
+                }
+            }
+            assert!(sim.decode(&vec![0.3; dim + 1]).is_none());
+            // Huge but finite values wrap into range (the released modulo reparameterisation).
+            let raw = vec![1e30; dim];
+            let a = sim.decode(&raw).unwrap();
+            assert!(!matches!(sim.expand(&root, &a, 0), Outcome::Infeasible(Infeasible::BadAction)));
+            let k = sim.task().k();
+            let cases = [
+                (MacroAction::PickPlace { object: k, position: [0.5, 0.0, 0.2], yaw: 0.0 }, Infeasible::BadAction),
+                (MacroAction::PickPlace { object: 0, position: [f32::NAN, 0.0, 0.2], yaw: 0.0 }, Infeasible::OutOfWorld),
+                (MacroAction::PickPlace { object: 0, position: [0.5, 0.0, -0.5], yaw: 0.0 }, Infeasible::OutOfWorld),
+                (MacroAction::PickPlace { object: 0, position: [40.0, 0.0, 0.2], yaw: 0.0 }, Infeasible::OutOfWorld),
+                (MacroAction::PickPlace { object: 0, position: [0.5, 0.0, 0.2], yaw: f32::INFINITY }, Infeasible::BadAction),
+                (MacroAction::Link { a: 0, b: k }, Infeasible::BadAction),
+                (MacroAction::Untie { knot: 3 }, Infeasible::BadAction),
+            ];
+            for (a, want) in cases {
+                match sim.expand(&root, &a, 0) {
+                    Outcome::Infeasible(got) => assert_eq!(got, want, "{task}: {a:?}"),
+                    Outcome::Child(_) => panic!("{task}: {a:?} was feasible"),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_physics_blow_up_is_infeasible() {
+    // A world whose gravity flings everything away: the settle notices the runaway bodies.
+    let mut spec = curio_sims::task_spec("three-stack", &TaskOptions::default()).unwrap();
+    spec.scene.gravity = glam::Vec3::new(0.0, 0.0, 5.0e3);
+    spec.settle_start = false;
+    let mut sim = RapierSim::new(spec).unwrap();
+    let root = sim.start_state(0).unwrap();
+    let a = MacroAction::PickPlace { object: 0, position: [0.5, 0.0, 0.2], yaw: 0.0 };
+    assert!(matches!(sim.expand(&root, &a, 0), Outcome::Infeasible(Infeasible::PhysicsBlowUp)));
+    // And a world that cannot be built is an error, not a panic.
+    let mut bad = curio_sims::task_spec("three-stack", &TaskOptions::default()).unwrap();
+    bad.scene.bodies[1].mass = f32::NAN;
+    assert!(matches!(RapierSim::new(bad), Err(TaskError::Physics(_))));
+}

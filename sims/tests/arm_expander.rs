@@ -1,0 +1,53 @@
+//! The arm behind the manipulation layer's `Expander` slot, on the released two-stack task:
+//! stacking one cube on the other is feasible, carrying a cube 1.5 m out is not, and a link
+//! check needs the cubes to touch within the arm's reach.
+
+use curio::Infeasible;
+use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig, Pose, Quat, Vec3};
+use curio_sims::{Expander, FeasibilityQuery, MacroAction, TaskOptions, task_spec};
+
+fn expander(task: &curio_sims::TaskSpec) -> ArmExpander {
+    let planner = ArmPlanner::new(Arm::iiwa14(1.2).unwrap(), FeasibilityConfig::default()).unwrap();
+    ArmExpander::new(planner, task).unwrap()
+}
+
+#[test]
+fn two_stack_pick_place_through_the_expander() {
+    let task = task_spec("two-stack", &TaskOptions::default()).unwrap();
+    let mut ex = expander(&task);
+    let (a, b) = (task.objects[0], task.objects[1]);
+    let mut poses: Vec<Pose> = task.scene.bodies.iter().map(|body| body.pose).collect();
+    poses[a] = Pose::from_translation(Vec3::new(0.5, -0.2, 0.05));
+    poses[b] = Pose::from_translation(Vec3::new(0.5, 0.25, 0.05));
+    // Put cube a on top of cube b.
+    let goal = Pose::from_parts(poses[b].translation + Vec3::Z * 0.1, Quat::from_rotation_z(0.3));
+    let action = MacroAction::PickPlace { object: 0, position: goal.translation.to_array(), yaw: 0.3 };
+    let moved = [a];
+    let query = FeasibilityQuery { task: &task, poses: &poses, action: &action, target: Some((a, goal)), moved: &moved };
+    assert_eq!(ex.check(&query, 1), Ok(()));
+    // The same move 1.5 m out.
+    let far = Pose::from_translation(Vec3::new(1.5, 0.0, 0.05));
+    let query = FeasibilityQuery { task: &task, poses: &poses, action: &action, target: Some((a, far)), moved: &moved };
+    assert_eq!(ex.check(&query, 1), Err(Infeasible::Unreachable));
+}
+
+#[test]
+fn links_through_the_expander() {
+    let task = task_spec("two-stack", &TaskOptions::default()).unwrap();
+    let ex = expander(&task);
+    let (a, b) = (task.objects[0], task.objects[1]);
+    let mut poses: Vec<Pose> = task.scene.bodies.iter().map(|body| body.pose).collect();
+    let action = MacroAction::Link { a: 0, b: 1 };
+    let query = |poses: &[Pose]| -> Result<(), Infeasible> {
+        let q = FeasibilityQuery { task: &task, poses, action: &action, target: None, moved: &[] };
+        ex.clone().check(&q, 3)
+    };
+    poses[a] = Pose::from_translation(Vec3::new(0.55, -0.05, 0.05));
+    poses[b] = Pose::from_translation(Vec3::new(0.55, 0.05, 0.05));
+    assert_eq!(query(&poses), Ok(()));
+    poses[b] = Pose::from_translation(Vec3::new(0.55, 0.2, 0.05));
+    assert_eq!(query(&poses), Err(Infeasible::NotTouching));
+    poses[a] = Pose::from_translation(Vec3::new(1.6, -0.05, 0.05));
+    poses[b] = Pose::from_translation(Vec3::new(1.6, 0.05, 0.05));
+    assert_eq!(query(&poses), Err(Infeasible::Unreachable));
+}
