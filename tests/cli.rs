@@ -88,7 +88,8 @@ fn networks_save_and_load_across_tasks() {
 #[test]
 fn exhausted_budget_exits_one() {
     let out = tmp("budget");
-    let o = curio(&["plan", "blocks-5", "--max-samples", "300", "--curiosity", "none", "--policy", "random", "--out", out.to_str().unwrap()]);
+    let o =
+        curio(&["plan", "blocks-5", "--max-samples", "300", "--curiosity", "none", "--policy", "random", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let run = run_json(&out);
     assert_eq!(run["solved"], false);
