@@ -193,7 +193,10 @@ fn config_for(args: &PlanArgs) -> PlannerConfig {
     c
 }
 
-fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<(Box<dyn CuriosityNets>, Box<dyn PolicyNets>), CliError> {
+/// The run's curiosity module and policy, by name.
+type RunNets = (Box<dyn CuriosityNets>, Box<dyn PolicyNets>);
+
+fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets, CliError> {
     let reference = args.profile == Profile::Reference;
     let mut curiosity = curio::nn::curiosity_by_name(&args.curiosity, spec, reference, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
     let mut policy = curio::nn::policy_by_name(&args.policy, spec, reference, curio::derive_seed(args.seed, POLICY_STREAM))?;

@@ -162,3 +162,22 @@ fn tasks_lists_dimensions() {
     let cols: Vec<&str> = line.split_whitespace().collect();
     assert_eq!((cols[1], cols[2]), ("18", "7"));
 }
+
+/// The README's main command: 3-Stack on rapier with the arm, RND and PPO (paper defaults).
+/// Seed 0 solves in 5,080 samples (measured); the budget leaves room without hiding a regression.
+#[test]
+fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
+    let one = tmp("three-stack-1");
+    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "20000", "--out", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let run = run_json(&one);
+    assert_eq!((run["solved"].as_bool(), run["arm"].as_bool(), run["profile"].as_str()), (Some(true), Some(true), Some("paper")));
+    assert!(run["plan"][0]["macro_action"]["pick_place"].is_object());
+    let r = curio(&["replay", one.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stdout));
+    let two = tmp("three-stack-2");
+    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "20000", "--threads", "2", "--out", two.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_eq!(run["plan"], run_json(&two)["plan"]);
+    assert_eq!(run["samples"], run_json(&two)["samples"]);
+}

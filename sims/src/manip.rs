@@ -188,7 +188,8 @@ pub enum Goal {
         bands: Vec<(f32, f32)>,
     },
     /// The paper's stack goal: some movable object above `height` that stays above it for
-    /// `hold` seconds of simulated time.
+    /// `hold` seconds of simulated time, with the highest object clear of the robot at rest
+    /// ([`Expander::touches_robot`]: the tower stands on its own, not against the arm).
     Tower {
         /// Height of the object's centre, m.
         height: f32,
@@ -405,6 +406,14 @@ pub struct FeasibilityQuery<'a> {
 pub trait Expander: Clone + Send {
     /// `Ok` if the macro-action can be executed; `seed` feeds any randomness (IK restarts).
     fn check(&mut self, query: &FeasibilityQuery<'_>, seed: u64) -> Result<(), Infeasible>;
+
+    /// Whether body `body` at `poses[body]` (every body's pose, indexed by [`BodyId`]) touches
+    /// the robot where it rests between macro-actions (an arm at its home configuration). The
+    /// paper's Block-Stack goal does not count a tower whose top block leans on the robot.
+    /// Without a robot nothing touches it.
+    fn touches_robot(&mut self, _poses: &[Pose], _body: BodyId) -> bool {
+        false
+    }
 }
 
 /// No robot: every PickPlace is feasible (the released planning path, `detailed_gmp = False`).
@@ -424,6 +433,10 @@ pub struct Evidence {
     pub held: bool,
     /// [`Goal::Launched`]: the largest clearance of the target above the surface.
     pub peak_gap: f32,
+    /// [`Goal::Tower`]: after the hold, the highest object touched the robot at rest
+    /// ([`Expander::touches_robot`]), so the tower does not count.
+    #[serde(default)]
+    pub touches_robot: bool,
 }
 
 /// A node's state: a snapshot of the world plus its observation and bookkeeping.
@@ -748,6 +761,21 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         self.task.objects.iter().map(|&b| self.world.pose(b).translation.z).fold(f32::NEG_INFINITY, f32::max)
     }
 
+    /// Whether the highest movable object touches the robot at rest, at the live world's poses.
+    fn top_touches_robot(&mut self) -> bool {
+        let task = &*self.task;
+        let Some(&top) =
+            task.objects.iter().max_by(|&&a, &&b| self.world.pose(a).translation.z.total_cmp(&self.world.pose(b).translation.z))
+        else {
+            return false;
+        };
+        self.poses.clear();
+        for b in 0..self.world.body_count() {
+            self.poses.push(self.world.pose(b));
+        }
+        self.expander.touches_robot(&self.poses, top)
+    }
+
     /// Runs the tower hold test if the goal needs it and the tower is up.
     fn measure_evidence(&mut self, mut evidence: Evidence) -> Result<(Evidence, u32), Infeasible> {
         let mut steps = 0;
@@ -768,6 +796,9 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                     return Err(Infeasible::PhysicsBlowUp);
                 }
                 evidence.held = held;
+                if held {
+                    evidence.touches_robot = self.top_touches_robot();
+                }
                 if !held {
                     // The tower is falling: let it come to rest so the child is a settled state.
                     steps += self.settle()?;
@@ -894,7 +925,9 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 let top = &zs[k.saturating_sub(bands.len())..];
                 top.len() == bands.len() && top.iter().zip(bands).all(|(v, (lo, hi))| v > lo && v < hi)
             }
-            Goal::Tower { height, .. } => state.evidence.held && (0..self.task.k()).any(|i| z(i) > *height),
+            Goal::Tower { height, .. } => {
+                state.evidence.held && !state.evidence.touches_robot && (0..self.task.k()).any(|i| z(i) > *height)
+            }
             Goal::Outside { slot, radius } => o[6 * slot].hypot(o[6 * slot + 1]) >= *radius,
             Goal::Below { slot, z: h } => z(*slot) < *h,
             Goal::AllNear { slots, point, radius } => {

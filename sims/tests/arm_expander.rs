@@ -51,3 +51,36 @@ fn links_through_the_expander() {
     poses[b] = Pose::from_translation(Vec3::new(1.6, 0.05, 0.05));
     assert_eq!(query(&poses), Err(Infeasible::Unreachable));
 }
+
+#[test]
+fn touches_robot_measures_against_the_arm_at_home() {
+    let task = task_spec("three-stack", &TaskOptions::default()).unwrap();
+    let mut ex = expander(&task);
+    let top = task.objects[2];
+    let mut poses: Vec<Pose> = task.scene.bodies.iter().map(|body| body.pose).collect();
+    // Out on the placement annulus, at the height of a 3-tower's top block: clear of the arm.
+    poses[top] = Pose::from_translation(Vec3::new(0.5, 0.0, 0.25));
+    assert!(!ex.touches_robot(&poses, top));
+    // Against the column above the shoulder (iiwa at scale 1.2: capsule radius 9 cm).
+    poses[top] = Pose::from_translation(Vec3::new(0.13, 0.0, 0.25));
+    assert!(ex.touches_robot(&poses, top));
+    // 1 mm is the threshold: beside the vertical capsule of the first link, a cube 0.5 mm from
+    // its surface touches and one 2 mm away does not.
+    let arm = Arm::iiwa14(1.2).unwrap();
+    let mut fk = curio_sims::arm::Fk::new(arm.chain());
+    arm.chain().forward(arm.home(), &mut fk);
+    let mut caps = Vec::new();
+    arm.collision().place_all(&fk, &mut caps);
+    let c = caps.iter().find(|c| c.a.truncate().length() < 1e-6 && c.b.truncate().length() < 1e-6 && c.b.z > c.a.z + 0.1).unwrap();
+    let z = 0.5 * (c.a.z + c.b.z);
+    let half = 0.05;
+    for (gap, touching) in [(0.0005, true), (0.002, false)] {
+        poses[top] = Pose::from_translation(Vec3::new(0.0, -(c.radius + half + gap), z));
+        assert_eq!(ex.touches_robot(&poses, top), touching, "gap {gap}");
+    }
+    // Bad input is "not touching", not a panic.
+    assert!(!ex.touches_robot(&poses[..1], top));
+    assert!(!ex.touches_robot(&poses, 999));
+    // Without a robot nothing touches.
+    assert!(!curio_sims::Teleport.touches_robot(&poses, top));
+}

@@ -6,16 +6,23 @@
 //! cylinder part; otherwise as the box bounding its parts in the body frame (an approximation
 //! for grasping only — compound objects are rare in the tasks). Bodies carried along with the
 //! picked one (linked objects) are left out of the obstacles but are not checked as held.
+//!
+//! The planner only needs a yes or no; [`plan_trajectories`] re-runs a found plan's checks with
+//! their seeds to recover the joint motions for output (the checks are deterministic in the
+//! seed, so these are the motions that made each step feasible).
 
-use super::collision::ArmWorld;
-use super::feasibility::ArmPlanner;
+use super::collision::{ArmWorld, WorldCapsule};
+use super::feasibility::{ArmPlanner, PickPlacePlan};
 use super::grasp::HeldShape;
-use crate::manip::{Expander, FeasibilityQuery, MacroAction, TaskSpec};
-use crate::scene::{Shape, body_shapes};
-use curio::Infeasible;
+use super::kinematics::Fk;
+use crate::manip::{Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, ReplayError, TaskSpec};
+use crate::physics::Physics;
+use crate::scene::{BodyId, Shape, TOUCH_DISTANCE, body_shapes};
+use curio::{Infeasible, Outcome, Simulator};
 use glam::{Quat, Vec3};
 use parry3d::math::Pose;
-use parry3d::shape::SharedShape;
+use parry3d::shape::{Capsule, SharedShape};
+use serde::{Deserialize, Serialize};
 
 /// A movable object as the gripper sees it: its shape and where that shape sits in the body.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +40,44 @@ pub struct ArmExpander {
     /// Per body: how it is held (`None` for bodies the arm never picks).
     held: Vec<Option<Graspable>>,
     world: ArmWorld,
+    /// The arm's capsules at its home configuration, in the world frame.
+    home_capsules: Vec<WorldCapsule>,
+    /// Whether `check` keeps the motion it found in `last` (only while re-deriving a plan's
+    /// trajectories: planning itself needs no copies).
+    record: bool,
+    last: Option<StepMotion>,
+}
+
+/// The arm motion that makes one plan step feasible, in joint space (radians, one value per
+/// joint, [`super::Arm::dof`] long). Every motion starts and ends at the arm's home
+/// configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum StepMotion {
+    /// A PickPlace: home → pre-pick → pick, pick → … → place holding the object, place → …
+    /// → home.
+    PickPlace {
+        /// Home to the pick configuration (empty-handed).
+        approach: Vec<Vec<f32>>,
+        /// Pick to place (holding the object).
+        carry: Vec<Vec<f32>>,
+        /// Place back to home (empty-handed).
+        retreat: Vec<Vec<f32>>,
+    },
+    /// An AddLink: the configuration touching the objects' contact point, tool pointing down.
+    Link {
+        /// The contact point in the world.
+        contact: [f32; 3],
+        /// Joint values at the contact.
+        q: Vec<f32>,
+    },
+}
+
+impl StepMotion {
+    fn from_pick_place(p: &PickPlacePlan) -> Self {
+        let rows = |path: &curio::motion::Path| path.waypoints().map(<[f32]>::to_vec).collect();
+        StepMotion::PickPlace { approach: rows(&p.approach), carry: rows(&p.carry), retreat: rows(&p.retreat) }
+    }
 }
 
 /// Why a task cannot be given an arm.
@@ -87,7 +132,12 @@ impl ArmExpander {
             };
             held[o] = Some(g);
         }
-        Ok(Self { planner, parts, held, world: ArmWorld::new() })
+        let arm = planner.arm();
+        let mut fk = Fk::new(arm.chain());
+        arm.chain().forward(arm.home(), &mut fk);
+        let mut home_capsules = Vec::with_capacity(arm.collision().capsules().len());
+        arm.collision().place_all(&fk, &mut home_capsules);
+        Ok(Self { planner, parts, held, world: ArmWorld::new(), home_capsules, record: false, last: None })
     }
 
     /// The planner (for its arm, budgets, and the last plan).
@@ -122,11 +172,16 @@ impl Expander for ArmExpander {
                 };
                 self.fill_world(query.poses, query.moved);
                 let world = std::mem::take(&mut self.world);
-                let r = self
-                    .planner
-                    .plan_pick_place(&world, &g.shape, from * g.local, goal * g.local, seed)
-                    .map(|_| ())
-                    .map_err(Infeasible::from);
+                let record = self.record;
+                let r = match self.planner.plan_pick_place(&world, &g.shape, from * g.local, goal * g.local, seed) {
+                    Ok(plan) => {
+                        if record {
+                            self.last = Some(StepMotion::from_pick_place(plan));
+                        }
+                        Ok(())
+                    }
+                    Err(e) => Err(Infeasible::from(e)),
+                };
                 self.world = world;
                 r
             }
@@ -151,7 +206,16 @@ impl Expander for ArmExpander {
                 let Some((_, contact)) = best else { return Err(Infeasible::NotTouching) };
                 self.fill_world(query.poses, &[ba, bb]);
                 let world = std::mem::take(&mut self.world);
-                let r = self.planner.can_reach(&world, contact, seed).map(|_| ()).map_err(Infeasible::from);
+                let record = self.record;
+                let r = match self.planner.can_reach(&world, contact, seed) {
+                    Ok(q) => {
+                        if record {
+                            self.last = Some(StepMotion::Link { contact: contact.to_array(), q: q.to_vec() });
+                        }
+                        Ok(())
+                    }
+                    Err(e) => Err(Infeasible::from(e)),
+                };
                 self.world = world;
                 r
             }
@@ -159,4 +223,67 @@ impl Expander for ArmExpander {
             MacroAction::Untie { .. } => Ok(()),
         }
     }
+
+    /// Whether any of the arm's capsules at home is within [`TOUCH_DISTANCE`] of `body`.
+    fn touches_robot(&mut self, poses: &[Pose], body: BodyId) -> bool {
+        let (Some(parts), Some(&pose)) = (self.parts.get(body), poses.get(body)) else { return false };
+        self.home_capsules.iter().any(|c| {
+            let cap = Capsule::new(c.a, c.b, c.radius);
+            parts.iter().any(|(s, local)| {
+                // A shape pair parry cannot measure counts as touching: the goal must not pass
+                // on an unchecked tower.
+                parry3d::query::distance(&Pose::IDENTITY, &cap, &(pose * *local), &**s).map_or(true, |d| d.distance <= TOUCH_DISTANCE)
+            })
+        })
+    }
+}
+
+/// Re-derives the arm motion of every step of a plan found on `sim` from `root`: each step's
+/// raw action is decoded and expanded from its parent state with its seed, as the planner did,
+/// and the motion the feasibility check found is kept. `steps` are `(raw action, seed)` in plan
+/// order (`PlanStep::raw_action`, `PlanStep::seed`). Per step: the PickPlace or AddLink motion,
+/// or `None` where the arm is not consulted (Untie, and RemoveLink of linked objects).
+///
+/// Deterministic: the same arguments give the same motions. What `sim` plans afterwards is
+/// unchanged (recording is switched off again, also on error).
+pub fn plan_trajectories<P: Physics>(
+    sim: &mut ManipSim<P, ArmExpander>,
+    root: &ManipState<P::Snapshot>,
+    steps: &[(Vec<f32>, u64)],
+) -> Result<Vec<Option<StepMotion>>, ReplayError>
+where
+    P::Snapshot: 'static,
+{
+    sim.expander_mut().record = true;
+    let r = record_motions(sim, root, steps);
+    let ex = sim.expander_mut();
+    ex.record = false;
+    ex.last = None;
+    r
+}
+
+fn record_motions<P: Physics>(
+    sim: &mut ManipSim<P, ArmExpander>,
+    root: &ManipState<P::Snapshot>,
+    steps: &[(Vec<f32>, u64)],
+) -> Result<Vec<Option<StepMotion>>, ReplayError>
+where
+    P::Snapshot: 'static,
+{
+    let dim = sim.task().action_dim();
+    let mut state = root.clone();
+    let mut out = Vec::with_capacity(steps.len());
+    for (i, (raw, seed)) in steps.iter().enumerate() {
+        if raw.len() != dim {
+            return Err(ReplayError::Dimension { step: i, expected: dim, got: raw.len() });
+        }
+        let action = sim.task().decode(raw).ok_or(ReplayError::NonFinite { step: i })?;
+        sim.expander_mut().last = None;
+        state = match sim.expand(&state, &action, *seed) {
+            Outcome::Child(c) => c,
+            Outcome::Infeasible(reason) => return Err(ReplayError::Infeasible { step: i, reason }),
+        };
+        out.push(sim.expander_mut().last.take());
+    }
+    Ok(out)
 }

@@ -21,7 +21,7 @@ pub mod kinematics;
 
 pub use chain::{Chain, ChainError, Frame, Joint, JointKind};
 pub use collision::{ArmWorld, CheckSpec, CollisionModel, LinkCapsule, Obstacle, Placed, WorldCapsule, WorldError};
-pub use expander::{ArmExpander, ExpanderError};
+pub use expander::{ArmExpander, ExpanderError, StepMotion, plan_trajectories};
 pub use feasibility::{ArmInfeasible, ArmPlanner, FeasibilityConfig, LinkPlan, PickPlacePlan, Stage};
 pub use grasp::{Grasp, GraspParams, HeldShape};
 pub use kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver, IkTarget};

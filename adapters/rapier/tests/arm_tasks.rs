@@ -1,0 +1,324 @@
+//! The paper's tasks with the 7-DOF arm deciding feasibility (IK + RRT-Connect through
+//! `ArmExpander`) on rapier: plan trajectories, the Block-Stack "clear of the arm" goal, scripted
+//! and planned solutions.
+//!
+//! The samples-to-goal comparison with and without the arm is an experiment (`#[ignore]`d):
+//! `cargo test --release -p curio-rapier --test arm_tasks -- --ignored --nocapture samples_to_goal`
+//! (optionally `CURIO_TASK=two-stack CURIO_SEEDS=5 CURIO_BUDGET=100000 CURIO_CURIOSITY=none|rnd
+//! CURIO_ARM=both|arm|none`).
+
+use curio::{MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
+use curio_rapier::RapierWorld;
+use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig, StepMotion, plan_trajectories};
+use curio_sims::{MacroAction, ManipSim, ManipState, Pose, TaskOptions, TaskProfile, TaskSpec, task_spec};
+use glam::Vec3;
+
+type ArmSim = ManipSim<RapierWorld, ArmExpander>;
+type State = ManipState<curio_rapier::Snapshot>;
+
+/// The arm as the CLI builds it: iiwa 14 at the released per-task scale, default budgets.
+fn arm_sim(task: &str, profile: TaskProfile) -> ArmSim {
+    let spec = task_spec(task, &TaskOptions::profile(profile)).unwrap();
+    let scale = if task == "bookshelf" || task.starts_with("push-away") { 1.0 } else { 1.2 };
+    let planner = ArmPlanner::new(Arm::iiwa14(scale).unwrap(), FeasibilityConfig::default()).unwrap();
+    let expander = ArmExpander::new(planner, &spec).unwrap();
+    ManipSim::with_expander(spec, expander).unwrap()
+}
+
+fn pp(object: usize, x: f32, y: f32, z: f32, yaw: f32) -> MacroAction {
+    MacroAction::PickPlace { object, position: [x, y, z], yaw }
+}
+
+fn at(x: f32, y: f32, z: f32) -> Pose {
+    Pose::from_translation(Vec3::new(x, y, z))
+}
+
+/// Inverse of `curio_sims::manip::reparameterize` on `[lo, hi)`.
+fn unparam(v: f32, lo: f32, hi: f32) -> f32 {
+    2.0 * (v - lo) / (hi - lo) - 1.0
+}
+
+/// A paper-codec raw action for a PickPlace on a task without links or knots.
+fn raw_pick_place(spec: &TaskSpec, object: usize, r: f32, theta: f32, h: f32, yaw: f32) -> Vec<f32> {
+    assert!(!spec.linking && spec.knots.is_empty());
+    let k = spec.k();
+    let mut raw = vec![0.0; spec.action_dim()];
+    raw[object] = 1.0;
+    let pi = std::f32::consts::PI;
+    raw[k] = unparam(theta, -pi, pi);
+    raw[k + 1] = unparam(r, spec.reach.radius[0], spec.reach.radius[1]);
+    raw[k + 2] = unparam(h, spec.reach.height[0], spec.reach.height[1]);
+    raw[k + 3] = unparam(yaw, -pi, pi);
+    raw
+}
+
+fn run(sim: &mut ArmSim, start: &State, script: &[MacroAction]) -> State {
+    let mut s = start.clone();
+    for (i, a) in script.iter().enumerate() {
+        s = match sim.expand(&s, a, i as u64) {
+            Outcome::Child(c) => c,
+            Outcome::Infeasible(why) => panic!("{}: step {i} {a:?} infeasible for the arm: {why:?}", sim.task().name),
+        };
+    }
+    s
+}
+
+#[test]
+fn trajectories_of_a_scripted_two_stack_plan() {
+    let mut sim = arm_sim("two-stack", TaskProfile::Paper);
+    let root = sim.start_state(7).unwrap();
+    let o = root.obs();
+    let (r, theta) = (o[6].hypot(o[7]), o[7].atan2(o[6]));
+    // Cube 0 onto cube 1, one raw action (the decoded position is cube 1's, up to rounding).
+    let steps = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64)];
+    let end = match sim.expand(&root, &sim.task().decode(&steps[0].0).unwrap(), steps[0].1) {
+        Outcome::Child(c) => c,
+        Outcome::Infeasible(why) => panic!("scripted stack infeasible for the arm: {why:?}"),
+    };
+    assert!(sim.is_goal(&end), "{:?}", end.obs());
+
+    let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
+    assert_eq!(motions.len(), 1);
+    let Some(StepMotion::PickPlace { approach, carry, retreat }) = &motions[0] else { panic!("{:?}", motions[0]) };
+    let arm = Arm::iiwa14(1.2).unwrap();
+    let home: Vec<f32> = arm.home().iter().map(|v| *v as f32).collect();
+    let (lo, hi): (Vec<f64>, Vec<f64>) = (arm.chain().lower().collect(), arm.chain().upper().collect());
+    for (name, seg) in [("approach", approach), ("carry", carry), ("retreat", retreat)] {
+        assert!(seg.len() >= 2, "{name} has {} waypoints", seg.len());
+        for q in seg {
+            assert_eq!(q.len(), arm.dof());
+            for (j, v) in q.iter().enumerate() {
+                assert!((lo[j] as f32..=hi[j] as f32).contains(v), "{name}: joint {j} = {v} outside [{}, {}]", lo[j], hi[j]);
+            }
+        }
+    }
+    assert_eq!(approach[0], home, "the approach starts at home");
+    assert_eq!(retreat.last().unwrap(), &home, "the retreat ends at home");
+    assert_eq!(approach.last(), carry.first(), "the carry starts at the pick configuration");
+    assert_eq!(carry.last(), retreat.first(), "the retreat starts at the place configuration");
+
+    // Deterministic, and recording changes nothing the planner sees.
+    assert_eq!(plan_trajectories(&mut sim, &root, &steps).unwrap(), motions);
+    let again = match sim.expand(&root, &sim.task().decode(&steps[0].0).unwrap(), steps[0].1) {
+        Outcome::Child(c) => c,
+        Outcome::Infeasible(why) => panic!("{why:?}"),
+    };
+    assert_eq!(again.obs(), end.obs());
+    // A clone made after recording behaves the same.
+    assert_eq!(plan_trajectories(&mut sim.clone(), &root, &steps).unwrap(), motions);
+
+    // Bad input is an error, not a panic.
+    let short = vec![(vec![0.0; 2], 0u64)];
+    assert!(matches!(plan_trajectories(&mut sim, &root, &short), Err(curio_sims::ReplayError::Dimension { step: 0, .. })));
+    let far = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64), (vec![f32::NAN; 6], 0)];
+    assert!(matches!(plan_trajectories(&mut sim, &root, &far), Err(curio_sims::ReplayError::NonFinite { step: 1 })));
+}
+
+#[test]
+fn link_steps_record_the_reach_configuration_and_unlinks_none() {
+    let mut sim = arm_sim("bookshelf", TaskProfile::Paper);
+    let root = sim.start_state(3).unwrap();
+    let spec = sim.task().clone();
+    let k = spec.k();
+    // Paper codec on Bookshelf: [macro logits (pick-place, link)] [k objects] [4 pose] [k² pairs].
+    let mut link = vec![0.0; spec.action_dim()];
+    link[1] = 1.0;
+    link[2 + k + 4 + 1] = 1.0; // pair (0, 1)
+    assert_eq!(spec.decode(&link), Some(MacroAction::Link { a: 0, b: 1 }));
+    let place = |object: usize, x: f32, y: f32| {
+        let mut raw = vec![0.0; spec.action_dim()];
+        raw[0] = 1.0;
+        raw[2 + object] = 1.0;
+        let pi = std::f32::consts::PI;
+        raw[2 + k] = unparam(y.atan2(x), -pi, pi);
+        raw[2 + k + 1] = unparam(x.hypot(y), spec.reach.radius[0], spec.reach.radius[1]);
+        raw[2 + k + 2] = unparam(0.1, spec.reach.height[0], spec.reach.height[1]);
+        raw[2 + k + 3] = unparam(0.0, -pi, pi);
+        raw
+    };
+    let steps = vec![(place(1, 0.45, -0.05), 0), (place(0, 0.49, -0.40), 1), (link.clone(), 2), (link, 3)];
+    let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
+    assert!(matches!(motions[0], Some(StepMotion::PickPlace { .. })));
+    assert!(matches!(motions[1], Some(StepMotion::PickPlace { .. })));
+    match &motions[2] {
+        Some(StepMotion::Link { contact, q }) => {
+            assert_eq!(q.len(), 7);
+            assert!(contact.iter().all(|c| c.is_finite()));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(motions[3], None, "removing a link does not consult the arm");
+    let json = serde_json::to_string(&motions).unwrap();
+    assert!(json.contains("\"kind\":\"pick_place\"") && json.contains("\"kind\":\"link\""), "{json}");
+}
+
+#[test]
+fn a_tower_leaning_on_the_arm_at_home_is_not_a_goal() {
+    let mut sim = arm_sim("three-stack", TaskProfile::Paper);
+    let mut teleport = curio_rapier::build("three-stack", &TaskOptions::profile(TaskProfile::Paper)).unwrap();
+    let tower = |x: f32| [at(x, 0.0, 0.05), at(x, 0.0, 0.15), at(x, 0.0, 0.25)];
+    // Out on the annulus the tower stands clear of the arm and counts.
+    let clear = sim.state_from_poses(&tower(0.5)).unwrap();
+    assert!(clear.evidence().held && !clear.evidence().touches_robot);
+    assert!(sim.is_goal(&clear));
+    // Beside the base the top block (centre 0.25 m) touches the upper arm's capsule (iiwa at
+    // scale 1.2: the column from the shoulder up has a 9 cm radius) — it stands, but not on
+    // its own, so it does not count.
+    let leaning = sim.state_from_poses(&tower(0.13)).unwrap();
+    assert!(leaning.evidence().held, "the tower itself stands");
+    assert!(leaning.evidence().touches_robot);
+    assert!(!sim.is_goal(&leaning));
+    // Without the arm the same tower is a goal: only the arm's presence changes the verdict.
+    let no_arm = teleport.state_from_poses(&tower(0.13)).unwrap();
+    assert!(!no_arm.evidence().touches_robot);
+    assert!(teleport.is_goal(&no_arm));
+    // The reference profile's band test has no robot clause.
+    let mut reference = arm_sim("three-stack", TaskProfile::Reference);
+    let leaning = reference.state_from_poses(&tower(0.13)).unwrap();
+    assert!(reference.is_goal(&leaning));
+}
+
+/// What one planner run found.
+#[derive(Debug)]
+struct Run {
+    /// Samples-to-goal, `None` if the budget ran out.
+    solved: Option<u64>,
+    /// Plan length.
+    steps: usize,
+    /// Samples spent and how many of them were feasible.
+    samples: u64,
+    feasible: u64,
+}
+
+/// The paper-profile planner with uniform random actions and `curiosity` ("none" or a neural
+/// module name for `curio::nn::curiosity_by_name`), fixed seed.
+fn solve<E: curio_sims::Expander + 'static>(sim: ManipSim<RapierWorld, E>, curiosity: &str, seed: u64, budget: u64) -> Run {
+    let root = sim.clone().start_state(seed).unwrap();
+    let config = PlannerConfig::paper();
+    let curiosity: Box<dyn curio::Curiosity + Send> = match curiosity {
+        "none" => Box::new(NoCuriosity),
+        name => Box::new(curio::nn::curiosity_by_name(name, &sim.spec(), false, seed).unwrap()),
+    };
+    let mut planner = Planner::new(sim, curiosity, RandomPolicy::new(), root, config, seed).unwrap();
+    let status = planner.solve(&MaxSamples(budget), &mut ()).unwrap();
+    let p = planner.progress();
+    match status {
+        Status::Solved(plan) => Run { solved: Some(plan.samples), steps: plan.steps.len(), samples: p.samples, feasible: p.feasible },
+        _ => Run { solved: None, steps: 0, samples: p.samples, feasible: p.feasible },
+    }
+}
+
+/// Bookshelf with the arm (scale 1.0): the teleport script of `physics_tasks.rs` lays the rods
+/// radially through x = 0, where the inner rod end sits inside the arm's base column; the arm
+/// cannot place a rod there. This script walks the overlap out beside the arm instead (x ≈ 0.45,
+/// where the annulus allows 0.4 m of travel along y), then carries the linked 1.26 m tool to the
+/// shelf by its inner rod.
+fn arm_bookshelf_script() -> Vec<MacroAction> {
+    let l = MacroAction::Link { a: 0, b: 1 };
+    vec![
+        pp(1, 0.45, -0.05, 0.1, 0.0),
+        pp(0, 0.49, -0.40, 0.1, 0.0),
+        l.clone(),
+        pp(0, 0.49, -0.29, 0.1, 0.0),
+        l.clone(),
+        pp(0, 0.49, -0.40, 0.1, 0.0),
+        l.clone(),
+        pp(1, 0.0, -0.55, 0.58, 0.0),
+    ]
+}
+
+#[test]
+fn scripted_tool_solves_bookshelf_with_the_arm() {
+    let mut sim = arm_sim("bookshelf", TaskProfile::Paper);
+    let start = sim.start_state(3).unwrap();
+    let script = arm_bookshelf_script();
+    let linked = run(&mut sim, &start, &script[..7]);
+    assert!(linked.linked(2, 0, 1));
+    assert!(!sim.is_goal(&linked));
+    let end = run(&mut sim, &linked, &script[7..]);
+    assert!(sim.is_goal(&end), "book z {}", end.obs()[14]);
+    // The teleport script's first placement is one the arm rejects (the rod would lie through
+    // its base).
+    let teleport_first = pp(0, 0.0, -0.45, 0.1, 0.0);
+    assert!(matches!(sim.expand(&start, &teleport_first, 0), Outcome::Infeasible(_)));
+    // One rod alone does not reach the book: the same drop without the link leaves it.
+    let unlinked = run(&mut sim, &linked, std::slice::from_ref(&script[6]));
+    assert!(!unlinked.linked(2, 0, 1));
+    let end = run(&mut sim, &unlinked, &script[7..]);
+    assert!(!sim.is_goal(&end), "a single rod knocked the book off");
+}
+
+/// The paper-profile planner with the arm solves Two-Stack within a small budget (seed 0).
+#[test]
+fn planner_solves_two_stack_with_the_arm() {
+    let run = solve(arm_sim("two-stack", TaskProfile::Paper), "none", 0, 5_000);
+    assert!(run.solved.is_some() && run.steps >= 1, "{run:?}");
+}
+
+/// The paper-profile planner with the arm solves Three-Stack, and the CLI's trajectory output
+/// works on the plan it returns. Seed 1 is used because it is quick (931 samples, ~1 s in the
+/// debug profile); seed 0 needs 30 430 samples (~25 s debug). Release figures over seeds 0–4
+/// come from `samples_to_goal_with_and_without_the_arm`.
+#[test]
+fn planner_solves_three_stack_with_the_arm() {
+    let solve_once = || {
+        let sim = arm_sim("three-stack", TaskProfile::Paper);
+        let root = sim.clone().start_state(1).unwrap();
+        let mut planner = Planner::new(sim.clone(), NoCuriosity, RandomPolicy::new(), root.clone(), PlannerConfig::paper(), 1).unwrap();
+        let Status::Solved(plan) = planner.solve(&MaxSamples(5_000), &mut ()).unwrap() else { panic!("three-stack unsolved with the arm") };
+        let p = planner.progress();
+        // The arm is consulted: some samples are infeasible for it.
+        assert!(p.feasible < p.samples, "{} of {} feasible", p.feasible, p.samples);
+        (sim, root, plan)
+    };
+    let (mut sim, root, plan) = solve_once();
+    assert!(sim.is_goal(&plan.steps.last().unwrap().state));
+    let steps: Vec<(Vec<f32>, u64)> = plan.steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
+    let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
+    assert_eq!(motions.len(), plan.steps.len());
+    // Three-Stack has only PickPlace: every step has a motion through the arm.
+    assert!(motions.iter().all(|m| matches!(m, Some(StepMotion::PickPlace { .. }))), "{motions:?}");
+    // Same seed, same plan (the arm's checks are deterministic inside the planner too).
+    let (_, _, again) = solve_once();
+    assert_eq!(again.samples, plan.samples);
+    assert_eq!(again.steps.last().unwrap().obs, plan.steps.last().unwrap().obs);
+}
+
+/// Samples-to-goal on Three-Stack with and without the arm (prints; see the module docs).
+#[test]
+#[ignore = "experiment: minutes in release; prints samples-to-goal per seed with and without the arm"]
+fn samples_to_goal_with_and_without_the_arm() {
+    let task = std::env::var("CURIO_TASK").unwrap_or_else(|_| "three-stack".into());
+    let seeds: u64 = std::env::var("CURIO_SEEDS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let budget: u64 = std::env::var("CURIO_BUDGET").ok().and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let curiosity = std::env::var("CURIO_CURIOSITY").unwrap_or_else(|_| "none".into());
+    let arms: &[bool] = match std::env::var("CURIO_ARM").as_deref() {
+        Ok("arm") => &[true],
+        Ok("none") => &[false],
+        _ => &[false, true],
+    };
+    for &arm in arms {
+        let mut samples = Vec::new();
+        for seed in 0..seeds {
+            let t = std::time::Instant::now();
+            let r = if arm {
+                solve(arm_sim(&task, TaskProfile::Paper), &curiosity, seed, budget)
+            } else {
+                solve(curio_rapier::build(&task, &TaskOptions::profile(TaskProfile::Paper)).unwrap(), &curiosity, seed, budget)
+            };
+            println!(
+                "{task} {curiosity} arm={arm} seed {seed}: {:?} samples-to-goal, {} steps, feasible {}/{} ({:.1} s)",
+                r.solved,
+                r.steps,
+                r.feasible,
+                r.samples,
+                t.elapsed().as_secs_f64()
+            );
+            samples.push(r.solved);
+        }
+        let mut ok: Vec<u64> = samples.iter().flatten().copied().collect();
+        ok.sort();
+        let median = ok.get(ok.len() / 2).copied();
+        println!("{task} {curiosity} arm={arm}: solved {}/{seeds} within {budget}; samples {ok:?}; median {median:?}", ok.len());
+    }
+}
