@@ -61,6 +61,10 @@ pub struct PlanArgs {
     /// with the arm's IK and motion planning (the reference profile never uses the arm).
     #[arg(long)]
     pub no_arm: bool,
+    /// A serial arm from a URDF file in place of the KUKA iiwa 14 (base = the link no joint
+    /// moves, tip = the chain's last link, home = the zero configuration).
+    #[arg(long, conflicts_with = "no_arm")]
+    pub robot: Option<PathBuf>,
 }
 
 impl PlanArgs {
@@ -109,6 +113,10 @@ pub struct StepRecord {
     pub seed: u64,
     /// Observation of the state reached.
     pub state: Vec<f32>,
+    /// The arm's joint trajectories for this macro-action (approach, carry, retreat waypoints),
+    /// when the arm decided feasibility.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<serde_json::Value>,
 }
 
 /// `run.json`.
@@ -145,6 +153,9 @@ pub struct RunFile {
     /// Whether the arm decided feasibility (physical tasks).
     #[serde(default)]
     pub arm: bool,
+    /// The URDF file of the arm, when not the built-in iiwa 14.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<PathBuf>,
     /// The planner configuration.
     pub config: serde_json::Value,
     /// Observation of the start state.
@@ -163,22 +174,22 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
         Task::Simple2d => {
             let sim = curio_sims::analytic::Simple2d;
             let root = sim.start_state();
-            plan_with(args, &out, sim, root)
+            plan_with(args, &out, sim, root, &no_motions)
         }
         Task::Blocks(sim) => {
             let root = sim.start_state(start_seed);
-            plan_with(args, &out, sim, root)
+            plan_with(args, &out, sim, root, &no_motions)
         }
         Task::Physical(name) => {
             let options = crate::tasks::options(args.profile);
             if args.arm() {
-                let mut sim = crate::tasks::build_with_arm(name, &options).map_err(CliError::Input)?;
+                let mut sim = crate::tasks::build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, &out, sim, root)
+                plan_with(args, &out, sim, root, &arm_motions)
             } else {
                 let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, &out, sim, root)
+                plan_with(args, &out, sim, root, &no_motions)
             }
         }
     }
@@ -226,7 +237,20 @@ fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), 
     Ok(())
 }
 
-fn plan_with<S>(args: &PlanArgs, out: &Path, sim: S, root: S::State) -> Result<ExitCode, CliError>
+/// Re-derives the arm's joint trajectories of a found plan: (simulator, root, (raw action, seed)
+/// per step) → one JSON motion per step.
+type Motions<'a, S> = &'a dyn Fn(&mut S, &<S as Simulator>::State, &[(Vec<f32>, u64)]) -> Result<Vec<Option<serde_json::Value>>, String>;
+
+fn no_motions<S: Simulator>(_: &mut S, _: &S::State, steps: &[(Vec<f32>, u64)]) -> Result<Vec<Option<serde_json::Value>>, String> {
+    Ok(vec![None; steps.len()])
+}
+
+fn arm_motions(sim: &mut crate::tasks::ArmSim, root: &<crate::tasks::ArmSim as Simulator>::State, steps: &[(Vec<f32>, u64)]) -> Result<Vec<Option<serde_json::Value>>, String> {
+    let motions = curio_sims::arm::plan_trajectories(sim, root, steps).map_err(|e| e.to_string())?;
+    Ok(motions.into_iter().map(|m| m.and_then(|m| serde_json::to_value(m).ok())).collect())
+}
+
+fn plan_with<S>(args: &PlanArgs, out: &Path, sim: S, root: S::State, motions: Motions<'_, S>) -> Result<ExitCode, CliError>
 where
     S: Simulator + Clone,
 {
@@ -255,12 +279,22 @@ where
                     raw_action: s.raw_action.clone(),
                     seed: s.seed,
                     state: s.obs.clone(),
+                    motion: None,
                 })
-                .collect(),
+                .collect::<Vec<_>>(),
         ),
         Status::Exhausted(r) => (false, format!("budget:{}", reason_name(*r)), p.samples, Vec::new()),
         Status::Aborted => (false, "aborted".to_string(), p.samples, Vec::new()),
     };
+    let mut steps = steps;
+    if !steps.is_empty() {
+        let pairs: Vec<(Vec<f32>, u64)> = steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
+        let mut sim = planner.simulator().clone();
+        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &pairs).map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
+        for (step, m) in steps.iter_mut().zip(found) {
+            step.motion = m;
+        }
+    }
     let run = RunFile {
         task: args.task.clone(),
         profile: args.profile.name().into(),
@@ -277,6 +311,7 @@ where
         samples_per_s: p.samples as f64 / wall_s.max(1e-9),
         threads: args.threads,
         arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
+        robot: args.robot.clone(),
         config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
         start_state: planner.tree().obs(curio::NodeId::ROOT).to_vec(),
         plan: steps,
@@ -354,7 +389,7 @@ pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
             let profile = parse_profile(&run.profile).map_err(CliError::Input)?;
             let options = crate::tasks::options(profile);
             if run.arm {
-                let mut sim = crate::tasks::build_with_arm(name, &options).map_err(CliError::Input)?;
+                let mut sim = crate::tasks::build_with_arm(name, &options, run.robot.as_deref()).map_err(CliError::Input)?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
                 replay_with(sim, root, &run)?
             } else {

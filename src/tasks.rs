@@ -2,6 +2,7 @@
 //! physical tasks (curio-sims' task specs on the rapier backend, with or without the arm).
 
 use curio::{Profile, Simulator};
+use std::path::Path;
 use curio_rapier::RapierWorld;
 use curio_sims::analytic::{Blocks, Simple2d};
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
@@ -62,10 +63,21 @@ fn arm_scale(task: &str) -> f64 {
     if task.starts_with("push-away") || task == "bookshelf" { 1.0 } else { 1.2 }
 }
 
-/// Builds `task` on rapier with the arm deciding feasibility.
-pub fn build_with_arm(task: &str, options: &TaskOptions) -> Result<ArmSim, String> {
+/// Capsule radius of every link of an arm loaded from a URDF file (m): the URDF's collision
+/// geometry is not read. 0.05 m clears a grasped 0.1 m cube with the default gripper; 0.06 m does not.
+const URDF_LINK_RADIUS: f32 = 0.05;
+
+/// Builds `task` on rapier with the arm deciding feasibility: the iiwa 14 at the task's scale,
+/// or the serial arm described by the URDF file `robot`.
+pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -> Result<ArmSim, String> {
     let spec = curio_sims::task_spec(task, options).map_err(|e| e.to_string())?;
-    let arm = Arm::iiwa14(arm_scale(task)).map_err(|e| e.to_string())?;
+    let arm = match robot {
+        None => Arm::iiwa14(arm_scale(task)).map_err(|e| e.to_string())?,
+        Some(path) => {
+            let xml = std::fs::read_to_string(path).map_err(|e| format!("cannot read robot '{}': {e}", path.display()))?;
+            Arm::from_serial_urdf(&xml, URDF_LINK_RADIUS).map_err(|e| format!("robot '{}': {e}", path.display()))?
+        }
+    };
     let planner = ArmPlanner::new(arm, FeasibilityConfig::default()).map_err(|e| e.to_string())?;
     let expander = ArmExpander::new(planner, &spec).map_err(|e| e.to_string())?;
     ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())

@@ -173,6 +173,9 @@ fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
     let run = run_json(&one);
     assert_eq!((run["solved"].as_bool(), run["arm"].as_bool(), run["profile"].as_str()), (Some(true), Some(true), Some("paper")));
     assert!(run["plan"][0]["macro_action"]["pick_place"].is_object());
+    let motion = &run["plan"][0]["motion"];
+    assert_eq!(motion["kind"], "pick_place", "the arm's joint trajectories are in the plan");
+    assert_eq!(motion["approach"][0].as_array().map(|q| q.len()), Some(7));
     let r = curio(&["replay", one.to_str().unwrap()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stdout));
     let two = tmp("three-stack-2");
@@ -180,4 +183,26 @@ fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
     assert!(o.status.success());
     assert_eq!(run["plan"], run_json(&two)["plan"]);
     assert_eq!(run["samples"], run_json(&two)["samples"]);
+}
+
+/// `--robot FILE` plans with a serial arm loaded from a URDF the test writes (the iiwa 14
+/// preset exported as URDF); a file that is not a robot is one error line and exit 2.
+#[test]
+fn robot_from_a_urdf_file() {
+    let urdf = tmp("arm.urdf");
+    let chain = curio_sims::arm::Chain::iiwa14(1.2).unwrap();
+    std::fs::write(&urdf, chain.to_urdf("test_arm")).unwrap();
+    let out = tmp("robot-run");
+    let o = curio(&["plan", "two-stack", "--seed", "1", "--robot", urdf.to_str().unwrap(), "--max-samples", "20000", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let run = run_json(&out);
+    assert_eq!(run["arm"], true);
+    assert_eq!(run["robot"].as_str(), urdf.to_str());
+    assert!(run["plan"][0]["motion"]["approach"].is_array());
+    assert!(curio(&["replay", out.to_str().unwrap()]).status.success());
+    let bad = tmp("bad.urdf");
+    std::fs::write(&bad, "<robot name=\"x\"><link name=\"a\"/><link name=\"b\"/></robot>").unwrap();
+    let o = curio(&["plan", "two-stack", "--robot", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("robot"));
 }

@@ -284,6 +284,30 @@ fn planner_solves_three_stack_with_the_arm() {
     assert_eq!(again.steps.last().unwrap().obs, plan.steps.last().unwrap().obs);
 }
 
+/// The planner with RND curiosity solves Bookshelf with the arm, and every step of the plan has
+/// its arm motion (PickPlace, AddLink) or none (RemoveLink). Measured: seed 0 in 29 893 samples
+/// (9 steps, 14 089 feasible), 17–31 s in release (machine load). Run with
+/// `cargo test --release -p curio-rapier --test arm_tasks -- --ignored planner_solves_bookshelf`.
+#[test]
+#[ignore = "about 30 s in release, far longer in debug"]
+fn planner_solves_bookshelf_with_the_arm() {
+    let sim = arm_sim("bookshelf", TaskProfile::Paper);
+    let root = sim.clone().start_state(0).unwrap();
+    let curiosity = curio::nn::curiosity_by_name("rnd", &sim.spec(), false, 0).unwrap();
+    let mut planner = Planner::new(sim.clone(), curiosity, RandomPolicy::new(), root.clone(), PlannerConfig::paper(), 0).unwrap();
+    let Status::Solved(plan) = planner.solve(&MaxSamples(60_000), &mut ()).unwrap() else { panic!("bookshelf unsolved with the arm") };
+    let mut sim = sim;
+    assert!(sim.is_goal(&plan.steps.last().unwrap().state));
+    let steps: Vec<(Vec<f32>, u64)> = plan.steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
+    let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
+    for (step, motion) in plan.steps.iter().zip(&motions) {
+        match (&step.macro_action, motion) {
+            (MacroAction::PickPlace { .. }, Some(StepMotion::PickPlace { .. })) | (MacroAction::Link { .. }, _) => {}
+            (a, m) => panic!("{a:?} has motion {m:?}"),
+        }
+    }
+}
+
 /// Samples-to-goal on Three-Stack with and without the arm (prints; see the module docs).
 #[test]
 #[ignore = "experiment: minutes in release; prints samples-to-goal per seed with and without the arm"]

@@ -236,3 +236,69 @@ fn a_physics_blow_up_is_infeasible() {
     bad.scene.bodies[1].mass = f32::NAN;
     assert!(matches!(RapierSim::new(bad), Err(TaskError::Physics(_))));
 }
+
+/// Bookshelf's two rods, hand-placed side by side so they touch: `offset` slides the second
+/// rod along the first, so each start links them with a different relative frame.
+fn touching_rods(sim: &mut RapierSim, offset: f32) -> State {
+    use curio_sims::Pose;
+    let w = curio_sims::tasks::bookshelf::ROD[0];
+    let poses = [
+        Pose::from_translation(glam::Vec3::new(0.5, 0.0, 0.02)),
+        Pose::from_translation(glam::Vec3::new(0.5 + w, offset, 0.02)),
+    ];
+    sim.state_from_poses(&poses).unwrap()
+}
+
+/// The bug behind `ReplayDiverged { step: 6 }` on Bookshelf without the arm: rapier's pipeline
+/// (a workspace outside the snapshot) memoised its joint selection and solver joint assembly
+/// under epoch counters that live inside the snapshot, so after a restore the counters repeated
+/// and a link made in another branch was solved in place of this branch's link. Every child
+/// of a chain that links, carries, unlinks and moves the rods must come back bit-identical when
+/// its parent is restored after links were added and removed elsewhere, and must equal what a
+/// fresh world computes.
+#[test]
+fn regression_link_restore_is_bit_identical() {
+    let opts = TaskOptions::profile(TaskProfile::Paper);
+    let mut sim = build("bookshelf", &opts).unwrap();
+    let link = MacroAction::Link { a: 0, b: 1 };
+    let place = |object, position, yaw| MacroAction::PickPlace { object, position, yaw };
+    let chain_actions = [
+        link.clone(),
+        place(0, [0.0, 0.55, 0.3], 0.7),
+        place(1, [-0.5, 0.2, 0.1], -1.2),
+        link.clone(),
+        place(0, [0.3, -0.5, 0.2], 2.0),
+    ];
+    let run = |sim: &mut RapierSim, offset: f32| {
+        let mut s = touching_rods(sim, offset);
+        let mut states = vec![s.clone()];
+        let mut prints = Vec::new();
+        for a in &chain_actions {
+            s = child(sim, &s, a, 11);
+            prints.push(fingerprint(sim, &s));
+            states.push(s.clone());
+        }
+        (states, prints)
+    };
+    let (states, first) = run(&mut sim, 0.1);
+    assert!(states[1].linked(2, 0, 1) && states[3].linked(2, 0, 1) && !states[4].linked(2, 0, 1));
+    // Other branches on the same world: a link with another relative frame, links removed and
+    // re-added, carries of the linked pair.
+    let (_, other) = run(&mut sim, -0.25);
+    assert_ne!(other, first, "the two starts must differ for the test to mean anything");
+    let _ = child(&mut sim, &states[1], &place(1, [0.4, 0.4, 0.5], 0.3), 5);
+    let _ = child(&mut sim, &states[3], &link, 5);
+    let elsewhere = touching_rods(&mut sim, 0.3);
+    let _ = child(&mut sim, &elsewhere, &link, 5);
+    // Re-expand every step from its restored parent, newest first, with branches in between.
+    for i in (0..chain_actions.len()).rev() {
+        let again = child(&mut sim, &states[i], &chain_actions[i], 11);
+        assert_eq!(fingerprint(&mut sim, &again), first[i], "step {i} differs after restore");
+        let _ = child(&mut sim, &elsewhere, &link, 5);
+    }
+    // A fresh world reproduces the chain, and so does a clone of the used world.
+    let (_, fresh) = run(&mut build("bookshelf", &opts).unwrap(), 0.1);
+    assert_eq!(fresh, first, "a fresh world differs");
+    let (_, cloned) = run(&mut sim.clone(), 0.1);
+    assert_eq!(cloned, first, "a clone of the used world differs");
+}

@@ -250,6 +250,34 @@ impl Chain {
         Self::new(base, chain_rev)
     }
 
+    /// The base and tip links of a URDF document that describes one serial chain: the link that
+    /// is no joint's child and the link that is no joint's parent. An error when the document
+    /// branches or has several roots (name the links with [`Chain::from_urdf`] then).
+    pub fn urdf_endpoints(xml: &str) -> Result<(String, String), ChainError> {
+        let doc = roxmltree::Document::parse(xml).map_err(|e| ChainError::Xml(e.to_string()))?;
+        let robot = doc.root_element();
+        if robot.tag_name().name() != "robot" {
+            return Err(ChainError::Malformed(format!("root element is <{}>, not <robot>", robot.tag_name().name())));
+        }
+        let links: Vec<&str> = robot.children().filter(|n| n.has_tag_name("link")).filter_map(|n| n.attribute("name")).collect();
+        let ends = |tag: &str| -> Vec<&str> {
+            robot
+                .children()
+                .filter(|n| n.has_tag_name("joint"))
+                .filter_map(|j| j.children().find(|c| c.has_tag_name(tag)).and_then(|c| c.attribute("link")))
+                .collect()
+        };
+        let (parents, children) = (ends("parent"), ends("child"));
+        let roots: Vec<&str> = links.iter().copied().filter(|l| !children.contains(l)).collect();
+        let leaves: Vec<&str> = links.iter().copied().filter(|l| !parents.contains(l)).collect();
+        match (roots.as_slice(), leaves.as_slice()) {
+            ([base], [tip]) => Ok((base.to_string(), tip.to_string())),
+            _ => Err(ChainError::Malformed(format!(
+                "not a single serial chain: roots {roots:?}, leaves {leaves:?}; name the base and tip links explicitly"
+            ))),
+        }
+    }
+
     /// Writes the chain as a URDF document (links without geometry), named `name`.
     pub fn to_urdf(&self, name: &str) -> String {
         let mut s = String::new();

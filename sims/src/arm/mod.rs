@@ -184,6 +184,16 @@ impl Arm {
         Self::from_chain(chain, &[link_radius], gripper, 1.0, home)
     }
 
+    /// An arm from a URDF document describing one serial chain (base and tip found with
+    /// [`Chain::urdf_endpoints`]), capsules of `link_radius`, the default gripper, and the zero
+    /// configuration as home (clamped into the joint limits).
+    pub fn from_serial_urdf(xml: &str, link_radius: f32) -> Result<Self, ArmError> {
+        let (base, tip) = Chain::urdf_endpoints(xml)?;
+        let chain = Chain::from_urdf(xml, &base, &tip)?;
+        let home = chain.joints().iter().filter(|j| j.kind != JointKind::Fixed).map(|j| 0.0f64.clamp(j.lower, j.upper)).collect();
+        Self::from_urdf(xml, &base, &tip, link_radius, Gripper::default(), home)
+    }
+
     /// The chain, base link to TCP (the flange, then the fixed `tool_tcp` joint).
     pub fn chain(&self) -> &Chain {
         &self.chain
