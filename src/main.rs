@@ -22,7 +22,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Plan a task and write the run folder (run.json, tree.graphml, tree.json).
-    Plan(run::PlanArgs),
+    Plan(Box<run::PlanArgs>),
     /// List the tasks with their state and action dimensions.
     Tasks,
     /// Re-simulate the plan saved in a run folder from its start state; exit 0 only if the goal holds.

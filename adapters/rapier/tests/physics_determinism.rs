@@ -290,11 +290,16 @@ fn regression_link_restore_is_bit_identical() {
     let _ = child(&mut sim, &states[3], &link, 5);
     let elsewhere = touching_rods(&mut sim, 0.3);
     let _ = child(&mut sim, &elsewhere, &link, 5);
-    // Re-expand every step from its restored parent, newest first, with branches in between.
-    for i in (0..chain_actions.len()).rev() {
-        let again = child(&mut sim, &states[i], &chain_actions[i], 11);
-        assert_eq!(fingerprint(&mut sim, &again), first[i], "step {i} differs after restore");
-        let _ = child(&mut sim, &elsewhere, &link, 5);
+    // Re-expand every step from its restored parent, newest first, each right after a branch
+    // that leaves the world linked or unlinked (the pipeline's last joint set).
+    let linked_elsewhere = child(&mut sim, &elsewhere, &link, 5);
+    let branches = [(&linked_elsewhere, place(0, [0.1, 0.6, 0.2], 1.0)), (&elsewhere, place(1, [0.6, 0.1, 0.3], -0.4))];
+    for (from, branch) in branches {
+        for i in (0..chain_actions.len()).rev() {
+            let _ = child(&mut sim, from, &branch, 5);
+            let again = child(&mut sim, &states[i], &chain_actions[i], 11);
+            assert_eq!(fingerprint(&mut sim, &again), first[i], "step {i} differs after restore");
+        }
     }
     // A fresh world reproduces the chain, and so does a clone of the used world.
     let (_, fresh) = run(&mut build("bookshelf", &opts).unwrap(), 0.1);
