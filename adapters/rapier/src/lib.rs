@@ -9,8 +9,9 @@
 //! the contact cache and sleep state, so a restored tower would be solved from a cold start
 //! and a planned child would differ physically from "the same world continued"; and it would
 //! still have to clone the pristine world's sets on every restore. The pipeline and CCD solver
-//! are workspaces and are not part of a snapshot (rapier's own `snapshot_roundtrip` test
-//! restores into a fresh pipeline).
+//! are not part of a snapshot, but they are not pure workspaces either (they memoise joint
+//! assembly under epoch counters that a restore rolls back), so a restore replaces them with
+//! fresh ones, as rapier's own `snapshot_roundtrip` test restores into a fresh pipeline.
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
@@ -296,6 +297,16 @@ impl Physics for RapierWorld {
 
     fn restore(&mut self, snapshot: &Snapshot) {
         self.sets.clone_from(snapshot);
+        // The pipeline is not a pure workspace: it memoises the joint selection and the
+        // solver's joint assembly (builders holding copies of each joint's frames) under the
+        // islands' active-set epoch and the joint set's assembly epoch. Those counters live in
+        // the sets and go back with them, so after a restore they repeat values the pipeline
+        // cached for another branch, and a link made there would be solved in place of this
+        // state's link (Bookshelf plans failed to replay: `ReplayDiverged`). rapier has no
+        // public way to drop those memos, so the pipeline starts fresh, as a cloned world's
+        // does; the CCD solver's cache is keyed on a flag in the sets too.
+        self.pipeline = PhysicsPipeline::new();
+        self.ccd = CCDSolver::new();
     }
 
     fn distance(&self, a: BodyId, b: BodyId) -> f32 {

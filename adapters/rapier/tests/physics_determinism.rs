@@ -242,10 +242,7 @@ fn a_physics_blow_up_is_infeasible() {
 fn touching_rods(sim: &mut RapierSim, offset: f32) -> State {
     use curio_sims::Pose;
     let w = curio_sims::tasks::bookshelf::ROD[0];
-    let poses = [
-        Pose::from_translation(glam::Vec3::new(0.5, 0.0, 0.02)),
-        Pose::from_translation(glam::Vec3::new(0.5 + w, offset, 0.02)),
-    ];
+    let poses = [Pose::from_translation(glam::Vec3::new(0.5, 0.0, 0.02)), Pose::from_translation(glam::Vec3::new(0.5 + w, offset, 0.02))];
     sim.state_from_poses(&poses).unwrap()
 }
 
@@ -262,13 +259,8 @@ fn regression_link_restore_is_bit_identical() {
     let mut sim = build("bookshelf", &opts).unwrap();
     let link = MacroAction::Link { a: 0, b: 1 };
     let place = |object, position, yaw| MacroAction::PickPlace { object, position, yaw };
-    let chain_actions = [
-        link.clone(),
-        place(0, [0.0, 0.55, 0.3], 0.7),
-        place(1, [-0.5, 0.2, 0.1], -1.2),
-        link.clone(),
-        place(0, [0.3, -0.5, 0.2], 2.0),
-    ];
+    let chain_actions =
+        [link.clone(), place(0, [0.0, 0.55, 0.3], 0.7), place(1, [-0.5, 0.2, 0.1], -1.2), link.clone(), place(0, [0.3, -0.5, 0.2], 2.0)];
     let run = |sim: &mut RapierSim, offset: f32| {
         let mut s = touching_rods(sim, offset);
         let mut states = vec![s.clone()];
