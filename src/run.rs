@@ -245,7 +245,11 @@ fn no_motions<S: Simulator>(_: &mut S, _: &S::State, steps: &[(Vec<f32>, u64)]) 
     Ok(vec![None; steps.len()])
 }
 
-fn arm_motions(sim: &mut crate::tasks::ArmSim, root: &<crate::tasks::ArmSim as Simulator>::State, steps: &[(Vec<f32>, u64)]) -> Result<Vec<Option<serde_json::Value>>, String> {
+fn arm_motions(
+    sim: &mut crate::tasks::ArmSim,
+    root: &<crate::tasks::ArmSim as Simulator>::State,
+    steps: &[(Vec<f32>, u64)],
+) -> Result<Vec<Option<serde_json::Value>>, String> {
     let motions = curio_sims::arm::plan_trajectories(sim, root, steps).map_err(|e| e.to_string())?;
     Ok(motions.into_iter().map(|m| m.and_then(|m| serde_json::to_value(m).ok())).collect())
 }
@@ -290,7 +294,8 @@ where
     if !steps.is_empty() {
         let pairs: Vec<(Vec<f32>, u64)> = steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
         let mut sim = planner.simulator().clone();
-        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &pairs).map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
+        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &pairs)
+            .map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
         for (step, m) in steps.iter_mut().zip(found) {
             step.motion = m;
         }

@@ -2,11 +2,11 @@
 //! physical tasks (curio-sims' task specs on the rapier backend, with or without the arm).
 
 use curio::{Profile, Simulator};
-use std::path::Path;
 use curio_rapier::RapierWorld;
 use curio_sims::analytic::{Blocks, Simple2d};
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
 use curio_sims::{ManipSim, TaskOptions, TaskProfile};
+use std::path::Path;
 
 /// A task on rapier with the 7-DOF arm deciding feasibility (IK + RRT-Connect).
 pub type ArmSim = ManipSim<RapierWorld, ArmExpander>;

@@ -193,7 +193,18 @@ fn robot_from_a_urdf_file() {
     let chain = curio_sims::arm::Chain::iiwa14(1.2).unwrap();
     std::fs::write(&urdf, chain.to_urdf("test_arm")).unwrap();
     let out = tmp("robot-run");
-    let o = curio(&["plan", "two-stack", "--seed", "1", "--robot", urdf.to_str().unwrap(), "--max-samples", "20000", "--out", out.to_str().unwrap()]);
+    let o = curio(&[
+        "plan",
+        "two-stack",
+        "--seed",
+        "1",
+        "--robot",
+        urdf.to_str().unwrap(),
+        "--max-samples",
+        "20000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     let run = run_json(&out);
     assert_eq!(run["arm"], true);
