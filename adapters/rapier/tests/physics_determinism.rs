@@ -253,8 +253,13 @@ fn touching_rods(sim: &mut RapierSim, offset: f32) -> State {
 /// of a chain that links, carries, unlinks and moves the rods must come back bit-identical when
 /// its parent is restored after links were added and removed elsewhere, and must equal what a
 /// fresh world computes.
+///
+/// This scenario did not reproduce the counter collision before the fix (it passes either way),
+/// so it guards link restores in general, not that bug; the Bookshelf planner run in
+/// `arm_tasks.rs::samples_to_goal` (`CURIO_ARM=none CURIO_TASK=bookshelf CURIO_CURIOSITY=rnd`)
+/// is the known reproducer until a failing-before test is found.
 #[test]
-fn regression_link_restore_is_bit_identical() {
+fn link_restores_are_bit_identical_across_branches() {
     let opts = TaskOptions::profile(TaskProfile::Paper);
     let mut sim = build("bookshelf", &opts).unwrap();
     let link = MacroAction::Link { a: 0, b: 1 };
