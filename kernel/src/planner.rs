@@ -554,24 +554,37 @@ where
                 ));
             }
         } else {
-            let per = n.div_ceil(self.sims.len());
+            // Workers pull small chunks from a shared queue: settle times vary a lot between
+            // samples, so a static split leaves one core idle. Which worker expands a sample
+            // cannot change its result (expansion is a pure function of state, action, seed).
+            const CHUNK: usize = 4;
             let ids = &r.ids[..n];
-            std::thread::scope(|scope| {
-                let mut work = self
-                    .sims
-                    .iter_mut()
-                    .zip(ids.chunks(per))
-                    .zip(r.actions[..n * a].chunks(per * a))
-                    .zip(r.seeds[..n].chunks(per))
-                    .zip(r.child_obs[..n * d].chunks_mut(per * d))
-                    .zip(r.results[..n].chunks_mut(per));
-                let first = work.next();
-                for (((((sim, ids), actions), seeds), obs), out) in work {
-                    scope.spawn(move || expand_chunk(sim, tree, ids, actions, seeds, obs, out, d, a));
-                }
-                if let Some((((((sim, ids), actions), seeds), obs), out)) = first {
+            let queue = std::sync::Mutex::new(
+                ids.chunks(CHUNK)
+                    .zip(r.actions[..n * a].chunks(CHUNK * a))
+                    .zip(r.seeds[..n].chunks(CHUNK))
+                    .zip(r.child_obs[..n * d].chunks_mut(CHUNK * d))
+                    .zip(r.results[..n].chunks_mut(CHUNK)),
+            );
+            let queue = &queue;
+            let work = move |sim: &mut S| {
+                loop {
+                    // A poisoned queue means another worker panicked; its panic is re-raised
+                    // when the scope joins, so this worker just stops.
+                    let next = match queue.lock() {
+                        Ok(mut q) => q.next(),
+                        Err(_) => None,
+                    };
+                    let Some(((((ids, actions), seeds), obs), out)) = next else { break };
                     expand_chunk(sim, tree, ids, actions, seeds, obs, out, d, a);
                 }
+            };
+            std::thread::scope(|scope| {
+                let (first, rest) = self.sims.split_first_mut().expect("at least one simulator");
+                for sim in rest {
+                    scope.spawn(move || work(sim));
+                }
+                work(first);
             });
         }
         for i in 0..n {
