@@ -127,7 +127,7 @@ impl TreeData {
         Ok(())
     }
 
-    /// Pretty JSON.
+    /// Compact JSON (`f32` values written so they parse back bit for bit).
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("tree data is always serialisable")
     }
