@@ -1,40 +1,15 @@
-//! After warm-up, planner iterations on an analytic sim make zero heap allocations: proved with a
-//! counting global allocator (this binary holds only this test so nothing else allocates).
+//! After warm-up, planner iterations on an analytic sim make zero heap allocations: proved with
+//! `curio::alloc_count`'s per-thread counting allocator.
+//!
+//! Regression: this test once counted globally and failed on a slower CI machine with 4
+//! allocations that were libtest's main thread blocking on its result channel, not the planner.
 
+use curio::alloc_count::{CountingAllocator, allocations_during};
 use curio::{MaxSamples, NoCuriosity, Planner, PlannerConfig, RandomPolicy, Status};
 use curio_sims::analytic::Blocks;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
-struct Counting;
-
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: defers every call to the system allocator unchanged; only counts while enabled.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as ours.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn a_thousand_planner_iterations_allocate_nothing() {
@@ -47,13 +22,12 @@ fn a_thousand_planner_iterations_allocate_nothing() {
         let warm = 20 * 128;
         assert!(matches!(p.solve(&MaxSamples(warm), &mut ()).unwrap(), Status::Exhausted(_)));
         let nodes = p.tree().len();
-        ALLOCS.store(0, Ordering::Relaxed);
-        COUNTING.store(true, Ordering::Relaxed);
-        let st = p.solve(&MaxSamples(warm + 1000 * 128), &mut ());
-        COUNTING.store(false, Ordering::Relaxed);
+        let mut st = None;
+        let allocs = allocations_during(|| st = Some(p.solve(&MaxSamples(warm + 1000 * 128), &mut ())));
+        let st = st.expect("solve ran");
         assert!(matches!(st, Ok(Status::Exhausted(_))));
         assert_eq!(p.progress().batches, 1020, "1000 batch iterations ran");
         assert!(p.tree().len() > nodes + 1000, "the tree kept growing");
-        assert_eq!(ALLOCS.load(Ordering::Relaxed), 0, "heap allocations during 1000 planner iterations");
+        assert_eq!(allocs, 0, "heap allocations during 1000 planner iterations");
     }
 }

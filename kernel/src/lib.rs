@@ -30,6 +30,7 @@
 // `!(x > 0.0)` is the NaN-rejecting check we mean wherever it appears.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod alloc_count;
 pub mod curiosity;
 pub mod error;
 pub mod export;

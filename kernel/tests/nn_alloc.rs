@@ -1,45 +1,13 @@
 //! After `reserve` and one warm-up round, training, scoring, acting and policy updates allocate
-//! nothing (counted by a global allocator, per thread).
+//! nothing (counted per thread by `curio::alloc_count`).
 
+use curio::alloc_count::{CountingAllocator, allocations_during as allocations};
 use curio::nn::{curiosity_by_name, policy_by_name};
 use curio::rng::{stream, uniform_f32};
 use curio::{Feedback, Samples, SimSpec};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<Option<usize>> = const { Cell::new(None) };
-}
-
-// SAFETY: delegates to the system allocator; the bookkeeping touches only a const-initialised
-// thread-local Cell, which never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get().map(|n| n + 1)));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(Some(0)));
-    f();
-    COUNT.with(|c| c.replace(None)).unwrap()
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 struct Buffer {
     parent: Vec<f32>,

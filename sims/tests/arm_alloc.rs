@@ -1,49 +1,14 @@
 //! After warm-up, feasibility checks allocate nothing: IK, collision checks, RRT-Connect and the
 //! returned plan all reuse the planner's storage (checked with a counting allocator).
 
+use curio::alloc_count::{CountingAllocator, allocations_during};
 use curio_sims::arm::{Arm, ArmPlanner, ArmWorld, FeasibilityConfig, HeldShape};
 use glam::{Quat, Vec3};
 use parry3d::math::Pose;
 use parry3d::shape::SharedShape;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    // Per thread: the test harness's own threads may allocate while the test runs.
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-
-fn count() {
-    // `try_with`: the allocator also runs while thread-locals are being torn down.
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn pick_place_checks_after_warm_up_do_not_allocate() {
@@ -67,11 +32,12 @@ fn pick_place_checks_after_warm_up_do_not_allocate() {
     for k in 0..3 {
         run(&mut p, k);
     }
-    let before = allocs();
     let mut feasible = 0;
-    for k in 0..12 {
-        feasible += run(&mut p, k);
-    }
-    assert_eq!(allocs() - before, 0, "feasibility checks allocated after warm-up");
+    let n = allocations_during(|| {
+        for k in 0..12 {
+            feasible += run(&mut p, k);
+        }
+    });
+    assert_eq!(n, 0, "feasibility checks allocated after warm-up");
     assert!(feasible >= 24, "too few feasible calls ({feasible}) for the test to exercise planning");
 }
