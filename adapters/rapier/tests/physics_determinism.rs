@@ -254,10 +254,9 @@ fn touching_rods(sim: &mut RapierSim, offset: f32) -> State {
 /// its parent is restored after links were added and removed elsewhere, and must equal what a
 /// fresh world computes.
 ///
-/// This scenario did not reproduce the counter collision before the fix (it passes either way),
-/// so it guards link restores in general, not that bug; the Bookshelf planner run in
-/// `arm_tasks.rs::samples_to_goal` (`CURIO_ARM=none CURIO_TASK=bookshelf CURIO_CURIOSITY=rnd`)
-/// is the known reproducer until a failing-before test is found.
+/// This scripted scenario does not hit the counter collision (it passes either way), so it
+/// guards link restores in general; the failing-before test of that bug is
+/// `regression_reused_world_expands_like_a_fresh_one_across_link_branches`.
 #[test]
 fn link_restores_are_bit_identical_across_branches() {
     let opts = TaskOptions::profile(TaskProfile::Paper);
@@ -303,4 +302,44 @@ fn link_restores_are_bit_identical_across_branches() {
     assert_eq!(fresh, first, "a fresh world differs");
     let (_, cloned) = run(&mut sim.clone(), 0.1);
     assert_eq!(cloned, first, "a clone of the used world differs");
+}
+
+/// Regression for Bookshelf's `ReplayDiverged { step: 6 }` without the arm: the pipeline's solver
+/// memoises its joint assembly under (active-set epoch, joint-assembly epoch), counters that live
+/// in the snapshot, so after a restore they can repeat values cached for another branch, and a
+/// kept pipeline then solved this branch's link with another branch's joint frames. A planner-like
+/// mix of expansions (random parents, a third of them links) on one reused world must match a
+/// fresh clone of it, expansion by expansion. With the pipeline kept across restores this failed
+/// at expansion 38 (a PickPlace of a linked rod).
+#[test]
+fn regression_reused_world_expands_like_a_fresh_one_across_link_branches() {
+    let opts = TaskOptions::profile(TaskProfile::Paper);
+    let mut sim = build("bookshelf", &opts).unwrap();
+    let link = MacroAction::Link { a: 0, b: 1 };
+    let mut states = vec![sim.start_state(1).unwrap()];
+    for offset in [0.1, -0.25, 0.3, -0.1, 0.2] {
+        states.push(touching_rods(&mut sim, offset));
+    }
+    let actions = random_actions(&sim, 120, 9);
+    let mut rng = curio::rng::stream(5, 0);
+    let mut compared = 0;
+    for it in 0..120 {
+        let i = curio::rng::below(&mut rng, states.len());
+        let a = if curio::rng::below(&mut rng, 3) == 0 { link.clone() } else { actions[it].clone() };
+        let got = sim.expand(&states[i], &a, it as u64);
+        let mut fresh = sim.clone();
+        match (got, fresh.expand(&states[i], &a, it as u64)) {
+            (Outcome::Child(g), Outcome::Child(w)) => {
+                assert_eq!(fingerprint(&mut fresh, &g), fingerprint(&mut fresh, &w), "expansion {it} ({a:?} from state {i}) differs");
+                compared += 1;
+                if states.len() < 40 {
+                    states.push(g);
+                }
+            }
+            (Outcome::Infeasible(x), Outcome::Infeasible(y)) => assert_eq!(x, y, "expansion {it}"),
+            (g, w) => panic!("expansion {it} ({a:?}): reused world {g:?}, fresh world {w:?}"),
+        }
+    }
+    assert!(compared > 60, "too few feasible expansions ({compared}) to mean anything");
+    assert!(states.iter().any(|s| s.linked(2, 0, 1)), "no linked state was reached");
 }
