@@ -422,29 +422,7 @@ fn replay_with<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Resul
     if run.start_state.len() != spec.obs_dim || run.start_state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
         return Err(CliError::Input(format!("run.json's start state does not match task '{}' with seed {}", run.task, run.seed)));
     }
-    let mut state = root;
-    for (k, step) in run.plan.iter().enumerate() {
-        if step.raw_action.len() != spec.action_dim {
-            return Err(CliError::Input(format!(
-                "plan step {k} has {} action values; task '{}' takes {}",
-                step.raw_action.len(),
-                run.task,
-                spec.action_dim
-            )));
-        }
-        let m = sim
-            .decode(&step.raw_action)
-            .ok_or_else(|| CliError::Input(format!("plan step {k}'s action does not decode (non-finite values?)")))?;
-        state = match sim.expand(&state, &m, step.seed) {
-            curio::Outcome::Child(c) => c,
-            curio::Outcome::Infeasible(why) => {
-                return Err(CliError::Input(format!("plan step {k} is infeasible on a fresh world ({why:?})")));
-            }
-        };
-        sim.observe(&state, &mut obs);
-        if step.state.len() != spec.obs_dim || step.state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
-            return Err(CliError::Input(format!("plan step {k} reaches a different state than recorded")));
-        }
-    }
-    Ok(sim.is_goal(&state))
+    let recorded = run.plan.iter().map(|s| curio::RecordedStep { raw_action: &s.raw_action, seed: s.seed, obs: Some(&s.state) });
+    let replayed = curio::replay(&mut sim, root, recorded, |_, _| ()).map_err(|e| CliError::Input(format!("plan {e}")))?;
+    Ok(replayed.goal_reached)
 }

@@ -7,6 +7,7 @@ use crate::error::Error;
 use crate::export::TreeData;
 use crate::observer::{BatchReport, Observer};
 use crate::policy::{Feedback, Policy};
+use crate::replay::{RecordedStep, replay};
 use crate::rng::{PlanRng, stream};
 use crate::sampler::Selection;
 use crate::sim::{Infeasible, Outcome, SimSpec, Simulator};
@@ -792,25 +793,24 @@ where
         for e in r.results.iter_mut() {
             *e = None;
         }
-        let sim = &mut self.sims[0];
-        let mut state = self.tree.state(NodeId::ROOT).clone();
-        let mut obs = vec![0.0; d];
-        let mut steps = Vec::with_capacity(edges.len());
-        for (k, (node, raw, seed, expected)) in edges.into_iter().enumerate() {
-            let m = sim.decode(&raw).ok_or(Error::ReplayDiverged { step: k })?;
-            state = match sim.expand(&state, &m, seed) {
-                Outcome::Child(c) => c,
-                Outcome::Infeasible(_) => return Err(Error::ReplayDiverged { step: k }),
-            };
-            sim.observe(&state, &mut obs);
-            if obs.iter().zip(&expected).any(|(x, y)| x.to_bits() != y.to_bits()) {
-                return Err(Error::ReplayDiverged { step: k });
-            }
-            steps.push(PlanStep { node, raw_action: raw, macro_action: m, seed, state: state.clone(), obs: obs.clone() });
+        let recorded = edges.iter().map(|(_, raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: Some(obs) });
+        let root = self.tree.state(NodeId::ROOT).clone();
+        let replayed = replay(&mut self.sims[0], root, recorded, |_, _| ()).map_err(|e| Error::ReplayDiverged { step: e.step() })?;
+        if !replayed.goal_reached {
+            return Err(Error::ReplayDiverged { step: edges.len() - 1 });
         }
-        if !sim.is_goal(&state) {
-            return Err(Error::ReplayDiverged { step: steps.len().saturating_sub(1) });
-        }
+        let steps = edges
+            .into_iter()
+            .zip(replayed.steps)
+            .map(|((node, raw_action, seed, _), r)| PlanStep {
+                node,
+                raw_action,
+                macro_action: r.macro_action,
+                seed,
+                state: r.state,
+                obs: r.obs,
+            })
+            .collect();
         Ok(Plan { start_obs: self.tree.obs(NodeId::ROOT).to_vec(), steps, samples: self.progress.samples })
     }
 }

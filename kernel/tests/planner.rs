@@ -2,8 +2,8 @@
 //! resumability, exact sample budgets, bad configurations and replay divergence.
 
 use curio::{
-    Curiosity, Error, Infeasible, MaxNodes, MaxSamples, NoCuriosity, Outcome, PlanRng, Planner, PlannerConfig, RandomPolicy, Samples,
-    SimSpec, Simulator, Status, StopFlag, StopReason, TerminationExt,
+    Curiosity, Error, Infeasible, MaxNodes, MaxSamples, NoCuriosity, Outcome, PlanRng, Planner, PlannerConfig, RandomPolicy, RecordedStep,
+    ReplayError, Samples, SimSpec, Simulator, Status, StopFlag, StopReason, TerminationExt, replay,
 };
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -76,6 +76,30 @@ fn solves_the_line_and_replays_the_plan() {
         }
     }
     assert!(plan.steps.last().unwrap().node.is_none());
+    // The plan replays from the root through `curio::replay`, and each kind of bad record is a
+    // typed error naming its step.
+    let raws: Vec<Vec<f32>> = plan.steps.iter().map(|s| s.raw_action.clone()).collect();
+    let record = |raws: &[Vec<f32>], obs: bool| -> Vec<(Vec<f32>, u64, Option<Vec<f32>>)> {
+        raws.iter().zip(&plan.steps).map(|(r, s)| (r.clone(), s.seed, obs.then(|| s.obs.clone()))).collect()
+    };
+    let run = |rec: &[(Vec<f32>, u64, Option<Vec<f32>>)]| {
+        let steps = rec.iter().map(|(raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: obs.as_deref() });
+        replay(&mut Line, 0.0, steps, |_, _| ())
+    };
+    let ok = run(&record(&raws, true)).unwrap();
+    assert!(ok.goal_reached);
+    assert_eq!(ok.steps.iter().map(|s| s.obs.clone()).collect::<Vec<_>>(), plan.steps.iter().map(|s| s.obs.clone()).collect::<Vec<_>>());
+    assert!(!run(&record(&raws[..2], true)).unwrap().goal_reached, "a prefix is not a goal");
+    let mut bad = raws.clone();
+    bad[1] = vec![0.1, 0.2];
+    assert_eq!(run(&record(&bad, false)).err(), Some(ReplayError::Dimension { step: 1, expected: 1, got: 2 }));
+    bad[1] = vec![f32::NAN];
+    assert_eq!(run(&record(&bad, false)).err(), Some(ReplayError::NonFinite { step: 1 }));
+    bad[1] = vec![0.95];
+    assert_eq!(run(&record(&bad, false)).err(), Some(ReplayError::Infeasible { step: 1, reason: Infeasible::Unreachable }));
+    let mut rec = record(&raws, true);
+    rec[2].1 += 1;
+    assert_eq!(run(&rec).err(), Some(ReplayError::Diverged { step: 2 }), "another seed reaches another state");
 }
 
 #[test]

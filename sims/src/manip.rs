@@ -996,22 +996,6 @@ pub enum ReplayError {
     /// The task cannot be built or has no start state.
     #[error(transparent)]
     Task(#[from] TaskError),
-    /// A raw action has the wrong length.
-    #[error("step {step}: raw action has {got} values, the task needs {expected}")]
-    Dimension {
-        /// Plan step.
-        step: usize,
-        /// Required length.
-        expected: usize,
-        /// Given length.
-        got: usize,
-    },
-    /// A raw action holds NaN or infinity.
-    #[error("step {step}: raw action is not finite")]
-    NonFinite {
-        /// Plan step.
-        step: usize,
-    },
     /// The saved macro-action differs from what the raw action decodes to.
     #[error("step {step}: saved macro-action {saved:?} but the raw action decodes to {decoded:?}")]
     MacroMismatch {
@@ -1022,14 +1006,9 @@ pub enum ReplayError {
         /// Decoded now.
         decoded: MacroAction,
     },
-    /// A step that was feasible when planned is infeasible now.
-    #[error("step {step}: macro-action infeasible on replay ({reason:?})")]
-    Infeasible {
-        /// Plan step.
-        step: usize,
-        /// Why.
-        reason: Infeasible,
-    },
+    /// The plan does not re-simulate (dimensions, non-finite or infeasible steps).
+    #[error(transparent)]
+    Replay(#[from] curio::ReplayError),
 }
 
 /// The result of re-simulating a plan.
@@ -1053,32 +1032,26 @@ pub fn replay<P: Physics, E: Expander>(
 where
     P::Snapshot: 'static,
 {
-    let mut state = sim.start_state(start_seed)?;
-    let dim = sim.task.action_dim();
-    let mut states = vec![state.clone()];
-    let mut actions = Vec::with_capacity(steps.len());
-    for (i, s) in steps.iter().enumerate() {
-        if s.raw_action.len() != dim {
-            return Err(ReplayError::Dimension { step: i, expected: dim, got: s.raw_action.len() });
-        }
-        if s.raw_action.iter().any(|x| !x.is_finite()) {
-            return Err(ReplayError::NonFinite { step: i });
-        }
-        let decoded = sim.task.decode(&s.raw_action).ok_or(ReplayError::NonFinite { step: i })?;
+    let root = sim.start_state(start_seed)?;
+    // A saved macro-action is checked before anything runs: decoding is pure, and a file whose
+    // actions decode differently was written by another codec.
+    for (step, s) in steps.iter().enumerate() {
         if let Some(saved) = &s.macro_action
+            && let Some(decoded) = (s.raw_action.len() == sim.task.action_dim()).then(|| sim.task.decode(&s.raw_action)).flatten()
             && *saved != decoded
         {
-            return Err(ReplayError::MacroMismatch { step: i, saved: saved.clone(), decoded });
+            return Err(ReplayError::MacroMismatch { step, saved: saved.clone(), decoded });
         }
-        state = match sim.expand(&state, &decoded, s.seed) {
-            Outcome::Child(c) => c,
-            Outcome::Infeasible(reason) => return Err(ReplayError::Infeasible { step: i, reason }),
-        };
-        states.push(state.clone());
-        actions.push(decoded);
     }
-    let goal_reached = sim.goal_holds(&state);
-    Ok(ReplayReport { states, actions, goal_reached })
+    let recorded = steps.iter().map(|s| curio::RecordedStep { raw_action: &s.raw_action, seed: s.seed, obs: None });
+    let replayed = curio::replay(sim, root.clone(), recorded, |_, _| ())?;
+    let mut states = vec![root];
+    let mut actions = Vec::with_capacity(replayed.steps.len());
+    for s in replayed.steps {
+        states.push(s.state);
+        actions.push(s.macro_action);
+    }
+    Ok(ReplayReport { states, actions, goal_reached: replayed.goal_reached })
 }
 
 #[cfg(test)]

@@ -109,9 +109,15 @@ fn trajectories_of_a_scripted_two_stack_plan() {
 
     // Bad input is an error, not a panic.
     let short = vec![(vec![0.0; 2], 0u64)];
-    assert!(matches!(plan_trajectories(&mut sim, &root, &short), Err(curio_sims::ReplayError::Dimension { step: 0, .. })));
+    assert!(matches!(
+        plan_trajectories(&mut sim, &root, &short),
+        Err(curio_sims::ReplayError::Replay(curio::ReplayError::Dimension { step: 0, .. }))
+    ));
     let far = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64), (vec![f32::NAN; 6], 0)];
-    assert!(matches!(plan_trajectories(&mut sim, &root, &far), Err(curio_sims::ReplayError::NonFinite { step: 1 })));
+    assert!(matches!(
+        plan_trajectories(&mut sim, &root, &far),
+        Err(curio_sims::ReplayError::Replay(curio::ReplayError::NonFinite { step: 1 }))
+    ));
 }
 
 #[test]

@@ -171,11 +171,14 @@ fn replay_rejects_mismatched_plans_with_typed_errors() {
     let short = ReplayStep { raw_action: vec![0.5; 6], ..good.clone() };
     assert!(matches!(
         curio_rapier::replay("three-stack", &opts, 0, &[good.clone(), short]),
-        Err(ReplayError::Dimension { step: 1, expected: 7, got: 6 })
+        Err(ReplayError::Replay(curio::ReplayError::Dimension { step: 1, expected: 7, got: 6 }))
     ));
     let mut nan = good.clone();
     nan.raw_action[3] = f32::NAN;
-    assert!(matches!(curio_rapier::replay("three-stack", &opts, 0, &[nan]), Err(ReplayError::NonFinite { step: 0 })));
+    assert!(matches!(
+        curio_rapier::replay("three-stack", &opts, 0, &[nan]),
+        Err(ReplayError::Replay(curio::ReplayError::NonFinite { step: 0 }))
+    ));
     let wrong = ReplayStep { macro_action: Some(MacroAction::Untie { knot: 0 }), ..good.clone() };
     assert!(matches!(curio_rapier::replay("three-stack", &opts, 0, &[wrong]), Err(ReplayError::MacroMismatch { step: 0, .. })));
     let ok = curio_rapier::replay("three-stack", &opts, 0, &[good]).unwrap();
@@ -323,9 +326,9 @@ fn regression_reused_world_expands_like_a_fresh_one_across_link_branches() {
     let actions = random_actions(&sim, 120, 9);
     let mut rng = curio::rng::stream(5, 0);
     let mut compared = 0;
-    for it in 0..120 {
+    for (it, action) in actions.iter().enumerate() {
         let i = curio::rng::below(&mut rng, states.len());
-        let a = if curio::rng::below(&mut rng, 3) == 0 { link.clone() } else { actions[it].clone() };
+        let a = if curio::rng::below(&mut rng, 3) == 0 { link.clone() } else { action.clone() };
         let got = sim.expand(&states[i], &a, it as u64);
         let mut fresh = sim.clone();
         match (got, fresh.expand(&states[i], &a, it as u64)) {

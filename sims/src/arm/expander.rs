@@ -18,7 +18,7 @@ use super::kinematics::Fk;
 use crate::manip::{Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, ReplayError, TaskSpec};
 use crate::physics::Physics;
 use crate::scene::{BodyId, Shape, TOUCH_DISTANCE, body_shapes};
-use curio::{Infeasible, Outcome, Simulator};
+use curio::Infeasible;
 use glam::{Quat, Vec3};
 use parry3d::math::Pose;
 use parry3d::shape::{Capsule, SharedShape};
@@ -270,20 +270,9 @@ fn record_motions<P: Physics>(
 where
     P::Snapshot: 'static,
 {
-    let dim = sim.task().action_dim();
-    let mut state = root.clone();
     let mut out = Vec::with_capacity(steps.len());
-    for (i, (raw, seed)) in steps.iter().enumerate() {
-        if raw.len() != dim {
-            return Err(ReplayError::Dimension { step: i, expected: dim, got: raw.len() });
-        }
-        let action = sim.task().decode(raw).ok_or(ReplayError::NonFinite { step: i })?;
-        sim.expander_mut().last = None;
-        state = match sim.expand(&state, &action, *seed) {
-            Outcome::Child(c) => c,
-            Outcome::Infeasible(reason) => return Err(ReplayError::Infeasible { step: i, reason }),
-        };
-        out.push(sim.expander_mut().last.take());
-    }
+    sim.expander_mut().last = None;
+    let recorded = steps.iter().map(|(raw, seed)| curio::RecordedStep { raw_action: raw, seed: *seed, obs: None });
+    curio::replay(sim, root.clone(), recorded, |sim, _| out.push(sim.expander_mut().last.take()))?;
     Ok(out)
 }

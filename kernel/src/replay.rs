@@ -1,0 +1,126 @@
+//! Re-simulates a recorded plan from its start state. One implementation serves the planner's
+//! check of every plan it finds, `curio replay`, the adapters' replay helpers and the arm's
+//! trajectory recorder, so they cannot disagree about what "the same plan" means.
+
+use crate::sim::{Infeasible, Outcome, Simulator};
+
+/// One recorded edge of a plan.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedStep<'a> {
+    /// The policy's raw action (`SimSpec::action_dim` values).
+    pub raw_action: &'a [f32],
+    /// The per-sample expansion seed.
+    pub seed: u64,
+    /// The observation recorded after the step; when given, the replayed one must match it bit
+    /// for bit.
+    pub obs: Option<&'a [f32]>,
+}
+
+/// Why a recorded plan does not replay.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// A raw action has the wrong length.
+    #[error("step {step}: raw action has {got} values, the task takes {expected}")]
+    Dimension {
+        /// Plan step.
+        step: usize,
+        /// Required length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// A raw action holds NaN or infinity.
+    #[error("step {step}: raw action is not finite")]
+    NonFinite {
+        /// Plan step.
+        step: usize,
+    },
+    /// A finite raw action the simulator cannot decode.
+    #[error("step {step}: raw action does not decode to a macro-action")]
+    Undecodable {
+        /// Plan step.
+        step: usize,
+    },
+    /// A step that was feasible when planned is infeasible now.
+    #[error("step {step}: macro-action infeasible on replay ({reason:?})")]
+    Infeasible {
+        /// Plan step.
+        step: usize,
+        /// Why.
+        reason: Infeasible,
+    },
+    /// A step reaches a different state than the one recorded.
+    #[error("step {step}: reaches a different state than recorded")]
+    Diverged {
+        /// Plan step.
+        step: usize,
+    },
+}
+
+impl ReplayError {
+    /// The plan step the error is about.
+    pub fn step(&self) -> usize {
+        match *self {
+            Self::Dimension { step, .. } | Self::NonFinite { step } | Self::Undecodable { step } => step,
+            Self::Infeasible { step, .. } | Self::Diverged { step } => step,
+        }
+    }
+}
+
+/// One re-simulated step.
+pub struct ReplayedStep<S: Simulator> {
+    /// The decoded macro-action.
+    pub macro_action: S::MacroAction,
+    /// The state reached.
+    pub state: S::State,
+    /// Its observation.
+    pub obs: Vec<f32>,
+}
+
+/// A re-simulated plan.
+pub struct Replayed<S: Simulator> {
+    /// The steps in order.
+    pub steps: Vec<ReplayedStep<S>>,
+    /// Whether the last state (the start state for an empty plan) is a goal.
+    pub goal_reached: bool,
+}
+
+/// Decodes each recorded raw action, expands it with its seed from the state the previous step
+/// reached (starting at `root`), checks any recorded observation bit for bit, and goal-tests the
+/// end. `after_step(sim, k)` runs right after step `k` expands, for callers that read what the
+/// simulator recorded while expanding (the arm's motions).
+pub fn replay<'a, S: Simulator>(
+    sim: &mut S,
+    root: S::State,
+    steps: impl IntoIterator<Item = RecordedStep<'a>>,
+    mut after_step: impl FnMut(&mut S, usize),
+) -> Result<Replayed<S>, ReplayError> {
+    let spec = sim.spec();
+    let steps = steps.into_iter();
+    let mut out = Vec::with_capacity(steps.size_hint().0);
+    let mut state = root;
+    for (step, r) in steps.enumerate() {
+        if r.raw_action.len() != spec.action_dim {
+            return Err(ReplayError::Dimension { step, expected: spec.action_dim, got: r.raw_action.len() });
+        }
+        if r.raw_action.iter().any(|v| !v.is_finite()) {
+            return Err(ReplayError::NonFinite { step });
+        }
+        let m = sim.decode(r.raw_action).ok_or(ReplayError::Undecodable { step })?;
+        state = match sim.expand(&state, &m, r.seed) {
+            Outcome::Child(c) => c,
+            Outcome::Infeasible(reason) => return Err(ReplayError::Infeasible { step, reason }),
+        };
+        after_step(sim, step);
+        let mut obs = vec![0.0; spec.obs_dim];
+        sim.observe(&state, &mut obs);
+        if let Some(expected) = r.obs
+            && (expected.len() != obs.len() || expected.iter().zip(&obs).any(|(x, y)| x.to_bits() != y.to_bits()))
+        {
+            return Err(ReplayError::Diverged { step });
+        }
+        out.push(ReplayedStep { macro_action: m, state: state.clone(), obs });
+    }
+    let goal_reached = sim.is_goal(&state);
+    Ok(Replayed { steps: out, goal_reached })
+}
