@@ -255,24 +255,13 @@ where
     P::Snapshot: 'static,
 {
     sim.expander_mut().record = true;
-    let r = record_motions(sim, root, steps);
+    sim.expander_mut().last = None;
+    let mut motions = Vec::with_capacity(steps.len());
+    let recorded = steps.iter().map(|(raw, seed)| curio::RecordedStep { raw_action: raw, seed: *seed, obs: None });
+    let replayed = curio::replay(sim, root.clone(), recorded, |sim, _| motions.push(sim.expander_mut().last.take()));
     let ex = sim.expander_mut();
     ex.record = false;
     ex.last = None;
-    r
-}
-
-fn record_motions<P: Physics>(
-    sim: &mut ManipSim<P, ArmExpander>,
-    root: &ManipState<P::Snapshot>,
-    steps: &[(Vec<f32>, u64)],
-) -> Result<Vec<Option<StepMotion>>, ReplayError>
-where
-    P::Snapshot: 'static,
-{
-    let mut out = Vec::with_capacity(steps.len());
-    sim.expander_mut().last = None;
-    let recorded = steps.iter().map(|(raw, seed)| curio::RecordedStep { raw_action: raw, seed: *seed, obs: None });
-    curio::replay(sim, root.clone(), recorded, |sim, _| out.push(sim.expander_mut().last.take()))?;
-    Ok(out)
+    replayed?;
+    Ok(motions)
 }
