@@ -42,9 +42,10 @@ pub struct PlanArgs {
     /// Wall-time budget in seconds.
     #[arg(long, value_parser = positive_f64)]
     pub max_seconds: Option<f64>,
-    /// Expansion threads; results do not depend on it.
-    #[arg(long, default_value_t = 1, value_parser = positive_usize)]
-    pub threads: usize,
+    /// Expansion threads; results do not depend on it. Default: every core for physical tasks,
+    /// 1 for analytic ones (a sub-microsecond expansion gains nothing from a second thread).
+    #[arg(long, value_parser = positive_usize)]
+    pub threads: Option<usize>,
     /// Samples per batch step (B).
     #[arg(long, value_parser = positive_usize)]
     pub batch_size: Option<usize>,
@@ -72,7 +73,20 @@ impl PlanArgs {
     fn arm(&self) -> bool {
         self.profile == Profile::Paper && !self.no_arm
     }
+
+    /// Expansion threads: `--threads`, else every available core on a physical task and 1 on an
+    /// analytic one.
+    fn threads(&self) -> usize {
+        self.threads.unwrap_or_else(|| match Task::by_name(&self.task) {
+            Ok(Task::Physical(_)) => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_DEFAULT_THREADS)),
+            _ => 1,
+        })
+    }
 }
+
+/// The default thread count stops here: beyond it the serial part of a batch (training,
+/// scoring, insertion) dominates.
+const MAX_DEFAULT_THREADS: usize = 8;
 
 fn parse_profile(s: &str) -> Result<Profile, String> {
     match s {
@@ -196,7 +210,7 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
 }
 
 fn config_for(args: &PlanArgs) -> PlannerConfig {
-    let mut c = PlannerConfig::for_profile(args.profile).with_threads(args.threads);
+    let mut c = PlannerConfig::for_profile(args.profile).with_threads(args.threads());
     if let Some(b) = args.batch_size {
         c = c.with_batch_size(b);
         c.buffer_cap = c.buffer_cap.max(b);
@@ -314,7 +328,7 @@ where
         batches: p.batches,
         wall_s,
         samples_per_s: p.samples as f64 / wall_s.max(1e-9),
-        threads: args.threads,
+        threads: args.threads(),
         arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
         robot: args.robot.clone(),
         config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
