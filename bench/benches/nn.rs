@@ -3,8 +3,9 @@
 //!
 //! Run: `cargo bench -p curio-bench --bench nn -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use curio::nn::gemm::{self, Backend};
+use curio::nn::simd::Level;
 use curio::nn::{ActorCriticPolicy, Algo, PolicyConfig, RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::rng::{stream, uniform_f32};
 use curio::{Curiosity, Feedback, Policy, Samples, SimSpec};
@@ -18,18 +19,32 @@ fn data(n: usize, seed: u64) -> Vec<f32> {
     (0..n).map(|_| uniform_f32(&mut r, -1.0, 1.0)).collect()
 }
 
-/// The three layer products at the MLP's sizes, hand kernels against faer.
+/// The three layer products at the MLP's sizes (the last two: the reference profile's 128-wide
+/// layers, and a wide inner dimension where faer takes over), hand kernels (best level, and AVX2
+/// for comparison) against faer.
 fn bench_gemm(c: &mut Criterion) {
     let mut g = c.benchmark_group("gemm");
-    for &(rows, k, n) in &[(1usize, 64usize, 64usize), (4, 64, 64), (16, 64, 64), (128, 64, 64), (128, 30, 64), (128, 64, 62)] {
+    let shapes = [
+        (1usize, 64usize, 64usize),
+        (4, 64, 64),
+        (16, 64, 64),
+        (128, 64, 64),
+        (128, 30, 64),
+        (128, 64, 62),
+        (128, 64, 1),
+        (128, 128, 128),
+        (128, 1024, 64),
+    ];
+    for &(rows, k, n) in &shapes {
         let a = data(rows * k, 1);
         let b = data(k * n, 2);
         let dy = data(rows * n, 3);
         let mut y = vec![0.0f32; rows * n];
         let mut dw = vec![0.0f32; k * n];
         let mut dx = vec![0.0f32; rows * k];
-        for backend in [Backend::Hand, Backend::Faer] {
-            let id = format!("{rows}x{k}x{n}/{backend:?}");
+        let mut pack = vec![0.0f32; gemm::nt_pack_len(k, n)];
+        for (name, backend) in [("Hand", Backend::Hand), ("Avx2", Backend::HandAt(Level::Avx2)), ("Faer", Backend::Faer)] {
+            let id = format!("{rows}x{k}x{n}/{name}");
             g.bench_function(BenchmarkId::new("forward", &id), |bch| {
                 bch.iter(|| gemm::nn(backend, black_box(&mut y), &a, &b, rows, k, n, false))
             });
@@ -37,7 +52,7 @@ fn bench_gemm(c: &mut Criterion) {
                 bch.iter(|| gemm::tn(backend, black_box(&mut dw), &a, &dy, rows, k, n, false))
             });
             g.bench_function(BenchmarkId::new("input_grad", &id), |bch| {
-                bch.iter(|| gemm::nt(backend, black_box(&mut dx), &dy, &b, rows, k, n))
+                bch.iter(|| gemm::nt(backend, black_box(&mut dx), &dy, &b, rows, k, n, &mut pack))
             });
         }
     }
@@ -94,6 +109,29 @@ fn bench_ppo(c: &mut Criterion) {
             })
         });
     }
+    // Just the update (1024 samples × 4 epochs of minibatch 128): a policy holding 1023
+    // transitions, cloned outside the timing; one act(1) + feedback(1) fills the rollout and runs
+    // the update (that row's act is ~2 µs of the figure).
+    let mut full = ActorCriticPolicy::new(&spec, PolicyConfig::paper(Algo::Ppo), 1).unwrap();
+    full.reserve(&spec, 128);
+    for round in 0..8 {
+        let rows = if round == 7 { 127 } else { 128 };
+        full.act(&obs[..rows * D], &mut actions[..rows * A], &mut rng);
+        let fb = Feedback { obs_dim: D, rewards: &rewards[..rows], next_obs: &next[..rows * D], feasible: &feasible[..rows] };
+        full.feedback(fb, &mut rng);
+    }
+    c.bench_function("ppo/update_1024x4_d30", |b| {
+        b.iter_batched(
+            || full.clone(),
+            |mut q| {
+                q.act(&obs[..D], &mut actions[..A], &mut rng);
+                q.feedback(Feedback { obs_dim: D, rewards: &rewards[..1], next_obs: &next[..D], feasible: &feasible[..1] }, &mut rng);
+                assert_eq!(q.stats().updates, 1, "the update ran");
+                q
+            },
+            BatchSize::LargeInput,
+        )
+    });
     let mut p = ActorCriticPolicy::new(&spec, PolicyConfig::paper(Algo::Ppo), 1).unwrap();
     p.reserve(&spec, 128);
     for batch in [1usize, 128] {

@@ -79,10 +79,11 @@ fn solves_the_line_and_replays_the_plan() {
     // The plan replays from the root through `curio::replay`, and each kind of bad record is a
     // typed error naming its step.
     let raws: Vec<Vec<f32>> = plan.steps.iter().map(|s| s.raw_action.clone()).collect();
-    let record = |raws: &[Vec<f32>], obs: bool| -> Vec<(Vec<f32>, u64, Option<Vec<f32>>)> {
+    type Record = Vec<(Vec<f32>, u64, Option<Vec<f32>>)>;
+    let record = |raws: &[Vec<f32>], obs: bool| -> Record {
         raws.iter().zip(&plan.steps).map(|(r, s)| (r.clone(), s.seed, obs.then(|| s.obs.clone()))).collect()
     };
-    let run = |rec: &[(Vec<f32>, u64, Option<Vec<f32>>)]| {
+    let run = |rec: &Record| {
         let steps = rec.iter().map(|(raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: obs.as_deref() });
         replay(&mut Line, 0.0, steps, |_, _| ())
     };

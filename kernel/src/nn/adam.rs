@@ -60,7 +60,7 @@ impl<T: Real> Adam<T> {
     pub fn step(&mut self, segments: &mut [(&mut [T], &mut [T])]) -> f64 {
         let total: usize = segments.iter().map(|(p, _)| p.len()).sum();
         assert_eq!(total, self.m.len(), "Adam was sized for {} parameters, got {total}", self.m.len());
-        let norm = segments.iter().map(|(_, g)| g.iter().map(|&x| x.to_f64() * x.to_f64()).sum::<f64>()).sum::<f64>().sqrt();
+        let norm = segments.iter().map(|(_, g)| sum_sq(g)).sum::<f64>().sqrt();
         if let Some(max) = self.config.max_grad_norm {
             let coef = max / (norm + 1e-6);
             if coef < 1.0 {
@@ -98,4 +98,25 @@ impl<T: Real> Adam<T> {
         }
         norm
     }
+}
+
+/// Σ x² in f64 over eight interleaved partial sums combined in a fixed tree: one sequential
+/// chain of f64 adds cost ~4 cycles per parameter (11 µs of a 13 µs RND Adam step); the fixed
+/// lanes keep the result independent of the vector width.
+fn sum_sq<T: Real>(g: &[T]) -> f64 {
+    super::simd::run(|| {
+        let mut acc = [0.0f64; 8];
+        let mut chunks = g.chunks_exact(8);
+        for c in &mut chunks {
+            for (a, &x) in acc.iter_mut().zip(c) {
+                let x = x.to_f64();
+                *a += x * x;
+            }
+        }
+        for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
+            let x = x.to_f64();
+            *a += x * x;
+        }
+        ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]))
+    })
 }

@@ -43,14 +43,26 @@ pub fn prepare<T: Real>(log_std: &[T], inv_std: &mut [T]) -> T {
     norm
 }
 
-/// [`log_prob`] from [`prepare`]'s outputs.
+/// [`log_prob`] from [`prepare`]'s outputs. The squared z-scores are summed over eight
+/// interleaved partial sums combined in a fixed tree (a single chain cost ~4 cycles per action
+/// component on every row of every PPO minibatch); fixed lanes keep the bits independent of the
+/// vector width.
 #[inline]
 pub fn log_prob_with<T: Real>(mu: &[T], u: &[T], inv_std: &[T], log_norm: T) -> T {
-    let mut s = T::ZERO;
-    for ((&m, &x), &is) in mu.iter().zip(u).zip(inv_std) {
-        let z = (x - m) * is;
-        s += z * z;
+    let n = mu.len().min(u.len()).min(inv_std.len());
+    let mut acc = [T::ZERO; 8];
+    let full = n / 8 * 8;
+    for c in (0..full).step_by(8) {
+        for (l, a) in acc.iter_mut().enumerate() {
+            let z = (u[c + l] - mu[c + l]) * inv_std[c + l];
+            *a += z * z;
+        }
     }
+    for (a, i) in acc.iter_mut().zip(full..n) {
+        let z = (u[i] - mu[i]) * inv_std[i];
+        *a += z * z;
+    }
+    let s = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
     -(T::from_f64(0.5) * s) - log_norm
 }
 

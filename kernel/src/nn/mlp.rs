@@ -212,12 +212,7 @@ impl<T: Real> Mlp<T> {
             let (w, b) = self.layer(l);
             let (before, rest) = work.acts.split_at_mut(l);
             let input: &[T] = if l == 0 { &x[..rows * i] } else { &before[l - 1][..rows * i] };
-            let y = &mut rest[0][..rows * o];
-            for row in y.chunks_exact_mut(o) {
-                row.copy_from_slice(b);
-            }
-            gemm::nn(self.backend, y, input, w, rows, i, o, true);
-            self.activation(l).apply(y);
+            gemm::nn_bias_act(self.backend, &mut rest[0][..rows * o], input, w, b, self.activation(l), rows, i, o);
         }
         let o = self.output_dim();
         &work.acts[self.layers() - 1][..rows * o]
@@ -228,10 +223,13 @@ impl<T: Real> Mlp<T> {
     pub fn backward(&self, x: &[T], rows: usize, work: &mut MlpWork<T>, grads: &mut [T], accumulate: bool) {
         assert!(rows <= work.rows);
         debug_assert_eq!(grads.len(), self.params.len());
+        let last = self.layers() - 1;
+        let out = self.output_dim();
+        self.out_act.backprop(&work.acts[last][..rows * out], &mut work.delta[..rows * out]);
         for l in (0..self.layers()).rev() {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
-            let dz = &mut work.delta[..rows * o];
-            self.activation(l).backprop(&work.acts[l][..rows * o], dz);
+            // dL/d(pre-activation) of layer l.
+            let dz = &work.delta[..rows * o];
             let off = self.offsets[l];
             let (gw, gb) = grads[off..off + i * o + o].split_at_mut(i * o);
             let input: &[T] = if l == 0 { &x[..rows * i] } else { &work.acts[l - 1][..rows * i] };
@@ -239,14 +237,28 @@ impl<T: Real> Mlp<T> {
             if !accumulate {
                 gb.fill(T::ZERO);
             }
-            for row in dz.chunks_exact(o) {
-                for (g, &d) in gb.iter_mut().zip(row) {
-                    *g += d;
+            super::simd::run(|| {
+                for row in dz.chunks_exact(o) {
+                    for (g, &d) in gb.iter_mut().zip(row) {
+                        *g += d;
+                    }
                 }
-            }
+            });
             if l > 0 {
                 let (w, _) = self.layer(l);
-                gemm::nt(self.backend, &mut work.delta_prev[..rows * i], dz, w, rows, i, o);
+                let y = &work.acts[l - 1][..rows * i];
+                gemm::nt_deriv(
+                    self.backend,
+                    &mut work.delta_prev[..rows * i],
+                    dz,
+                    w,
+                    self.activation(l - 1),
+                    y,
+                    rows,
+                    i,
+                    o,
+                    &mut work.pack,
+                );
                 std::mem::swap(&mut work.delta, &mut work.delta_prev);
             }
         }
@@ -261,6 +273,7 @@ pub struct MlpWork<T: Real = f32> {
     acts: Vec<Vec<T>>,
     delta: Vec<T>,
     delta_prev: Vec<T>,
+    pack: Vec<T>,
 }
 
 impl<T: Real> MlpWork<T> {
@@ -273,6 +286,7 @@ impl<T: Real> MlpWork<T> {
             acts: mlp.sizes[1..].iter().map(|&w| vec![T::ZERO; rows * w]).collect(),
             delta: vec![T::ZERO; rows * max_w],
             delta_prev: vec![T::ZERO; rows * max_w],
+            pack: vec![T::ZERO; mlp.sizes.windows(2).skip(1).map(|w| gemm::nt_pack_len(w[0], w[1])).max().unwrap_or(0)],
         }
     }
 

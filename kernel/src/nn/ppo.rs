@@ -238,29 +238,32 @@ impl<T: Real> ActorCritic<T> {
         {
             let (mu, d_mu) = self.aw.output_and_grad(rows);
             d_mu.fill(T::ZERO);
-            for b in 0..rows {
-                let mu_b = &mu[b * a..(b + 1) * a];
-                let u_b = &u[b * a..(b + 1) * a];
-                let lp = gaussian::log_prob_with(mu_b, u_b, &self.inv_std, log_norm);
-                let (term, g_lp) = match config.algo {
-                    Algo::Ppo => {
-                        let ratio = (lp - old_log_prob[b]).exp();
-                        let s1 = ratio * adv[b];
-                        let rc = ratio.max(lo).min(hi);
-                        let s2 = rc * adv[b];
-                        if s1 <= s2 {
-                            (-s1, -adv[b] * ratio)
-                        } else if ratio >= lo && ratio <= hi {
-                            (-s2, -adv[b] * ratio)
-                        } else {
-                            (-s2, T::ZERO)
+            let (inv_std, g_log_std) = (&self.inv_std, &mut self.g_log_std);
+            super::simd::run(|| {
+                for b in 0..rows {
+                    let mu_b = &mu[b * a..(b + 1) * a];
+                    let u_b = &u[b * a..(b + 1) * a];
+                    let lp = gaussian::log_prob_with(mu_b, u_b, inv_std, log_norm);
+                    let (term, g_lp) = match config.algo {
+                        Algo::Ppo => {
+                            let ratio = (lp - old_log_prob[b]).exp();
+                            let s1 = ratio * adv[b];
+                            let rc = ratio.max(lo).min(hi);
+                            let s2 = rc * adv[b];
+                            if s1 <= s2 {
+                                (-s1, -adv[b] * ratio)
+                            } else if ratio >= lo && ratio <= hi {
+                                (-s2, -adv[b] * ratio)
+                            } else {
+                                (-s2, T::ZERO)
+                            }
                         }
-                    }
-                    Algo::A2c => (-adv[b] * lp, -adv[b]),
-                };
-                policy += term;
-                gaussian::grad_log_prob_with(mu_b, u_b, &self.inv_std, weight * g_lp, &mut d_mu[b * a..(b + 1) * a], &mut self.g_log_std);
-            }
+                        Algo::A2c => (-adv[b] * lp, -adv[b]),
+                    };
+                    policy += term;
+                    gaussian::grad_log_prob_with(mu_b, u_b, inv_std, weight * g_lp, &mut d_mu[b * a..(b + 1) * a], g_log_std);
+                }
+            });
         }
         self.actor.backward(obs, rows, &mut self.aw, &mut self.g_actor, true);
         self.critic.forward(obs, rows, &mut self.cw);

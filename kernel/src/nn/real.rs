@@ -47,6 +47,12 @@ pub trait Real:
     fn max(self, other: Self) -> Self;
     /// The smaller of two values.
     fn min(self, other: Self) -> Self;
+    /// `self · a + b` with a single rounding (the GEMM kernels' step).
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// `s` as `f32`s when `Self` is `f32` (so the f32-only SIMD kernels can take it).
+    fn as_f32(s: &[Self]) -> Option<&[f32]>;
+    /// `s` as `f32`s when `Self` is `f32`.
+    fn as_f32_mut(s: &mut [Self]) -> Option<&mut [f32]>;
     /// Little-endian bytes into `out` (`BYTES` long).
     fn write_le(self, out: &mut [u8]);
     /// Reads a little-endian value from `bytes` (`BYTES` long).
@@ -54,7 +60,7 @@ pub trait Real:
 }
 
 macro_rules! impl_real {
-    ($t:ty, $dtype:expr, $tanh:expr) => {
+    ($t:ty, $dtype:expr, $tanh:expr, $f32:expr, $f32_mut:expr) => {
         impl Real for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -92,6 +98,18 @@ macro_rules! impl_real {
             fn min(self, other: Self) -> Self {
                 <$t>::min(self, other)
             }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                <$t>::mul_add(self, a, b)
+            }
+            #[inline(always)]
+            fn as_f32(s: &[Self]) -> Option<&[f32]> {
+                $f32(s)
+            }
+            #[inline(always)]
+            fn as_f32_mut(s: &mut [Self]) -> Option<&mut [f32]> {
+                $f32_mut(s)
+            }
             #[inline]
             fn write_le(self, out: &mut [u8]) {
                 out.copy_from_slice(&self.to_le_bytes());
@@ -106,5 +124,5 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f32, safetensors::Dtype::F32, crate::nn::act::fast_tanh);
-impl_real!(f64, safetensors::Dtype::F64, f64::tanh);
+impl_real!(f32, safetensors::Dtype::F32, crate::nn::act::fast_tanh, Some, Some);
+impl_real!(f64, safetensors::Dtype::F64, f64::tanh, |_| None, |_| None);

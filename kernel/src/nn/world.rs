@@ -259,6 +259,19 @@ impl WorldModel {
     fn prepare(&self, s: &mut Scratch, samples: &Samples<'_>, rows: usize, idx: impl Fn(usize) -> usize) {
         let input = self.net.input_dim();
         let m = self.spec.predict_mask.len();
+        super::simd::run(|| self.gather_rows(s, samples, rows, idx));
+        if let (Target::RandomMlp { net }, Some(tw)) = (&self.target, s.target_work.as_mut()) {
+            let out = net.forward(&s.xn[..rows * input], rows, tw);
+            s.target[..rows * m].copy_from_slice(out);
+        }
+        self.net.forward(&s.xn[..rows * input], rows, &mut s.work);
+    }
+
+    /// Normalised inputs and (except for RND-MLP) targets of the samples `idx(0..rows)`.
+    #[inline(always)]
+    fn gather_rows(&self, s: &mut Scratch, samples: &Samples<'_>, rows: usize, idx: impl Fn(usize) -> usize) {
+        let input = self.net.input_dim();
+        let m = self.spec.predict_mask.len();
         for r in 0..rows {
             let i = idx(r);
             Self::raw_input(&self.target, samples, i, &mut s.row);
@@ -279,11 +292,6 @@ impl WorldModel {
                 Target::RandomMlp { .. } => {}
             }
         }
-        if let (Target::RandomMlp { net }, Some(tw)) = (&self.target, s.target_work.as_mut()) {
-            let out = net.forward(&s.xn[..rows * input], rows, tw);
-            s.target[..rows * m].copy_from_slice(out);
-        }
-        self.net.forward(&s.xn[..rows * input], rows, &mut s.work);
     }
 
     fn update_norm(&mut self, s: &mut Scratch, samples: &Samples<'_>) {
