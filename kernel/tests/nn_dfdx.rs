@@ -3,7 +3,7 @@
 //! relative (in practice to ~1e-12, both being f64).
 
 use curio::nn::gaussian::{self, LN_2PI};
-use curio::nn::loss::masked_mse;
+use curio::nn::loss::{LossMask, masked_mse};
 use curio::nn::{Activation, ActorCritic, Algo, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
 use curio::rng::{normal_f32, stream};
 use dfdx::prelude::*;
@@ -108,7 +108,13 @@ fn mlp_masked_mse_and_adam_match_dfdx() {
         net.forward(&x, B, &mut work);
         let (o, d) = work.output_and_grad(B);
         let o = o.to_vec();
-        let loss = masked_mse(&o, O, &mask, &t, B, None, Some(d));
+        let mut t_out = vec![0.0; B * O];
+        for b in 0..B {
+            for (i, &m) in mask.iter().enumerate() {
+                t_out[b * O + m] = t[b * mask.len() + i];
+            }
+        }
+        let loss = masked_mse(&o, &t_out, &LossMask::new(O, &mask).unwrap(), B, None, Some(d));
         let mut grads = vec![0.0; net.num_params()];
         net.backward(&x, B, &mut work, &mut grads, false);
         let before = net.clone();

@@ -1,7 +1,7 @@
 //! Gradients of every layer type, activation and loss against central finite differences in f64.
 
 use curio::nn::gaussian;
-use curio::nn::loss::masked_mse;
+use curio::nn::loss::{LossMask, masked_mse};
 use curio::nn::{Activation, ActorCritic, AdamConfig, Algo, Backend, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
 use curio::rng::{normal_f32, stream};
 
@@ -42,12 +42,13 @@ fn check_mlp_mse(input: usize, hidden: &[usize], act: Activation, out: usize, ma
     let mut net: Mlp<f64> = Mlp::new(input, &MlpConfig::new(hidden, act), out, Init::Default, &mut rng).unwrap();
     net.set_backend(backend);
     let x = randn(rows * input, seed + 1);
-    let target = randn(rows * mask.len(), seed + 2);
+    let target = randn(rows * out, seed + 2);
+    let mask = LossMask::new(out, mask).unwrap();
     let mut work = MlpWork::new(&net, rows);
     net.forward(&x, rows, &mut work);
     let (o, d) = work.output_and_grad(rows);
     let o = o.to_vec();
-    masked_mse(&o, out, mask, &target, rows, None, Some(d));
+    masked_mse(&o, &target, &mask, rows, None, Some(d));
     let mut grads = vec![0.0; net.num_params()];
     net.backward(&x, rows, &mut work, &mut grads, false);
     let base = net.params().to_vec();
@@ -56,7 +57,7 @@ fn check_mlp_mse(input: usize, hidden: &[usize], act: Activation, out: usize, ma
         n2.params_mut().copy_from_slice(p);
         let mut w = MlpWork::new(&n2, rows);
         let o = n2.forward(&x, rows, &mut w).to_vec();
-        masked_mse(&o, out, mask, &target, rows, None, None)
+        masked_mse(&o, &target, &mask, rows, None, None)
     });
     assert_close(&format!("mlp {input}-{hidden:?}-{out} {act:?} {backend:?}"), &grads, &numeric, 1e-6);
 }
@@ -75,22 +76,35 @@ fn mlp_gradients_every_activation_and_backend() {
 
 #[test]
 fn masked_mse_value_and_gradient() {
-    let (rows, out) = (4, 5);
-    let mask = [1, 3, 4];
+    // 21 outputs: one full 16-lane block and a tail; the mask touches both and skips slots.
+    let (rows, out) = (4, 21);
+    let slots = [1, 3, 4, 16, 20];
+    let mask = LossMask::new(out, &slots).unwrap();
     let o = randn(rows * out, 3);
-    let t = randn(rows * mask.len(), 4);
+    let mut t = randn(rows * out, 4);
     let mut per = vec![0.0; rows];
     let mut d = vec![0.0; rows * out];
-    let l = masked_mse(&o, out, &mask, &t, rows, Some(&mut per), Some(&mut d));
+    let l = masked_mse(&o, &t, &mask, rows, Some(&mut per), Some(&mut d));
     let mut manual = 0.0;
     for b in 0..rows {
-        let s: f64 = mask.iter().enumerate().map(|(i, &m)| (o[b * out + m] - t[b * 3 + i]).powi(2)).sum::<f64>() / 3.0;
+        let s: f64 = slots.iter().map(|&m| (o[b * out + m] - t[b * out + m]).powi(2)).sum::<f64>() / slots.len() as f64;
         assert!((per[b] - s).abs() < 1e-12);
         manual += s / rows as f64;
     }
     assert!((l - manual).abs() < 1e-12);
-    let numeric = numeric_grad(&o, |p| masked_mse(p, out, &mask, &t, rows, None, None));
+    let numeric = numeric_grad(&o, |p| masked_mse(p, &t, &mask, rows, None, None));
     assert_close("masked mse", &d, &numeric, 1e-7);
+    // Targets outside the mask are not read.
+    for (j, v) in t.iter_mut().enumerate() {
+        if !slots.contains(&(j % out)) {
+            *v = 1e300;
+        }
+    }
+    assert_eq!(masked_mse(&o, &t, &mask, rows, None, None), l);
+    // A repeated or out-of-range slot is a typed error.
+    assert!(LossMask::<f64>::new(out, &[1, 3, 1]).is_err());
+    assert!(LossMask::<f64>::new(out, &[21]).is_err());
+    assert!(LossMask::<f64>::new(out, &[]).is_err());
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use super::act::Activation;
 use super::adam::{Adam, AdamConfig};
 use super::io::{TensorReader, TensorWriter};
-use super::loss::masked_mse;
+use super::loss::{LossMask, masked_mse};
 use super::mlp::{Init, Mlp, MlpConfig, MlpWork};
 use super::norm::RunningNorm;
 use crate::curiosity::{Curiosity, Samples};
@@ -119,6 +119,7 @@ pub struct WorldModel {
     net: Mlp<f32>,
     adam: Adam<f32>,
     norm: RunningNorm,
+    loss_mask: LossMask<f32>,
     scratch: Option<Scratch>,
     last_loss: f32,
 }
@@ -180,7 +181,8 @@ impl WorldModel {
         let net = Mlp::new(input, &config.arch, spec.obs_dim, Init::Default, &mut rng)?;
         let adam = Adam::new(config.adam, net.num_params());
         let norm = RunningNorm::new(input, config.input_clip);
-        Ok(Self { name, spec: spec.clone(), config, target, net, adam, norm, scratch: None, last_loss: 0.0 })
+        let loss_mask = LossMask::new(spec.obs_dim, &spec.predict_mask)?;
+        Ok(Self { name, spec: spec.clone(), config, target, net, adam, norm, loss_mask, scratch: None, last_loss: 0.0 })
     }
 
     fn input_dim_of(target: &Target, spec: &SimSpec) -> usize {
@@ -226,10 +228,10 @@ impl WorldModel {
             return;
         }
         let input = self.net.input_dim();
-        let m = self.spec.predict_mask.len();
         self.scratch = Some(Scratch {
             xn: vec![0.0; mb * input],
-            target: vec![0.0; mb * m],
+            // In the predictor output's layout; slots outside the mask stay 0 and are not read.
+            target: vec![0.0; mb * self.spec.obs_dim],
             row: vec![0.0; input],
             order: Vec::with_capacity(rows.max(mb)),
             work: MlpWork::new(&self.net, mb),
@@ -258,11 +260,15 @@ impl WorldModel {
     /// Fills `xn` and `target` for the samples `idx(0..rows)`, then runs the predictor.
     fn prepare(&self, s: &mut Scratch, samples: &Samples<'_>, rows: usize, idx: impl Fn(usize) -> usize) {
         let input = self.net.input_dim();
-        let m = self.spec.predict_mask.len();
+        let (d, m) = (self.spec.obs_dim, self.spec.predict_mask.len());
         super::simd::run(|| self.gather_rows(s, samples, rows, idx));
         if let (Target::RandomMlp { net }, Some(tw)) = (&self.target, s.target_work.as_mut()) {
             let out = net.forward(&s.xn[..rows * input], rows, tw);
-            s.target[..rows * m].copy_from_slice(out);
+            for (t, o) in s.target[..rows * d].chunks_exact_mut(d).zip(out.chunks_exact(m)) {
+                for (&slot, &v) in self.spec.predict_mask.iter().zip(o) {
+                    t[slot] = v;
+                }
+            }
         }
         self.net.forward(&s.xn[..rows * input], rows, &mut s.work);
     }
@@ -271,22 +277,23 @@ impl WorldModel {
     #[inline(always)]
     fn gather_rows(&self, s: &mut Scratch, samples: &Samples<'_>, rows: usize, idx: impl Fn(usize) -> usize) {
         let input = self.net.input_dim();
-        let m = self.spec.predict_mask.len();
+        let d = self.spec.obs_dim;
+        let mask = &self.spec.predict_mask;
         for r in 0..rows {
             let i = idx(r);
             Self::raw_input(&self.target, samples, i, &mut s.row);
             self.norm.apply(&s.row, &mut s.xn[r * input..(r + 1) * input]);
-            let t = &mut s.target[r * m..(r + 1) * m];
+            let t = &mut s.target[r * d..(r + 1) * d];
             let child = samples.child(i);
             match &self.target {
                 Target::Permutation { transform } => {
-                    for (tv, &c) in t.iter_mut().zip(transform) {
-                        *tv = child[c];
+                    for (&slot, &c) in mask.iter().zip(transform) {
+                        t[slot] = child[c];
                     }
                 }
                 Target::Dynamics => {
-                    for (tv, &c) in t.iter_mut().zip(&self.spec.predict_mask) {
-                        *tv = child[c];
+                    for &slot in mask {
+                        t[slot] = child[slot];
                     }
                 }
                 Target::RandomMlp { .. } => {}
@@ -379,14 +386,12 @@ impl Curiosity for WorldModel {
         let mut s = self.scratch.take().expect("scratch reserved above");
         let mb = self.config.minibatch;
         let d = self.spec.obs_dim;
-        let m = self.spec.predict_mask.len();
         let mut start = 0;
         while start < n {
             let rows = mb.min(n - start);
             self.prepare(&mut s, &samples, rows, |r| start + r);
             let out = s.work.output(rows);
-            let tgt = &s.target[..rows * m];
-            masked_mse(out, d, &self.spec.predict_mask, tgt, rows, Some(&mut novelty[start..start + rows]), None);
+            masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, Some(&mut novelty[start..start + rows]), None);
             start += rows;
         }
         if self.config.zero_infeasible {
@@ -409,7 +414,6 @@ impl Curiosity for WorldModel {
         self.update_norm(&mut s, &samples);
         let mb = self.config.minibatch;
         let d = self.spec.obs_dim;
-        let m = self.spec.predict_mask.len();
         let total = s.order.len();
         let mut loss_sum = 0.0f64;
         for _ in 0..self.config.epochs {
@@ -424,7 +428,7 @@ impl Curiosity for WorldModel {
                 self.prepare(&mut s, &samples, rows, |r| order[start + r] as usize);
                 s.order = order;
                 let (out, d_out) = s.work.output_and_grad(rows);
-                let loss = masked_mse(out, d, &self.spec.predict_mask, &s.target[..rows * m], rows, None, Some(d_out));
+                let loss = masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, None, Some(d_out));
                 loss_sum += loss as f64 * rows as f64;
                 self.net.backward(&s.xn[..rows * self.net.input_dim()], rows, &mut s.work, &mut s.grads, false);
                 self.adam.step(&mut [(self.net.params_mut(), &mut s.grads[..])]);
