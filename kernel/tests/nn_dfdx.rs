@@ -155,8 +155,10 @@ fn check_actor_critic(algo: Algo) {
     let mut config = PolicyConfig::paper(algo);
     config.hidden = MlpConfig::new(&[H1, H2], Activation::Tanh);
     config.actor_head_gain = 1.0;
-    config.adam.max_grad_norm = None; // dfdx's Adam has no clipping; clipping is tested in nn_grad.
-    config.adam.lr = 1e-2;
+    // The step is compared with dfdx's Adam for both algorithms (A2C's own RMSprop is checked
+    // against torch's formula in nn_grad: dfdx puts RMSprop's ε inside the root). dfdx's Adam has
+    // no clipping; clipping is tested in nn_grad.
+    config.adam = curio::nn::AdamConfig { eps: 1e-5, ..curio::nn::AdamConfig::with_lr(1e-2) };
     let mut rng = stream(500, 0);
     let mut ac: ActorCritic<f64> = ActorCritic::new(I, A, &config, B, &mut rng).unwrap();
     for (i, v) in ac.log_std.iter_mut().enumerate() {

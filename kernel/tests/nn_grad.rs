@@ -219,3 +219,29 @@ fn gradient_clipping_caps_the_global_norm() {
     // Adam's first step moves every parameter with a non-zero gradient by ≈ lr.
     assert!((p1[0] + 0.1).abs() < 1e-6 && (p2[1] + 0.1).abs() < 1e-6 && p1[1] == 0.0);
 }
+
+/// RMSprop as `torch.optim.RMSprop` computes it (ε outside the square root, no bias
+/// correction), over three steps in f64. dfdx is no reference here: its RMSprop puts ε inside
+/// the root.
+#[test]
+fn rmsprop_matches_the_torch_update() {
+    let (lr, alpha, eps) = (0.01, 0.99, 1e-5);
+    let mut opt = curio::nn::Adam::<f64>::new(AdamConfig::rmsprop(lr, alpha, eps, None), 3);
+    let mut p = [0.5, -1.0, 2.0];
+    let (mut want, mut sq) = (p, [0.0; 3]);
+    for step in 0..3 {
+        let g: Vec<f64> = p.iter().enumerate().map(|(i, x)| x * x - 0.3 * i as f64 + step as f64 * 0.1).collect();
+        for i in 0..3 {
+            sq[i] = alpha * sq[i] + (1.0 - alpha) * g[i] * g[i];
+            want[i] -= lr * g[i] / (sq[i].sqrt() + eps);
+        }
+        let mut g = g;
+        opt.step(&mut [(&mut p[..], &mut g[..])]);
+        for i in 0..3 {
+            assert!((p[i] - want[i]).abs() < 1e-14, "step {step} parameter {i}: {} vs {}", p[i], want[i]);
+        }
+    }
+    // A2C's paper configuration is this optimizer.
+    let a2c = curio::nn::PolicyConfig::paper(curio::nn::Algo::A2c).adam;
+    assert!(!a2c.bias_correction && a2c.beta1 == 0.0 && a2c.beta2 == 0.99 && a2c.max_grad_norm == Some(0.5));
+}

@@ -1,6 +1,8 @@
 //! Adam (Kingma & Ba, with PyTorch's bias correction and ε placement) over one or more flat
 //! parameter segments, with optional global gradient-norm clipping as in
-//! `torch.nn.utils.clip_grad_norm_`.
+//! `torch.nn.utils.clip_grad_norm_`. RMSprop is the same update without momentum and without
+//! bias correction (`torch.optim.RMSprop`: v = αv + (1 − α)g², p −= lr·g / (√v + ε)), so it is
+//! this type configured by [`AdamConfig::rmsprop`] rather than a second optimizer.
 
 use super::real::Real;
 
@@ -17,12 +19,19 @@ pub struct AdamConfig {
     pub eps: f64,
     /// Rescale the gradient so its global L2 norm is at most this (`None`: no clipping).
     pub max_grad_norm: Option<f64>,
+    /// Divide the moments by 1 − βᵗ (Adam); `false` with `beta1 = 0` is RMSprop.
+    pub bias_correction: bool,
 }
 
 impl AdamConfig {
     /// PyTorch's defaults (β = 0.9, 0.999, ε = 1e-8), no clipping, at learning rate `lr`.
     pub fn with_lr(lr: f64) -> Self {
-        Self { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, max_grad_norm: None }
+        Self { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, max_grad_norm: None, bias_correction: true }
+    }
+
+    /// `torch.optim.RMSprop(lr, alpha, eps)` (no momentum, not centred) with optional clipping.
+    pub fn rmsprop(lr: f64, alpha: f64, eps: f64, max_grad_norm: Option<f64>) -> Self {
+        Self { lr, beta1: 0.0, beta2: alpha, eps, max_grad_norm, bias_correction: false }
     }
 }
 
@@ -76,8 +85,11 @@ impl<T: Real> Adam<T> {
         let b2 = T::from_f64(c.beta2);
         let one_b1 = T::from_f64(1.0 - c.beta1);
         let one_b2 = T::from_f64(1.0 - c.beta2);
-        let inv_bc1 = T::from_f64(1.0 / (1.0 - c.beta1.powi(self.t as i32)));
-        let inv_bc2 = T::from_f64(1.0 / (1.0 - c.beta2.powi(self.t as i32)));
+        let (inv_bc1, inv_bc2) = if c.bias_correction {
+            (T::from_f64(1.0 / (1.0 - c.beta1.powi(self.t as i32))), T::from_f64(1.0 / (1.0 - c.beta2.powi(self.t as i32))))
+        } else {
+            (T::ONE, T::ONE)
+        };
         let lr = T::from_f64(c.lr);
         let eps = T::from_f64(c.eps);
         let mut at = 0;

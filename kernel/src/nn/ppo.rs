@@ -44,7 +44,8 @@ pub struct PolicyConfig {
     pub actor_head_gain: f64,
     /// Discount of the one-step return `r + γ V(child)`.
     pub gamma: f64,
-    /// Adam settings, including the gradient-norm clip.
+    /// Optimizer settings (Adam for PPO, RMSprop for A2C: see [`AdamConfig::rmsprop`]),
+    /// including the gradient-norm clip.
     pub adam: AdamConfig,
     /// PPO epochs per rollout (ignored by A2C).
     pub epochs: usize,
@@ -64,16 +65,21 @@ pub struct PolicyConfig {
 }
 
 impl PolicyConfig {
-    /// The paper's appendix: 64-64 tanh actor and critic, clip 0.2, γ 0.9, lr 7e-4 (Adam ε 1e-5),
-    /// 4 epochs, minibatch 128, 1024 samples per update, value coefficient 0.5, entropy 0,
-    /// gradient clip 0.5, actor head gain 0.01, raw action = the Gaussian sample.
+    /// The paper's appendix: 64-64 tanh actor and critic, clip 0.2, γ 0.9, lr 7e-4, 4 epochs,
+    /// minibatch 128, 1024 samples per update, value coefficient 0.5, entropy 0, gradient clip
+    /// 0.5, actor head gain 0.01, raw action = the Gaussian sample. The optimizer is the one the
+    /// released (ikostrikov) code pairs with each algorithm: Adam (ε 1e-5) for PPO, RMSprop
+    /// (α 0.99, ε 1e-5) for A2C.
     pub fn paper(algo: Algo) -> Self {
         Self {
             algo,
             hidden: MlpConfig::new(&[64, 64], Activation::Tanh),
             actor_head_gain: 0.01,
             gamma: 0.9,
-            adam: AdamConfig { lr: 7e-4, beta1: 0.9, beta2: 0.999, eps: 1e-5, max_grad_norm: Some(0.5) },
+            adam: match algo {
+                Algo::Ppo => AdamConfig { eps: 1e-5, max_grad_norm: Some(0.5), ..AdamConfig::with_lr(7e-4) },
+                Algo::A2c => AdamConfig::rmsprop(7e-4, 0.99, 1e-5, Some(0.5)),
+            },
             epochs: 4,
             minibatch: 128,
             rollout: 1024,
