@@ -35,21 +35,25 @@
 //! 2-core AVX-512 (Sapphire-Rapids-class) KVM shared with other builds, 2026-12-13; ±30 % between
 //! runs. "Before" = faer for every product of more than one row, separate bias/activation passes.
 //!
-//! | bench | before | now (two runs) | torch eager (`compute-anchors.md`) |
+//! | bench | before | now | torch eager, same run |
 //! |---|---|---|---|
-//! | `rnd/update_1024_d30` (8 Adam steps of 128) | 0.83 ms | 0.61–0.65 ms | 6.1 ms |
-//! | `rnd/score_b128_d30` | 41.6 µs | 30.0–30.6 µs | 103 µs (FLOP floor 14 µs at 150 GFLOP/s) |
-//! | `ppo/update_1024x4_d30` (32 steps of 128) | — (≈7 ms inside the rollout) | 5.75–5.93 ms | 60 ms |
-//! | `ppo/rollout_1024_with_update_d30` | 11.3 ms (7.3 ms in a quieter run) | 6.4–7.0 ms | |
-//! | `ppo/act_b1_d30` | 2.4 µs (1.78 µs in a quieter run) | 1.29–1.30 µs | 150 µs |
-//! | `ppo/act_b128_d30` | 258 µs (noisy run) | 118–136 µs | 350 µs |
+//! | `rnd/update_1024_d30` (8 Adam steps of 128) | 0.83 ms | 0.61–0.67 ms | 6.58 ms |
+//! | `rnd/score_b128_d30` | 41.6 µs | 30.0–30.6 µs | 131 µs (FLOP floor 14 µs at 150 GFLOP/s) |
+//! | `ppo/update_1024x4_d30` (32 steps of 128) | — (≈7 ms inside the rollout) | 5.15–5.93 ms | 76 ms |
+//! | `ppo/rollout_1024_with_update_d30` | 11.3 ms (7.3 ms in a quieter run) | 6.1–7.0 ms | |
+//! | `ppo/act_b1_d30` | 2.4 µs (1.78 µs in a quieter run) | 1.29–1.30 µs | 167 µs |
+//! | `ppo/act_b128_d30` | 258 µs (noisy run) | 118–136 µs | 436 µs |
+//!
+//! (torch: `python3 ../shared/anchors/bench_nn.py --threads 1 --out FILE` right after the curio
+//! run; the ranges are separate runs on a host whose speed drifted ±20 % within the hour.)
 //!
 //! After the change the products take 65–80 % of every figure (perf), and they run near what the
 //! machine gives: `128 × 64 · 64 × 64` in ~10 µs (~105 GFLOP/s, level with faer) while a
 //! register-only AVX-512 FMA loop reached 113–116 GFLOP/s during the same session (the anchors'
 //! 210 GFLOP/s was a quieter machine). The inner loop is clean — 24 FMAs, 4 loads and 6
-//! broadcasts per step, no spills. So the remaining room is work, not kernel speed: masked MSE and
-//! input gathering (~15 % of scoring), Adam, the tanh epilogues, PPO's Gaussian terms. The
+//! broadcasts per step, no spills. So the remaining room is work, not kernel speed: input gathering
+//! and normalisation, Adam, the tanh epilogues, PPO's Gaussian terms (the masked MSE became one
+//! contiguous pass over output-layout targets, `loss::LossMask`). The
 //! 10 µs scoring target needs ~200 GFLOP/s on 2.03 MFLOP and is not reached (floor at the
 //! session's peak ≈ 18 µs). Known weak spot: a single-column forward product (the critic head,
 //! `128 × 64 · 64 × 1`) uses 1 of 16 lanes, 2.6 µs by hand against faer's 0.7 µs; its weight
