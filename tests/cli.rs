@@ -36,6 +36,7 @@ fn plan_writes_the_run_folder_and_replays() {
         assert!(run.get(key).is_some(), "run.json lacks {key}");
     }
     assert_eq!(run["solved"], true);
+    assert_eq!(run["threads"], 1, "analytic tasks default to one expansion thread");
     let plan = run["plan"].as_array().unwrap();
     assert!(plan.len() >= 2);
     assert!(plan[0]["macro_action"]["object"].is_u64(), "decoded parameters are written");
@@ -164,11 +165,11 @@ fn tasks_lists_dimensions() {
 }
 
 /// The README's main command: 3-Stack on rapier with the arm, RND and PPO (paper defaults).
-/// Seed 0 solves in 5,080 samples (measured); the budget leaves room without hiding a regression.
+/// Seed 0 solves in 11,774 samples (measured); the budget leaves room without hiding a regression.
 #[test]
 fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
     let one = tmp("three-stack-1");
-    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "20000", "--out", one.to_str().unwrap()]);
+    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "20000", "--threads", "1", "--out", one.to_str().unwrap()]);
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     let run = run_json(&one);
     assert_eq!((run["solved"].as_bool(), run["arm"].as_bool(), run["profile"].as_str()), (Some(true), Some(true), Some("paper")));
@@ -209,6 +210,8 @@ fn robot_from_a_urdf_file() {
     let run = run_json(&out);
     assert_eq!(run["arm"], true);
     assert_eq!(run["robot"].as_str(), urdf.to_str());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
+    assert_eq!(run["threads"].as_u64(), Some(cores as u64), "physical tasks default to every core");
     assert!(run["plan"][0]["motion"]["approach"].is_array());
     assert!(curio(&["replay", out.to_str().unwrap()]).status.success());
     let bad = tmp("bad.urdf");
