@@ -291,8 +291,9 @@ fn planner_solves_three_stack_with_the_arm() {
 }
 
 /// The planner with RND curiosity solves Bookshelf with the arm, and every step of the plan has
-/// its arm motion (PickPlace, AddLink) or none (RemoveLink). Measured: seed 0 in 29 893 samples
-/// (9 steps, 14 089 feasible), 17–31 s in release (machine load). Run with
+/// its arm motion (PickPlace, AddLink) or none (RemoveLink). Measured: seed 0 in 50 993 samples
+/// (9 steps, 24 670 feasible), ~40 s in release (29 893 before session 2's GEMM kernels changed
+/// the networks' arithmetic). Run with
 /// `cargo test --release -p curio-rapier --test arm_tasks -- --ignored planner_solves_bookshelf`.
 #[test]
 #[ignore = "about 30 s in release, far longer in debug"]
@@ -301,7 +302,9 @@ fn planner_solves_bookshelf_with_the_arm() {
     let root = sim.clone().start_state(0).unwrap();
     let curiosity = curio::nn::curiosity_by_name("rnd", &sim.spec(), false, 0).unwrap();
     let mut planner = Planner::new(sim.clone(), curiosity, RandomPolicy::new(), root.clone(), PlannerConfig::paper(), 0).unwrap();
-    let Status::Solved(plan) = planner.solve(&MaxSamples(60_000), &mut ()).unwrap() else { panic!("bookshelf unsolved with the arm") };
+    let Status::Solved(plan) = planner.solve(&MaxSamples(100_000), &mut ()).unwrap() else { panic!("bookshelf unsolved with the arm") };
+    let p = planner.progress();
+    println!("bookshelf with the arm: {} samples, {} steps, {} feasible", plan.samples, plan.steps.len(), p.feasible);
     let mut sim = sim;
     assert!(sim.is_goal(&plan.steps.last().unwrap().state));
     let steps: Vec<(Vec<f32>, u64)> = plan.steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
