@@ -10,11 +10,11 @@
 use curio::{MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
 use curio_rapier::RapierWorld;
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig, StepMotion, plan_trajectories};
-use curio_sims::{MacroAction, ManipSim, ManipState, Pose, TaskOptions, TaskProfile, TaskSpec, task_spec};
-use glam::Vec3;
+use curio_sims::{MacroAction, ManipSim, TaskOptions, TaskProfile, TaskSpec, task_spec};
 
 type ArmSim = ManipSim<RapierWorld, ArmExpander>;
-type State = ManipState<curio_rapier::Snapshot>;
+mod common;
+use common::{at, pp, run};
 
 /// The arm as the CLI builds it: iiwa 14 at the released per-task scale, default budgets.
 fn arm_sim(task: &str, profile: TaskProfile) -> ArmSim {
@@ -23,14 +23,6 @@ fn arm_sim(task: &str, profile: TaskProfile) -> ArmSim {
     let planner = ArmPlanner::new(Arm::iiwa14(scale).unwrap(), FeasibilityConfig::default()).unwrap();
     let expander = ArmExpander::new(planner, &spec).unwrap();
     ManipSim::with_expander(spec, expander).unwrap()
-}
-
-fn pp(object: usize, x: f32, y: f32, z: f32, yaw: f32) -> MacroAction {
-    MacroAction::PickPlace { object, position: [x, y, z], yaw }
-}
-
-fn at(x: f32, y: f32, z: f32) -> Pose {
-    Pose::from_translation(Vec3::new(x, y, z))
 }
 
 /// Inverse of `curio_sims::manip::reparameterize` on `[lo, hi)`.
@@ -50,17 +42,6 @@ fn raw_pick_place(spec: &TaskSpec, object: usize, r: f32, theta: f32, h: f32, ya
     raw[k + 2] = unparam(h, spec.reach.height[0], spec.reach.height[1]);
     raw[k + 3] = unparam(yaw, -pi, pi);
     raw
-}
-
-fn run(sim: &mut ArmSim, start: &State, script: &[MacroAction]) -> State {
-    let mut s = start.clone();
-    for (i, a) in script.iter().enumerate() {
-        s = match sim.expand(&s, a, i as u64) {
-            Outcome::Child(c) => c,
-            Outcome::Infeasible(why) => panic!("{}: step {i} {a:?} infeasible for the arm: {why:?}", sim.task().name),
-        };
-    }
-    s
 }
 
 #[test]

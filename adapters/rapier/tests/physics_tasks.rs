@@ -4,34 +4,16 @@
 use curio::{Outcome, Simulator};
 use curio_rapier::{RapierSim, build};
 use curio_sims::tasks::launch::{LaunchParams, launch_block_with};
-use curio_sims::{MacroAction, ManipState, Pose, TaskError, TaskOptions, TaskProfile, tasks};
+use curio_sims::{MacroAction, Pose, TaskError, TaskOptions, TaskProfile, tasks};
 use glam::{Quat, Vec3};
 
-type State = ManipState<curio_rapier::Snapshot>;
+mod common;
+use common::{State, at, pp, run};
 
 const PROFILES: [TaskProfile; 2] = [TaskProfile::Paper, TaskProfile::Reference];
 
 fn options(p: TaskProfile) -> TaskOptions {
     TaskOptions::profile(p)
-}
-
-fn pp(object: usize, x: f32, y: f32, z: f32, yaw: f32) -> MacroAction {
-    MacroAction::PickPlace { object, position: [x, y, z], yaw }
-}
-
-fn run(sim: &mut RapierSim, start: &State, script: &[MacroAction]) -> State {
-    let mut s = start.clone();
-    for (i, a) in script.iter().enumerate() {
-        s = match sim.expand(&s, a, i as u64) {
-            Outcome::Child(c) => c,
-            Outcome::Infeasible(why) => panic!("{}: step {i} {a:?} infeasible: {why:?}", sim.task().name),
-        };
-    }
-    s
-}
-
-fn at(x: f32, y: f32, z: f32) -> Pose {
-    Pose::from_translation(Vec3::new(x, y, z))
 }
 
 #[test]
