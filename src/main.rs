@@ -1,10 +1,11 @@
-//! The `curio` command line: plan a task, list tasks, replay a saved plan.
+//! The `curio` command line: plan a task, list tasks, replay a saved plan, sweep seeds.
 //!
 //! Exit status: 0 when solved (or the command succeeded), 1 when the budget ran out, 2 on bad
 //! input — with one `error:` line on stderr.
 
 mod progress;
 mod run;
+mod sweep;
 mod tasks;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +26,8 @@ enum Command {
     Plan(Box<run::PlanArgs>),
     /// List the tasks with their state and action dimensions.
     Tasks,
+    /// Run tasks × configurations × seeds, append one JSON line per trial, resume, summarise.
+    Sweep(Box<sweep::SweepArgs>),
     /// Re-simulate the plan saved in a run folder from its start state; exit 0 only if the goal holds.
     Replay {
         /// The run folder (holding run.json).
@@ -71,6 +74,7 @@ fn main() -> ExitCode {
             Ok(ExitCode::SUCCESS)
         }
         Command::Replay { dir } => run::replay(&dir),
+        Command::Sweep(args) => sweep::sweep(&args),
     };
     match result {
         Ok(code) => code,

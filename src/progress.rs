@@ -13,10 +13,10 @@ pub struct Bar {
 }
 
 impl Bar {
-    /// A bar over `max_samples`, hidden unless stderr is a terminal.
-    pub fn new(max_samples: u64) -> Self {
+    /// A bar over `max_samples`, hidden unless `show` and stderr is a terminal.
+    pub fn new(max_samples: u64, show: bool) -> Self {
         let bar = ProgressBar::with_draw_target(Some(max_samples), ProgressDrawTarget::hidden());
-        if std::io::stderr().is_terminal() {
+        if show && std::io::stderr().is_terminal() {
             bar.set_draw_target(ProgressDrawTarget::stderr());
         }
         bar.set_style(

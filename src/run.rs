@@ -96,7 +96,7 @@ fn parse_profile(s: &str) -> Result<Profile, String> {
     }
 }
 
-fn positive_u64(s: &str) -> Result<u64, String> {
+pub(crate) fn positive_u64(s: &str) -> Result<u64, String> {
     match s.parse::<i128>() {
         Ok(v) if v > 0 && v <= u64::MAX as i128 => Ok(v as u64),
         Ok(v) => Err(format!("must be a positive integer, got {v}")),
@@ -104,11 +104,11 @@ fn positive_u64(s: &str) -> Result<u64, String> {
     }
 }
 
-fn positive_usize(s: &str) -> Result<usize, String> {
+pub(crate) fn positive_usize(s: &str) -> Result<usize, String> {
     positive_u64(s).and_then(|v| usize::try_from(v).map_err(|_| format!("{v} is too large")))
 }
 
-fn positive_f64(s: &str) -> Result<f64, String> {
+pub(crate) fn positive_f64(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
         Ok(v) => Err(format!("must be a positive number of seconds, got {v}")),
@@ -178,32 +178,51 @@ pub struct RunFile {
     pub plan: Vec<StepRecord>,
 }
 
-/// Runs `curio plan`.
+/// Runs `curio plan`: plans, writes the run folder and prints one line.
 pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
-    let task = Task::by_name(&args.task).map_err(CliError::Input)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.task, args.seed)));
-    ensure_writable(&out)?;
+    let run = execute(args, Some(&out), true)?;
+    println!(
+        "{}: {} after {} samples ({} nodes, {:.2} s, {:.0} samples/s) -> {}",
+        args.task,
+        if run.solved { format!("solved in {} macro-actions", run.plan.len()) } else { run.status.clone() },
+        run.samples,
+        run.nodes,
+        run.wall_s,
+        run.samples_per_s,
+        out.display()
+    );
+    Ok(if run.solved { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Plans `args` and returns the run record; writes the run folder into `out` when given (checked
+/// for writability before any planning time is spent) and draws a progress bar when `progress`.
+pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
+    let task = Task::by_name(&args.task).map_err(CliError::Input)?;
+    if let Some(out) = out {
+        ensure_writable(out)?;
+    }
     let start_seed = curio::derive_seed(args.seed, START_STREAM);
     match task {
         Task::Simple2d => {
             let sim = curio_sims::analytic::Simple2d;
             let root = sim.start_state();
-            plan_with(args, &out, sim, root, &no_motions)
+            plan_with(args, out, progress, sim, root, &no_motions)
         }
         Task::Blocks(sim) => {
             let root = sim.start_state(start_seed);
-            plan_with(args, &out, sim, root, &no_motions)
+            plan_with(args, out, progress, sim, root, &no_motions)
         }
         Task::Physical(name) => {
             let options = crate::tasks::options(args.profile);
             if args.arm() {
                 let mut sim = crate::tasks::build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, &out, sim, root, &arm_motions)
+                plan_with(args, out, progress, sim, root, &arm_motions)
             } else {
                 let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, &out, sim, root, &no_motions)
+                plan_with(args, out, progress, sim, root, &no_motions)
             }
         }
     }
@@ -268,7 +287,14 @@ fn arm_motions(
     Ok(motions.into_iter().map(|m| m.and_then(|m| serde_json::to_value(m).ok())).collect())
 }
 
-fn plan_with<S>(args: &PlanArgs, out: &Path, sim: S, root: S::State, motions: Motions<'_, S>) -> Result<ExitCode, CliError>
+fn plan_with<S>(
+    args: &PlanArgs,
+    out: Option<&Path>,
+    progress: bool,
+    sim: S,
+    root: S::State,
+    motions: Motions<'_, S>,
+) -> Result<RunFile, CliError>
 where
     S: Simulator + Clone,
 {
@@ -278,7 +304,7 @@ where
     }
     let (curiosity, policy) = nets_for(args, &sim.spec())?;
     let mut planner = Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?;
-    let mut bar = Bar::new(args.max_samples);
+    let mut bar = Bar::new(args.max_samples, progress);
     let wall = MaxWallTime(args.max_seconds.map(Duration::from_secs_f64).unwrap_or(Duration::MAX));
     let started = Instant::now();
     let status = planner.solve(&MaxSamples(args.max_samples).or(wall), &mut bar)?;
@@ -338,21 +364,13 @@ where
     if let Some(dir) = &args.save_nets {
         save_nets(dir, planner.curiosity(), planner.policy())?;
     }
-    let tree = planner.export();
-    write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
-    write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
-    write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
-    println!(
-        "{}: {} after {} samples ({} nodes, {:.2} s, {:.0} samples/s) -> {}",
-        args.task,
-        if solved { format!("solved in {} macro-actions", run.plan.len()) } else { status_name },
-        samples,
-        run.nodes,
-        wall_s,
-        run.samples_per_s,
-        out.display()
-    );
-    Ok(if solved { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    if let Some(out) = out {
+        let tree = planner.export();
+        write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
+        write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
+        write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
+    }
+    Ok(run)
 }
 
 fn reason_name(r: curio::StopReason) -> &'static str {

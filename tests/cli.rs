@@ -165,11 +165,11 @@ fn tasks_lists_dimensions() {
 }
 
 /// The README's main command: 3-Stack on rapier with the arm, RND and PPO (paper defaults).
-/// Seed 0 solves in 11,774 samples (measured); the budget leaves room without hiding a regression.
+/// Seed 0 solves in 915 samples (measured); the budget leaves room without hiding a regression.
 #[test]
 fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
     let one = tmp("three-stack-1");
-    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "20000", "--threads", "1", "--out", one.to_str().unwrap()]);
+    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "4000", "--threads", "1", "--out", one.to_str().unwrap()]);
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     let run = run_json(&one);
     assert_eq!((run["solved"].as_bool(), run["arm"].as_bool(), run["profile"].as_str()), (Some(true), Some(true), Some("paper")));
@@ -180,7 +180,7 @@ fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
     let r = curio(&["replay", one.to_str().unwrap()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stdout));
     let two = tmp("three-stack-2");
-    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "20000", "--threads", "2", "--out", two.to_str().unwrap()]);
+    let o = curio(&["plan", "three-stack", "--seed", "0", "--max-samples", "4000", "--threads", "2", "--out", two.to_str().unwrap()]);
     assert!(o.status.success());
     assert_eq!(run["plan"], run_json(&two)["plan"]);
     assert_eq!(run["samples"], run_json(&two)["samples"]);
@@ -219,4 +219,85 @@ fn robot_from_a_urdf_file() {
     let o = curio(&["plan", "two-stack", "--robot", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(one_error_line(&o).contains("robot"));
+}
+
+fn lines(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+#[test]
+fn sweep_runs_the_grid_resumes_and_keeps_finished_trials() {
+    let dir = tmp("sweep");
+    let log = dir.join("s.jsonl");
+    let args = |jobs: &str, log: &Path| {
+        let log = log.to_str().unwrap().to_string();
+        vec![
+            "sweep",
+            "--tasks",
+            "blocks-3",
+            "--algos",
+            "csp,csp-none",
+            "--seeds",
+            "4..6",
+            "--max-samples",
+            "20000",
+            "--jobs",
+            jobs,
+            "--out",
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain([log])
+        .collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| Command::new(env!("CARGO_BIN_EXE_curio")).args(&a).output().unwrap();
+    let o = run(args("2", &log));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let trials = lines(&log);
+    assert_eq!(trials.len(), 6, "2 configurations × seeds 4, 5, 6");
+    for key in ["task", "algo", "seed", "solved", "status", "samples", "nodes", "wall_s", "plan_len", "config"] {
+        assert!(trials[0].get(key).is_some(), "trial lacks {key}");
+    }
+    let summary = std::fs::read_to_string(dir.join("s.summary.md")).unwrap();
+    assert!(summary.contains("| blocks-3 | csp | ") && summary.contains("| blocks-3 | csp-none | "), "{summary}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| blocks-3 | csp | "), "the summary is printed");
+
+    // Trials are the same whatever runs beside them (one job against two).
+    let serial = dir.join("serial.jsonl");
+    assert!(run(args("1", &serial)).status.success());
+    let key =
+        |t: &serde_json::Value| (t["algo"].as_str().unwrap().to_string(), t["seed"].as_u64().unwrap(), t["samples"].as_u64().unwrap());
+    let mut a: Vec<_> = trials.iter().map(key).collect();
+    let mut b: Vec<_> = lines(&serial).iter().map(key).collect();
+    a.sort();
+    b.sort();
+    assert_eq!(a, b);
+
+    // A rerun finds every trial done; a torn last line (a kill mid-write) is dropped and rerun.
+    let o = run(args("2", &log));
+    assert!(String::from_utf8_lossy(&o.stderr).contains(", 0 to run"), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut kept: Vec<&str> = text.lines().collect();
+    let last = kept.pop().unwrap();
+    std::fs::write(&log, format!("{}\n{}", kept.join("\n"), &last[..last.len() / 2])).unwrap();
+    let o = run(args("2", &log));
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains(", 1 to run"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(lines(&log).len(), 6);
+
+    // A file that is not a trial log is refused and left as it was.
+    let other = dir.join("notes.jsonl");
+    std::fs::write(&other, "my notes\n").unwrap();
+    let o = run(args("2", &other));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("not a sweep trial"));
+    assert_eq!(std::fs::read_to_string(&other).unwrap(), "my notes\n");
+
+    // Unknown configurations and bad seed ranges are one-line errors.
+    let o = curio(&["sweep", "--tasks", "blocks-3", "--algos", "nope", "--out", log.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("unknown configuration"));
+    let o = curio(&["sweep", "--tasks", "blocks-3", "--seeds", "9..3", "--out", log.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    one_error_line(&o);
 }

@@ -86,32 +86,3 @@ fn rnd_beats_no_curiosity_on_blocks_5() {
     let (rnd, none) = compare(5, 10, 200_000);
     assert!(rnd * 1.2 < none, "median samples: rnd {rnd}, none {none}");
 }
-
-/// How often the paper schedule's gate passes on its own, by passes per update (the appendix's
-/// single pass vs [`curio::nn::PAPER_EPOCHS`]).
-#[test]
-#[ignore = "measurement behind WorldConfig::paper's epoch count; run with --release --nocapture"]
-fn paper_gate_by_epochs() {
-    let spec = Blocks::new(5).unwrap().spec();
-    for epochs in [1usize, 2, 4, 8] {
-        let mut total = Gate::default();
-        let mut samples = Vec::new();
-        for seed in 0..5 {
-            let mut cfg = WorldConfig::paper(RND_THRESHOLD);
-            cfg.epochs = epochs;
-            let c = WorldModel::rnd(&spec, cfg, seed).unwrap();
-            let (n, g) = solve(5, Box::new(c), seed, 100_000);
-            samples.push(n);
-            total.batches += g.batches;
-            total.passed += g.passed;
-            total.forced += g.forced;
-        }
-        println!(
-            "epochs {epochs}: gate passed {} / forced {} of {} batches; median samples {}",
-            total.passed,
-            total.forced,
-            total.batches,
-            median(samples)
-        );
-    }
-}

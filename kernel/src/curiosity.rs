@@ -101,7 +101,8 @@ pub trait Curiosity: Send {
         true
     }
 
-    /// Trains on the feasible samples of `samples`; returns the mean training loss (for logs).
+    /// Trains on `samples` (an infeasible sample's child row is its parent, a visited state);
+    /// returns the mean training loss (for logs).
     fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32;
 
     /// The adaptive gate: the planner inserts nodes only once the mean novelty of the candidate

@@ -50,7 +50,7 @@ pub use curiosity::{Curiosity, NoCuriosity, Samples};
 pub use error::Error;
 pub use export::{NodeData, TreeData};
 pub use observer::{BatchReport, Observer};
-pub use planner::{Plan, PlanStep, Planner, PlannerConfig, Profile, Progress, RewardKind, Status};
+pub use planner::{Insertion, Plan, PlanStep, Planner, PlannerConfig, Profile, Progress, RewardKind, Status};
 pub use policy::{Feedback, Policy, RandomPolicy};
 pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, replay};
 pub use rng::{PlanRng, derive_seed};

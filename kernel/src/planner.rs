@@ -76,7 +76,8 @@ pub struct PlannerConfig {
     pub selection: Selection,
     /// Which candidates join the tree.
     pub insertion: Insertion,
-    /// Score infeasible samples 0 (the paper's L(A = ∅) = 0; the released code does not).
+    /// Score infeasible samples 0 and leave them out of the gate's mean (the paper's
+    /// L(A = ∅) = 0); the released code scores and averages them like any other.
     pub zero_infeasible: bool,
     /// The policy's reward.
     pub reward: RewardKind,
@@ -644,7 +645,9 @@ where
         let b = &self.buffer;
         let (mut sum, mut count) = (0.0f64, 0usize);
         for (v, &f) in b.novelty.iter().zip(&b.feasible) {
-            if f {
+            // The paper's infeasible samples score 0 and say nothing about how well H has
+            // learned; the released code averages over every sample.
+            if f || !self.config.zero_infeasible {
                 sum += *v as f64;
                 count += 1;
             }
@@ -670,20 +673,25 @@ where
         let full = len + self.config.batch_size > self.config.buffer_cap;
         let gate = !self.config.adaptive || mean_novelty <= self.curiosity.loss_threshold() || full;
         let mut inserted = 0;
+        let before = self.tree.len();
         if gate {
-            let before = self.tree.len();
             inserted = self.insert_best(observer);
             self.buffer.clear();
-            if inserted > 0 {
-                if self.curiosity.learns() {
-                    self.rescore(0);
-                } else {
-                    self.rescore(before);
-                }
-                if let Some(mass) = self.config.prune_mass {
-                    self.tree.prune_low_probability(mass, &mut self.round.prune_order);
-                }
+            // P(V) is recomputed when the gate passes, whether or not anything joined the tree:
+            // recomputing it only on insertion froze selection on a novel node whose every
+            // expansion failed (nothing inserted, so P never moved off it). Recomputing it
+            // after every batch instead, gate closed or not, measured worse (three-stack,
+            // 40 seeds: median 1,512 against 819), so the gate is where P changes.
+            if self.curiosity.learns() {
+                self.rescore(0);
+            } else if inserted > 0 {
+                self.rescore(before);
             }
+        }
+        if inserted > 0
+            && let Some(mass) = self.config.prune_mass
+        {
+            self.tree.prune_low_probability(mass, &mut self.round.prune_order);
         }
         self.progress.batches += 1;
         self.progress.nodes = self.tree.len();

@@ -1,6 +1,6 @@
 //! Curiosity modules behave as curiosity should: training lowers the error on what was seen,
-//! unseen states stay novel, infeasible samples are neither learned from nor scored (paper
-//! profile), and the same seed gives the same scores bit for bit.
+//! unseen states stay novel, infeasible samples score 0 (paper profile) while the state they
+//! visited is learned, and the same seed gives the same scores bit for bit.
 
 use curio::nn::{FD_THRESHOLD, RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::rng::{stream, uniform_f32};
@@ -82,19 +82,29 @@ fn training_lowers_seen_error_and_unseen_stays_novel() {
 }
 
 #[test]
-fn infeasible_samples_score_zero_and_are_not_learned() {
+fn infeasible_samples_score_zero_but_their_state_is_learned() {
+    // An infeasible sample's child row is its parent: a state the search visited. Training on
+    // it makes a node whose expansions keep failing familiar, so selection moves off it.
     let spec = SimSpec::new(6, 3);
-    let mut d = data(&spec, 200, 0.0, 4);
+    let mut d = data(&spec, 256, 0.0, 4);
+    d.child = d.parent.clone();
     d.feasible.iter_mut().for_each(|f| *f = false);
     let mut rng = stream(3, 0);
     let mut c = WorldModel::rnd(&spec, WorldConfig::paper(RND_THRESHOLD), 1).unwrap();
-    c.reserve(&spec, 200);
-    let before = c.predictor().clone();
-    assert_eq!(c.train(d.samples(&spec), &mut rng), 0.0);
-    assert_eq!(c.predictor(), &before, "trained on infeasible samples");
-    let mut nov = vec![1.0; 200];
+    c.reserve(&spec, 256);
+    let mut nov = vec![1.0; 256];
     c.score(d.samples(&spec), &mut nov, &mut rng);
-    assert!(nov.iter().all(|&v| v == 0.0));
+    assert!(nov.iter().all(|&v| v == 0.0), "the paper profile scores infeasible samples 0");
+    let as_feasible =
+        |d: &Data| Data { feasible: vec![true; 256], parent: d.parent.clone(), action: d.action.clone(), child: d.child.clone() };
+    let probe = as_feasible(&d);
+    c.score(probe.samples(&spec), &mut nov, &mut rng);
+    let before = mean(&nov);
+    for _ in 0..5 {
+        assert!(c.train(d.samples(&spec), &mut rng) > 0.0);
+    }
+    c.score(probe.samples(&spec), &mut nov, &mut rng);
+    assert!(mean(&nov) < 0.5 * before, "visited states stay novel: {before} -> {}", mean(&nov));
     // The reference profile scores them like any other.
     let mut r = WorldModel::rnd(&spec, WorldConfig::reference(RND_THRESHOLD), 1).unwrap();
     r.score(d.samples(&spec), &mut nov, &mut rng);

@@ -231,3 +231,50 @@ fn regression_nondeterministic_simulator_is_reported_not_returned() {
     let mut p = Planner::new(Drifting(0), NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper(), 2).unwrap();
     assert!(matches!(p.solve(&MaxSamples(100_000), &mut ()), Err(Error::ReplayDiverged { .. })));
 }
+
+#[test]
+fn regression_selection_is_recomputed_when_the_gate_passes_with_nothing_inserted() {
+    // A node whose every expansion fails inserts nothing. Selection was recomputed only on
+    // insertion, so once such a node held the selection it kept it forever, however much the
+    // curiosity module learned meanwhile (three-stack runs stuck for 16,000 samples).
+    struct Drift(u32);
+    impl Curiosity for Drift {
+        fn name(&self) -> &str {
+            "drift"
+        }
+        fn score(&mut self, s: Samples<'_>, out: &mut [f32], _rng: &mut PlanRng) {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = self.0 as f32 * 10.0 + s.child(i)[0].abs();
+            }
+        }
+        fn train(&mut self, _s: Samples<'_>, _rng: &mut PlanRng) -> f32 {
+            self.0 += 1;
+            0.0
+        }
+    }
+    /// Feasible actions for the first batch, then only infeasible ones.
+    struct FailAfterFirstBatch(u32);
+    impl curio::Policy for FailAfterFirstBatch {
+        fn name(&self) -> &str {
+            "fail"
+        }
+        fn act(&mut self, _o: &[f32], a: &mut [f32], r: &mut PlanRng) {
+            self.0 += a.len() as u32;
+            for v in a.iter_mut() {
+                *v = if self.0 <= 128 { curio::rng::uniform_f32(r, -0.5, 0.5) } else { 0.95 };
+            }
+        }
+        fn feedback(&mut self, _f: curio::Feedback<'_>, _r: &mut PlanRng) {}
+    }
+    let config = PlannerConfig::paper();
+    let mut p = Planner::new(Line, Drift(0), FailAfterFirstBatch(0), 0.0, config, 3).unwrap();
+    p.solve(&MaxSamples(128 * 5), &mut ()).unwrap();
+    assert_eq!(p.progress().batches, 5);
+    assert!(p.tree().len() > 1, "the first batch inserts");
+    // Batches 2..5 inserted nothing, yet the tree carries the module's latest scores.
+    for i in 0..p.tree().len() {
+        let id = curio::NodeId(i as u32);
+        let want = 5.0 * 10.0 + p.tree().obs(id)[0].abs();
+        assert_eq!(p.tree().novelty(id), want, "node {i} keeps a stale novelty");
+    }
+}

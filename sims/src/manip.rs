@@ -241,6 +241,50 @@ pub struct HingeObs {
     pub axis: Vec3,
 }
 
+/// How a body's orientation appears in the state vector, after its position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Orientation {
+    /// Roll, pitch, yaw as pybullet reports them: the released state vector. Discontinuous: at
+    /// pitch ±π/2 roll and yaw trade off freely (gimbal lock) and ±π wrap, so one orientation
+    /// has several encodings and neighbouring ones can be far apart.
+    Euler,
+    /// The first two columns of the rotation matrix (the continuous 6-D encoding of Zhou et
+    /// al., CVPR 2019): one vector per orientation, close for close orientations.
+    Matrix,
+    /// Not in the state: positions only.
+    Omitted,
+}
+
+impl Orientation {
+    /// Values per body: position plus orientation.
+    pub const fn row_len(self) -> usize {
+        3 + match self {
+            Orientation::Euler => 3,
+            Orientation::Matrix => 6,
+            Orientation::Omitted => 0,
+        }
+    }
+
+    /// Writes `p`'s row (position, then orientation) into `out[..self.row_len()]`.
+    pub fn write(self, p: &Pose, out: &mut [f32]) {
+        let t = p.translation;
+        out[..3].copy_from_slice(&[t.x, t.y, t.z]);
+        match self {
+            Orientation::Euler => {
+                let (yaw, pitch, roll) = p.rotation.to_euler(EulerRot::ZYX);
+                out[3..6].copy_from_slice(&[roll, pitch, yaw]);
+            }
+            Orientation::Matrix => {
+                let m = glam::Mat3::from_quat(p.rotation);
+                out[3..6].copy_from_slice(&m.x_axis.to_array());
+                out[6..9].copy_from_slice(&m.y_axis.to_array());
+            }
+            Orientation::Omitted => {}
+        }
+    }
+}
+
 /// Everything that defines a task, independent of the engine.
 #[derive(Debug, Clone)]
 pub struct TaskSpec {
@@ -260,6 +304,8 @@ pub struct TaskSpec {
     pub knots: Vec<JointId>,
     /// Hinge angle appended to the state.
     pub hinge: Option<HingeObs>,
+    /// How each body's orientation is encoded in the state.
+    pub orientation: Orientation,
     /// Start height of each object's origin.
     pub start_z: Vec<f32>,
     /// Whether the start state is settled before it becomes the root (the released code does
@@ -294,9 +340,14 @@ impl TaskSpec {
         1 + usize::from(self.linking) + usize::from(!self.knots.is_empty())
     }
 
+    /// Values per body row of the state vector (position, then orientation).
+    pub fn row_len(&self) -> usize {
+        self.orientation.row_len()
+    }
+
     /// Offset of the link bits in the state vector.
     pub fn link_offset(&self) -> usize {
-        6 * (self.objects.len() + self.observed.len())
+        self.row_len() * (self.objects.len() + self.observed.len())
     }
 
     /// Length of the state (observation) vector.
@@ -321,10 +372,10 @@ impl TaskSpec {
     /// The curiosity target dimensions: movable objects' positions, link bits, and in the paper
     /// profile the observed objects' positions and the extra observations too.
     pub fn predict_mask(&self) -> Vec<usize> {
-        let k = self.k();
-        let mut m: Vec<usize> = (0..k).flat_map(|i| [6 * i, 6 * i + 1, 6 * i + 2]).collect();
+        let (k, w) = (self.k(), self.row_len());
+        let mut m: Vec<usize> = (0..k).flat_map(|i| [w * i, w * i + 1, w * i + 2]).collect();
         if self.profile == TaskProfile::Paper {
-            m.extend((k..k + self.observed.len()).flat_map(|i| [6 * i, 6 * i + 1, 6 * i + 2]));
+            m.extend((k..k + self.observed.len()).flat_map(|i| [w * i, w * i + 1, w * i + 2]));
         }
         let lo = self.link_offset();
         if self.linking {
@@ -501,13 +552,6 @@ impl<S> ManipState<S> {
     }
 }
 
-/// The position and Euler angles (roll, pitch, yaw as pybullet reports them) of a pose.
-pub fn pose_row(p: &Pose) -> [f32; 6] {
-    let (yaw, pitch, roll) = p.rotation.to_euler(EulerRot::ZYX);
-    let t = p.translation;
-    [t.x, t.y, t.z, roll, pitch, yaw]
-}
-
 /// Bodies whose position grows beyond this (or becomes non-finite) count as a physics blow-up.
 pub const WORLD_LIMIT: f32 = 50.0;
 
@@ -669,10 +713,10 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
 
     fn write_obs(&mut self, links: u64, untied: u32) {
         let task = &*self.task;
-        let mut o = 0;
+        let (mut o, w) = (0, task.row_len());
         for b in task.slots() {
-            self.obs[o..o + 6].copy_from_slice(&pose_row(&self.world.pose(b)));
-            o += 6;
+            task.orientation.write(&self.world.pose(b), &mut self.obs[o..o + w]);
+            o += w;
         }
         let k = task.k();
         if task.linking {
@@ -916,7 +960,8 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
     /// Whether `state` satisfies the task's goal.
     pub fn goal_holds(&self, state: &ManipState<P::Snapshot>) -> bool {
         let o = &state.obs;
-        let z = |slot: usize| o[6 * slot + 2];
+        let w = self.task.row_len();
+        let z = |slot: usize| o[w * slot + 2];
         match &self.task.goal {
             Goal::SortedBands { bands } => {
                 let k = self.task.k();
@@ -928,10 +973,10 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             Goal::Tower { height, .. } => {
                 state.evidence.held && !state.evidence.touches_robot && (0..self.task.k()).any(|i| z(i) > *height)
             }
-            Goal::Outside { slot, radius } => o[6 * slot].hypot(o[6 * slot + 1]) >= *radius,
+            Goal::Outside { slot, radius } => o[w * slot].hypot(o[w * slot + 1]) >= *radius,
             Goal::Below { slot, z: h } => z(*slot) < *h,
             Goal::AllNear { slots, point, radius } => {
-                slots.iter().all(|&s| Vec3::new(o[6 * s], o[6 * s + 1], o[6 * s + 2]).distance(*point) <= *radius)
+                slots.iter().all(|&s| Vec3::new(o[w * s], o[w * s + 1], o[w * s + 2]).distance(*point) <= *radius)
             }
             Goal::Launched { gap, .. } => state.evidence.peak_gap >= *gap,
         }
@@ -1109,11 +1154,32 @@ mod tests {
     #[test]
     fn euler_rows_follow_pybullet_order() {
         let q = Quat::from_euler(EulerRot::ZYX, 0.3, -0.2, 0.1);
-        let row = pose_row(&Pose::from_parts(Vec3::new(1.0, 2.0, 3.0), q));
+        let mut row = [0.0; 6];
+        Orientation::Euler.write(&Pose::from_parts(Vec3::new(1.0, 2.0, 3.0), q), &mut row);
         let want = [1.0, 2.0, 3.0, 0.1, -0.2, 0.3];
         for (a, b) in row.iter().zip(want) {
             assert!((a - b).abs() < 1e-5, "{row:?}");
         }
+    }
+
+    #[test]
+    fn matrix_rows_are_continuous_through_gimbal_lock() {
+        // Two orientations 0.02 rad apart on either side of pitch = π/2: their Euler rows jump
+        // (roll and yaw are arbitrary at the lock), their matrix rows stay close.
+        let half_pi = std::f32::consts::FRAC_PI_2;
+        let a = Pose::from_parts(Vec3::ZERO, Quat::from_euler(EulerRot::ZYX, 0.0, half_pi - 0.01, 0.0));
+        let b = Pose::from_parts(Vec3::ZERO, Quat::from_rotation_y(half_pi + 0.01));
+        let rows = |o: Orientation| {
+            let (mut ra, mut rb) = ([0.0; 9], [0.0; 9]);
+            o.write(&a, &mut ra);
+            o.write(&b, &mut rb);
+            ra.iter().zip(&rb).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
+        };
+        assert!(rows(Orientation::Euler) > 3.0, "Euler rows should jump across the lock");
+        assert!(rows(Orientation::Matrix) < 0.05, "matrix rows should stay close");
+        let mut r = [0.0; 9];
+        Orientation::Matrix.write(&Pose::from_translation(Vec3::new(1.0, 2.0, 3.0)), &mut r);
+        assert_eq!(r, [1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
     }
 
     #[test]

@@ -41,9 +41,12 @@ fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
     }
     let bookshelf = build("bookshelf", &options(TaskProfile::Reference)).unwrap().spec();
     assert_eq!(bookshelf.predict_mask, vec![0, 1, 2, 6, 7, 8, 18, 19, 20, 21]);
+    // The paper profile leaves orientations out of the state: 3 values per body.
+    let three = build("three-stack", &options(TaskProfile::Paper)).unwrap().spec();
+    assert_eq!((three.obs_dim, three.action_dim), (9, 7));
     // Paper launch-block: 5 cubes + red block, seesaw angle, knot bit; macro logits + objects + pose.
     let launch = build("launch-block", &options(TaskProfile::Paper)).unwrap().spec();
-    assert_eq!((launch.obs_dim, launch.action_dim), (38, 11));
+    assert_eq!((launch.obs_dim, launch.action_dim), (20, 11));
 }
 
 #[test]

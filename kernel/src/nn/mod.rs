@@ -21,13 +21,10 @@
 //! issue adds images, SE belongs here as a `Target`-like variant of [`WorldModel`] whose input is
 //! the image (im2col + faer matmul for the convolutions) and whose target is the masked state.
 //!
-//! Paper-profile curiosity schedule: with the appendix's lr 5e-5 and a single pass over the 1024
-//! most recent samples per update, the RND loss on blocks-5 never reaches the 5e-4 gate on its own:
-//! over 5 seeds, 0 of 1073 batch steps passed on the threshold (the 31 insertions all came from the
-//! full 4096-sample buffer forcing the gate). 2 passes: 0 of 819; 4 passes: 5 of 679; 8 passes: 81 of
-//! 632 (2 forced), and the median samples to solve fell from 25 342 to 16 642. So
-//! [`WorldConfig::paper`] makes [`PAPER_EPOCHS`] = 8 passes (`tests/curiosity_blocks.rs`,
-//! `paper_gate_by_epochs`, release profile).
+//! Paper-profile curiosity schedule: the appendix's lr 5e-5 with one pass (or even 8) over the
+//! 1024 most recent samples almost never brings the RND loss under the gate, so every insertion
+//! waited for a full buffer; [`WorldConfig::paper`] keeps the appendix's network and takes the
+//! released code's lr 3e-4 × 30 passes. The sweeps behind that are in `docs/search-efficiency.md`.
 //!
 //! ## Speed
 //!
@@ -44,7 +41,7 @@
 //! | `ppo/act_b1_d30` | 2.4 µs (1.78 µs in a quieter run) | 1.29–1.30 µs | 167 µs |
 //! | `ppo/act_b128_d30` | 258 µs (noisy run) | 118–136 µs | 436 µs |
 //!
-//! (torch: `python3 ../shared/anchors/bench_nn.py --threads 1 --out FILE` right after the curio
+//! (torch: the team's PyTorch benchmark of the same networks, `--threads 1`, right after the curio
 //! run; the ranges are separate runs on a host whose speed drifted ±20 % within the hour.)
 //!
 //! After the change the products take 65–80 % of every figure (perf), and they run near what the
@@ -80,7 +77,7 @@ pub use mlp::{Init, Mlp, MlpConfig, MlpWork};
 pub use norm::RunningNorm;
 pub use ppo::{ActorCritic, ActorCriticPolicy, Algo, LossConfig, PolicyConfig, UpdateStats};
 pub use real::Real;
-pub use world::{FD_THRESHOLD, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
+pub use world::{FD_THRESHOLD, Inputs, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
 
 use crate::curiosity::{Curiosity, NoCuriosity};
 use crate::error::Error;

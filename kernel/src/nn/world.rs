@@ -33,6 +33,18 @@ pub enum Target {
     Dynamics,
 }
 
+/// What the predictor's input is made of the observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Inputs {
+    /// The observation as the simulator gives it (the released code).
+    Raw,
+    /// Standardised by running mean and standard deviation, clipped at `clip` deviations.
+    Standardized {
+        /// Clip in standard deviations (> 0).
+        clip: f32,
+    },
+}
+
 /// Training schedule and architecture of a curiosity module.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldConfig {
@@ -48,26 +60,28 @@ pub struct WorldConfig {
     pub window: Option<usize>,
     /// The adaptive gate's threshold on the mean buffer novelty.
     pub loss_threshold: f32,
-    /// Clip of normalised inputs, in standard deviations.
-    pub input_clip: f32,
+    /// Raw or standardised inputs.
+    pub inputs: Inputs,
     /// Score infeasible samples 0 (the paper's L(A = ∅) = 0) instead of their prediction error.
     pub zero_infeasible: bool,
 }
 
 impl WorldConfig {
-    /// The paper's appendix: d→64→64→d tanh, Adam lr 5e-5, minibatch 128, over the 1024 most
-    /// recent samples per update — in [`PAPER_EPOCHS`] passes rather than one, because a single
-    /// pass at lr 5e-5 never brings the loss under the RND gate on blocks-5 (measurements in the
-    /// [`crate::nn`] module docs).
+    /// The paper's appendix architecture (d→64→64→d tanh, minibatch 128, the 1024 most recent
+    /// samples) with the released code's schedule (Adam lr 3e-4, 30 passes per update) in
+    /// place of the appendix's lr 5e-5 and single pass, under which the RND loss almost never
+    /// reaches the gate and every insertion is forced by a full buffer. Measured in
+    /// docs/search-efficiency.md: three-stack median 8,994 samples at lr 5e-5 × 8 passes,
+    /// 1,440 at 5e-5 × 30, 659–831 at 3e-4 × 30 (paper profile, RND, uniform actions).
     pub fn paper(loss_threshold: f32) -> Self {
         Self {
             arch: MlpConfig::new(&[64, 64], Activation::Tanh),
-            adam: AdamConfig::with_lr(5e-5),
+            adam: AdamConfig::with_lr(3e-4),
             minibatch: 128,
             epochs: PAPER_EPOCHS,
             window: Some(1024),
             loss_threshold,
-            input_clip: 5.0,
+            inputs: Inputs::Standardized { clip: 5.0 },
             zero_infeasible: true,
         }
     }
@@ -82,14 +96,14 @@ impl WorldConfig {
             epochs: 30,
             window: None,
             loss_threshold,
-            input_clip: 5.0,
+            inputs: Inputs::Raw,
             zero_infeasible: false,
         }
     }
 }
 
-/// Passes over the window per update in [`WorldConfig::paper`].
-pub const PAPER_EPOCHS: usize = 8;
+/// Passes over the window per update in [`WorldConfig::paper`] (the released code's 30).
+pub const PAPER_EPOCHS: usize = 30;
 /// The released code's RND gate.
 pub const RND_THRESHOLD: f32 = 5e-4;
 /// The released code's FD gate.
@@ -142,7 +156,12 @@ fn check_spec(spec: &SimSpec) -> Result<(), Error> {
 }
 
 fn check_config(c: &WorldConfig) -> Result<(), Error> {
-    if c.minibatch == 0 || c.epochs == 0 || c.window == Some(0) || !(c.adam.lr > 0.0) || !(c.input_clip > 0.0) {
+    if c.minibatch == 0
+        || c.epochs == 0
+        || c.window == Some(0)
+        || !(c.adam.lr > 0.0)
+        || matches!(c.inputs, Inputs::Standardized { clip } if !(clip > 0.0))
+    {
         return Err(Error::InvalidConfig(format!("curiosity schedule out of range: {c:?}")));
     }
     Ok(())
@@ -180,7 +199,11 @@ impl WorldModel {
         let mut rng = stream(seed, STREAM_PREDICTOR);
         let net = Mlp::new(input, &config.arch, spec.obs_dim, Init::Default, &mut rng)?;
         let adam = Adam::new(config.adam, net.num_params());
-        let norm = RunningNorm::new(input, config.input_clip);
+        let clip = match config.inputs {
+            Inputs::Standardized { clip } => clip,
+            Inputs::Raw => f32::INFINITY,
+        };
+        let norm = RunningNorm::new(input, clip);
         let loss_mask = LossMask::new(spec.obs_dim, &spec.predict_mask)?;
         Ok(Self { name, spec: spec.clone(), config, target, net, adam, norm, loss_mask, scratch: None, last_loss: 0.0 })
     }
@@ -281,8 +304,13 @@ impl WorldModel {
         let mask = &self.spec.predict_mask;
         for r in 0..rows {
             let i = idx(r);
-            Self::raw_input(&self.target, samples, i, &mut s.row);
-            self.norm.apply(&s.row, &mut s.xn[r * input..(r + 1) * input]);
+            match self.config.inputs {
+                Inputs::Raw => Self::raw_input(&self.target, samples, i, &mut s.xn[r * input..(r + 1) * input]),
+                Inputs::Standardized { .. } => {
+                    Self::raw_input(&self.target, samples, i, &mut s.row);
+                    self.norm.apply(&s.row, &mut s.xn[r * input..(r + 1) * input]);
+                }
+            }
             let t = &mut s.target[r * d..(r + 1) * d];
             let child = samples.child(i);
             match &self.target {
@@ -303,7 +331,7 @@ impl WorldModel {
 
     fn update_norm(&mut self, s: &mut Scratch, samples: &Samples<'_>) {
         let n = s.order.len();
-        if n == 0 {
+        if n == 0 || self.config.inputs == Inputs::Raw {
             return;
         }
         let input = self.net.input_dim();
@@ -410,7 +438,10 @@ impl Curiosity for WorldModel {
         let mut s = self.scratch.take().expect("scratch reserved above");
         let from = self.config.window.map_or(0, |w| n.saturating_sub(w));
         s.order.clear();
-        s.order.extend((from..n).filter(|&i| samples.feasible[i]).map(|i| i as u32));
+        // Every sample trains, infeasible ones too: their child row is the parent's, a state
+        // the search visited. A node whose expansions all fail so becomes familiar and stops
+        // drawing the selection; trained on feasible samples alone it stayed novel forever.
+        s.order.extend((from..n).map(|i| i as u32));
         self.update_norm(&mut s, &samples);
         let mb = self.config.minibatch;
         let d = self.spec.obs_dim;

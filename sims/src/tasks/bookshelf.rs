@@ -63,6 +63,7 @@ pub fn bookshelf(name: &'static str, options: &TaskOptions) -> TaskSpec {
         linking: true,
         knots: vec![],
         hinge: None,
+        orientation: crate::manip::Orientation::Euler,
         start_z: vec![ROD[2] / 2.0; 2],
         settle_start: false,
         reach: Reach::RELEASED,

@@ -7,7 +7,7 @@ pub mod launch;
 pub mod push;
 pub mod stack;
 
-use crate::manip::{Carry, Codec, Settle, TaskProfile, TaskSpec};
+use crate::manip::{Carry, Codec, Orientation, Settle, TaskProfile, TaskSpec};
 use crate::physics::PhysicsError;
 use crate::scene::{BodyDesc, Pose, Shape};
 use serde::{Deserialize, Serialize};
@@ -136,7 +136,15 @@ pub(crate) fn cube(name: &str, side: f32, mass: f32, pose: Pose) -> BodyDesc {
     BodyDesc::dynamic(name, Shape::cuboid(side, side, side), mass, pose)
 }
 
-/// The profile's settle rule, start settling, carrying and codec.
+/// The paper profile's orientation encoding: none. The curiosity target is positions, and as
+/// inputs orientations only mislead it: Euler angles jump at gimbal lock and ±π, and even the
+/// continuous matrix encoding tells apart the 24 resting orientations of a cube that are one
+/// physical state, so tipping a cube looks novel. Over 20 seeds of three-stack (paper, RND,
+/// uniform actions, 30 epochs): Euler median 5,232 samples, matrix 4,272, omitted 1,440
+/// (docs/search-efficiency.md).
+pub const PAPER_ORIENTATION: Orientation = Orientation::Omitted;
+
+/// The profile's settle rule, start settling, carrying, codec and orientation encoding.
 pub(crate) fn apply_profile(mut spec: TaskSpec, options: &TaskOptions) -> TaskSpec {
     match options.profile {
         TaskProfile::Paper => {
@@ -144,12 +152,14 @@ pub(crate) fn apply_profile(mut spec: TaskSpec, options: &TaskOptions) -> TaskSp
             spec.settle_start = true;
             spec.carry = Carry::Component;
             spec.codec = Codec::Paper;
+            spec.orientation = PAPER_ORIENTATION;
         }
         TaskProfile::Reference => {
             spec.settle = Settle::REFERENCE;
             spec.settle_start = false;
             spec.carry = Carry::OneHop;
             spec.codec = Codec::Released;
+            spec.orientation = Orientation::Euler;
         }
     }
     if let Some(s) = options.settle {

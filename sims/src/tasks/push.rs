@@ -67,6 +67,7 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
         linking: false,
         knots: vec![],
         hinge: None,
+        orientation: crate::manip::Orientation::Euler,
         start_z: z,
         settle_start: false,
         reach: Reach::RELEASED,

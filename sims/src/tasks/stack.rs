@@ -45,6 +45,7 @@ pub fn stack(name: &'static str, tower: usize, cubes: usize, options: &TaskOptio
         linking: false,
         knots: vec![],
         hinge: None,
+        orientation: crate::manip::Orientation::Euler,
         start_z: vec![BLOCK / 2.0; cubes],
         settle_start: false,
         reach: Reach::RELEASED,

@@ -1,0 +1,149 @@
+//! The mechanisms that make curiosity search efficient on a physical task, pinned on three-stack
+//! (paper profile, teleporting, RND): the adaptive gate opens early on its threshold, the
+//! inserted children are the most novel of their buffer, and a stack is novel to a module that
+//! has only seen scattered blocks. Samples-to-goal itself is a distribution over seeds and is
+//! measured with `curio sweep` (docs/search-efficiency.md), not asserted here.
+
+use curio::nn::{RND_THRESHOLD, WorldConfig, WorldModel};
+use curio::{BatchReport, Curiosity, MaxSamples, NodeId, Observer, Planner, PlannerConfig, RandomPolicy, Samples, Simulator, Tree};
+use curio_rapier::RapierSim;
+use curio_sims::{Pose, TaskOptions, TaskProfile};
+use glam::Vec3;
+use std::sync::{Arc, Mutex};
+
+fn three_stack() -> RapierSim {
+    curio_rapier::build("three-stack", &TaskOptions::profile(TaskProfile::Paper)).unwrap()
+}
+
+/// The real RND module, recording the novelty it gave the last candidate buffer.
+struct Recording {
+    rnd: WorldModel,
+    last: Arc<Mutex<Vec<f32>>>,
+}
+
+impl Curiosity for Recording {
+    fn name(&self) -> &str {
+        "rnd"
+    }
+    fn reserve(&mut self, spec: &curio::SimSpec, max_batch: usize) {
+        self.rnd.reserve(spec, max_batch)
+    }
+    fn score(&mut self, s: Samples<'_>, out: &mut [f32], rng: &mut curio::PlanRng) {
+        self.rnd.score(s, out, rng);
+        *self.last.lock().unwrap() = out.to_vec();
+    }
+    fn rescore(&mut self, s: Samples<'_>, out: &mut [f32], rng: &mut curio::PlanRng) {
+        self.rnd.rescore(s, out, rng)
+    }
+    fn train(&mut self, s: Samples<'_>, rng: &mut curio::PlanRng) -> f32 {
+        self.rnd.train(s, rng)
+    }
+    fn loss_threshold(&self) -> f32 {
+        self.rnd.loss_threshold()
+    }
+}
+
+/// Per batch: the report, the novelty of the nodes added and of the whole buffer they came from.
+#[derive(Default)]
+struct Watch {
+    last: Arc<Mutex<Vec<f32>>>,
+    added: Vec<f32>,
+    batches: Vec<(BatchReport, Vec<f32>, Vec<f32>)>,
+}
+
+impl<S: Simulator> Observer<S> for Watch {
+    fn node_added(&mut self, tree: &Tree<S::State>, id: NodeId) {
+        self.added.push(tree.novelty(id));
+    }
+    fn batch_trained(&mut self, r: &BatchReport) {
+        let buffer = self.last.lock().unwrap().clone();
+        self.batches.push((*r, std::mem::take(&mut self.added), buffer));
+    }
+}
+
+fn run(seed: u64, batches: u64) -> Watch {
+    let mut sim = three_stack();
+    let root = sim.start_state(seed).unwrap();
+    let last = Arc::new(Mutex::new(Vec::new()));
+    let rnd = Recording { rnd: WorldModel::rnd(&sim.spec(), WorldConfig::paper(RND_THRESHOLD), seed).unwrap(), last: last.clone() };
+    let mut planner = Planner::new(sim, rnd, RandomPolicy::new(), root, PlannerConfig::paper(), seed).unwrap();
+    let mut watch = Watch { last, ..Watch::default() };
+    planner.solve(&MaxSamples(128 * batches), &mut watch).unwrap();
+    watch
+}
+
+#[test]
+fn the_gate_opens_on_its_threshold_within_the_first_batches() {
+    // Measured on seeds 100..139 (release): the first insertion comes at batch 1–3. With the
+    // appendix's schedule (lr 5e-5, 8 passes) it came only when the 4,096-sample buffer forced
+    // it, after batch 31.
+    for seed in [3, 11, 29] {
+        let w = run(seed, 6);
+        let Some((b, _, _)) = w.batches.iter().find(|(b, _, _)| b.inserted > 0) else {
+            panic!("seed {seed}: nothing inserted in {} batches", w.batches.len())
+        };
+        assert!(b.mean_novelty <= RND_THRESHOLD, "seed {seed}: batch {} inserted above the threshold", b.batch);
+        assert!(b.batch < 5, "seed {seed}: first insertion at batch {}", b.batch);
+    }
+}
+
+#[test]
+fn inserted_children_are_the_most_novel_of_their_buffer() {
+    // The paper keeps the top 10% of the candidate buffer, most novel first.
+    let w = run(5, 6);
+    let mut checked = 0;
+    for (b, added, buffer) in w.batches.iter().filter(|(b, _, _)| b.inserted > 0) {
+        let mut sorted = buffer.clone();
+        sorted.sort_by(|x, y| y.total_cmp(x));
+        let k = ((buffer.len() as f64) * 0.1).round() as usize;
+        assert_eq!(added.len(), k, "batch {}: {} of {} buffered inserted", b.batch, added.len(), buffer.len());
+        assert_eq!(added, &sorted[..k], "batch {}: not the top of the buffer", b.batch);
+        checked += 1;
+    }
+    assert!(checked > 0, "no insertion to check");
+}
+
+#[test]
+fn a_stack_is_novel_after_training_on_scattered_blocks() {
+    let mut sim = three_stack();
+    let spec = sim.spec();
+    let d = spec.obs_dim;
+    // 1,024 scattered start states (different seeds), then fresh ones the module has not seen.
+    let scattered = |sim: &mut RapierSim, seeds: std::ops::Range<u64>| -> Vec<f32> {
+        seeds.flat_map(|s| sim.start_state(s).unwrap().obs().to_vec()).collect()
+    };
+    let seen = scattered(&mut sim, 0..1024);
+    let fresh = scattered(&mut sim, 5000..5064);
+    let stack = sim
+        .state_from_poses(&[
+            Pose::from_translation(Vec3::new(0.55, 0.0, 0.05)),
+            Pose::from_translation(Vec3::new(0.55, 0.0, 0.15)),
+            Pose::from_translation(Vec3::new(-0.5, 0.2, 0.05)),
+        ])
+        .unwrap()
+        .obs()
+        .to_vec();
+    let mut rnd = WorldModel::rnd(&spec, WorldConfig::paper(RND_THRESHOLD), 1).unwrap();
+    rnd.reserve(&spec, 1024);
+    let actions = vec![0.0; 1024 * spec.action_dim];
+    let feasible = vec![true; 1024];
+    let samples = |obs: &'_ [f32], n: usize| Samples {
+        obs_dim: d,
+        action_dim: spec.action_dim,
+        parent_obs: &obs[..n * d],
+        actions: &actions[..n * spec.action_dim],
+        child_obs: &obs[..n * d],
+        feasible: &feasible[..n],
+    };
+    let mut rng = curio::rng::stream(2, 0);
+    for _ in 0..3 {
+        rnd.train(samples(&seen, 1024), &mut rng);
+    }
+    let mut fresh_nov = vec![0.0; 64];
+    rnd.score(samples(&fresh, 64), &mut fresh_nov, &mut rng);
+    let mut stack_nov = [0.0];
+    rnd.score(samples(&stack, 1), &mut stack_nov, &mut rng);
+    fresh_nov.sort_by(f32::total_cmp);
+    let p95 = fresh_nov[60];
+    assert!(stack_nov[0] > 2.0 * p95, "stack novelty {} vs scattered 95th percentile {p95}", stack_nov[0]);
+}
