@@ -5,7 +5,7 @@
 //! The default test is the fast version (blocks-4, 6 seeds); the full blocks-5 × 10-seed run is
 //! `#[ignore]`d: `cargo test --release -p curio-cli --test curiosity_blocks -- --ignored --nocapture`.
 
-use curio::nn::{RND_THRESHOLD, WorldConfig, WorldModel, curiosity_by_name};
+use curio::nn::{RND_THRESHOLD, curiosity_by_name};
 use curio::{BatchReport, Curiosity, MaxSamples, Observer, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
 use curio_sims::analytic::Blocks;
 

@@ -49,7 +49,8 @@ fn trajectories_of_a_scripted_two_stack_plan() {
     let mut sim = arm_sim("two-stack", TaskProfile::Paper);
     let root = sim.start_state(7).unwrap();
     let o = root.obs();
-    let (r, theta) = (o[6].hypot(o[7]), o[7].atan2(o[6]));
+    let w = sim.task().row_len();
+    let (r, theta) = (o[w].hypot(o[w + 1]), o[w + 1].atan2(o[w]));
     // Cube 0 onto cube 1, one raw action (the decoded position is cube 1's, up to rounding).
     let steps = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64)];
     let end = match sim.expand(&root, &sim.task().decode(&steps[0].0).unwrap(), steps[0].1) {

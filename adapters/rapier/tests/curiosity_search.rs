@@ -127,22 +127,25 @@ fn a_stack_is_novel_after_training_on_scattered_blocks() {
     rnd.reserve(&spec, 1024);
     let actions = vec![0.0; 1024 * spec.action_dim];
     let feasible = vec![true; 1024];
-    let samples = |obs: &'_ [f32], n: usize| Samples {
-        obs_dim: d,
-        action_dim: spec.action_dim,
-        parent_obs: &obs[..n * d],
-        actions: &actions[..n * spec.action_dim],
-        child_obs: &obs[..n * d],
-        feasible: &feasible[..n],
-    };
+    let a = spec.action_dim;
+    fn samples<'a>(obs: &'a [f32], actions: &'a [f32], feasible: &'a [bool], d: usize, a: usize, n: usize) -> Samples<'a> {
+        Samples {
+            obs_dim: d,
+            action_dim: a,
+            parent_obs: &obs[..n * d],
+            actions: &actions[..n * a],
+            child_obs: &obs[..n * d],
+            feasible: &feasible[..n],
+        }
+    }
     let mut rng = curio::rng::stream(2, 0);
     for _ in 0..3 {
-        rnd.train(samples(&seen, 1024), &mut rng);
+        rnd.train(samples(&seen, &actions, &feasible, d, a, 1024), &mut rng);
     }
     let mut fresh_nov = vec![0.0; 64];
-    rnd.score(samples(&fresh, 64), &mut fresh_nov, &mut rng);
+    rnd.score(samples(&fresh, &actions, &feasible, d, a, 64), &mut fresh_nov, &mut rng);
     let mut stack_nov = [0.0];
-    rnd.score(samples(&stack, 1), &mut stack_nov, &mut rng);
+    rnd.score(samples(&stack, &actions, &feasible, d, a, 1), &mut stack_nov, &mut rng);
     fresh_nov.sort_by(f32::total_cmp);
     let p95 = fresh_nov[60];
     assert!(stack_nov[0] > 2.0 * p95, "stack novelty {} vs scattered 95th percentile {p95}", stack_nov[0]);

@@ -4,7 +4,7 @@
 use curio::{Outcome, Simulator};
 use curio_rapier::{RapierSim, build};
 use curio_sims::tasks::launch::{LaunchParams, launch_block_with};
-use curio_sims::{MacroAction, Pose, TaskError, TaskOptions, TaskProfile, tasks};
+use curio_sims::{MacroAction, Physics, Pose, TaskError, TaskOptions, TaskProfile, tasks};
 use glam::{Quat, Vec3};
 
 mod common;
@@ -117,7 +117,8 @@ fn other_goals_judge_hand_built_states() {
     let mut shelf = build("bookshelf", &options(TaskProfile::Paper)).unwrap();
     let start = shelf.start_state(0).unwrap();
     assert!(!shelf.is_goal(&start), "the book starts on the shelf");
-    assert!((start.obs()[14] - 0.488).abs() < 0.01);
+    let w = shelf.task().row_len();
+    assert!((start.obs()[2 * w + 2] - 0.488).abs() < 0.01, "book z");
 
     let mut cup = build("launch-block-reference", &options(TaskProfile::Reference)).unwrap();
     let in_cup: Vec<Pose> = (0..5).map(|i| at(0.6 + 0.05 * i as f32, 0.1, 0.95)).collect();
@@ -205,11 +206,12 @@ fn scripted_tool_solves_bookshelf() {
         let script = bookshelf_script();
         let linked = run(&mut sim, &start, &script[..3]);
         assert!(linked.linked(2, 0, 1) && linked.linked(2, 1, 0));
-        assert_eq!(&linked.obs()[18..22], &[0.0, 1.0, 1.0, 0.0]);
+        let (lo, book_z) = (sim.task().link_offset(), 2 * sim.task().row_len() + 2);
+        assert_eq!(&linked.obs()[lo..lo + 4], &[0.0, 1.0, 1.0, 0.0]);
         let almost = run(&mut sim, &linked, &script[3..11]);
         assert!(!sim.is_goal(&almost), "{p:?}");
         let end = run(&mut sim, &almost, &script[11..]);
-        assert!(sim.is_goal(&end), "{p:?}: book z {}", end.obs()[14]);
+        assert!(sim.is_goal(&end), "{p:?}: book z {}", end.obs()[book_z]);
         // One rod alone cannot reach: the same final drop without the link leaves the book.
         let mut unlinked = almost.clone();
         unlinked = match sim.expand(&unlinked, &MacroAction::Link { a: 0, b: 1 }, 0) {
@@ -253,7 +255,7 @@ fn launch_block_needs_all_five_cubes_and_the_untie() {
             assert!(!sim.is_goal(&five), "{p:?}: launched without untying");
             let launched = run(&mut sim, &five, std::slice::from_ref(&untie));
             assert!(sim.is_goal(&launched), "{p:?} {spots:?}: five cubes did not launch (gap {})", launched.evidence().peak_gap);
-            assert_eq!(launched.obs()[37], 1.0, "knot bit");
+            assert_eq!(launched.obs().last(), Some(&1.0), "knot bit");
             assert!(matches!(sim.expand(&launched, &untie, 0), Outcome::Infeasible(curio::Infeasible::NotApplicable)));
             let four = fill_bucket(&mut sim, &start, &spots[..4]);
             let four = run(&mut sim, &four, std::slice::from_ref(&untie));
@@ -304,15 +306,17 @@ fn pick_place_keeps_roll_and_pitch_and_carries_links() {
     let moved = run(&mut sim, &linked, &[pp(1, 0.04, -0.5, 0.1, 0.0)]);
     let after = moved.obs();
     // Rod 0 kept its offset from rod 1 (to within settling).
-    let d_before = Vec3::new(before[6] - before[0], before[7] - before[1], 0.0);
-    let d_after = Vec3::new(after[6] - after[0], after[7] - after[1], 0.0);
+    let w = sim.task().row_len();
+    let d_before = Vec3::new(before[w] - before[0], before[w + 1] - before[1], 0.0);
+    let d_after = Vec3::new(after[w] - after[0], after[w + 1] - after[1], 0.0);
     assert!((d_before - d_after).length() < 2e-3, "{d_before} vs {d_after}");
     // A tipped object stays tipped when moved (the released teleport keeps roll and pitch).
     let mut cubes = build("three-stack", &options(TaskProfile::Paper)).unwrap();
     let tipped = Pose::from_parts(Vec3::new(0.5, 0.0, 0.05), Quat::from_rotation_x(std::f32::consts::FRAC_PI_2));
     let s = cubes.state_from_poses(&[tipped, at(0.0, 0.5, 0.05), at(-0.5, 0.0, 0.05)]).unwrap();
     let s = run(&mut cubes, &s, &[pp(0, 0.0, -0.5, 0.1, 1.0)]);
-    let roll = s.obs()[3];
+    cubes.load(&s);
+    let (yaw, _, roll) = cubes.world().pose(cubes.task().objects[0]).rotation.to_euler(glam::EulerRot::ZYX);
     assert!((roll.abs() - std::f32::consts::FRAC_PI_2).abs() < 0.05, "roll {roll}");
-    assert!((s.obs()[5] - 1.0).abs() < 0.05, "yaw {}", s.obs()[5]);
+    assert!((yaw - 1.0).abs() < 0.05, "yaw {yaw}");
 }
