@@ -2,10 +2,8 @@
 //! `ArmExpander`) on rapier: plan trajectories, the Block-Stack "clear of the arm" goal, scripted
 //! and planned solutions.
 //!
-//! The samples-to-goal comparison with and without the arm is an experiment (`#[ignore]`d):
-//! `cargo test --release -p curio-rapier --test arm_tasks -- --ignored --nocapture samples_to_goal`
-//! (optionally `CURIO_TASK=two-stack CURIO_SEEDS=5 CURIO_BUDGET=100000 CURIO_CURIOSITY=none|rnd
-//! CURIO_ARM=both|arm|none`).
+//! Samples-to-goal with and without the arm is a distribution over seeds:
+//! `curio sweep --tasks three-stack --algos csp-noac,csp-noarm --seeds 10..29`.
 
 use curio::{MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
 use curio_rapier::RapierWorld;
@@ -173,9 +171,6 @@ struct Run {
     solved: Option<u64>,
     /// Plan length.
     steps: usize,
-    /// Samples spent and how many of them were feasible.
-    samples: u64,
-    feasible: u64,
 }
 
 /// The paper-profile planner with uniform random actions and `curiosity` ("none" or a neural
@@ -188,11 +183,9 @@ fn solve<E: curio_sims::Expander + 'static>(sim: ManipSim<RapierWorld, E>, curio
         name => Box::new(curio::nn::curiosity_by_name(name, &sim.spec(), false, seed).unwrap()),
     };
     let mut planner = Planner::new(sim, curiosity, RandomPolicy::new(), root, config, seed).unwrap();
-    let status = planner.solve(&MaxSamples(budget), &mut ()).unwrap();
-    let p = planner.progress();
-    match status {
-        Status::Solved(plan) => Run { solved: Some(plan.samples), steps: plan.steps.len(), samples: p.samples, feasible: p.feasible },
-        _ => Run { solved: None, steps: 0, samples: p.samples, feasible: p.feasible },
+    match planner.solve(&MaxSamples(budget), &mut ()).unwrap() {
+        Status::Solved(plan) => Run { solved: Some(plan.samples), steps: plan.steps.len() },
+        _ => Run { solved: None, steps: 0 },
     }
 }
 
@@ -245,8 +238,8 @@ fn planner_solves_two_stack_with_the_arm() {
 
 /// The paper-profile planner with the arm solves Three-Stack, and the CLI's trajectory output
 /// works on the plan it returns. Seed 1 is used because it is quick (931 samples, ~1 s in the
-/// debug profile); seed 0 needs 30 430 samples (~25 s debug). Release figures over seeds 0–4
-/// come from `samples_to_goal_with_and_without_the_arm`.
+/// debug profile); seed 0 needs 30 430 samples (~25 s debug). Distributions over seeds, with and
+/// without the arm, come from `curio sweep --algos csp-noac,csp-noarm`.
 #[test]
 fn planner_solves_three_stack_with_the_arm() {
     let solve_once = || {
@@ -296,44 +289,5 @@ fn planner_solves_bookshelf_with_the_arm() {
             (MacroAction::PickPlace { .. }, Some(StepMotion::PickPlace { .. })) | (MacroAction::Link { .. }, _) => {}
             (a, m) => panic!("{a:?} has motion {m:?}"),
         }
-    }
-}
-
-/// Samples-to-goal on Three-Stack with and without the arm (prints; see the module docs).
-#[test]
-#[ignore = "experiment: minutes in release; prints samples-to-goal per seed with and without the arm"]
-fn samples_to_goal_with_and_without_the_arm() {
-    let task = std::env::var("CURIO_TASK").unwrap_or_else(|_| "three-stack".into());
-    let seeds: u64 = std::env::var("CURIO_SEEDS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
-    let budget: u64 = std::env::var("CURIO_BUDGET").ok().and_then(|s| s.parse().ok()).unwrap_or(100_000);
-    let curiosity = std::env::var("CURIO_CURIOSITY").unwrap_or_else(|_| "none".into());
-    let arms: &[bool] = match std::env::var("CURIO_ARM").as_deref() {
-        Ok("arm") => &[true],
-        Ok("none") => &[false],
-        _ => &[false, true],
-    };
-    for &arm in arms {
-        let mut samples = Vec::new();
-        for seed in 0..seeds {
-            let t = std::time::Instant::now();
-            let r = if arm {
-                solve(arm_sim(&task, TaskProfile::Paper), &curiosity, seed, budget)
-            } else {
-                solve(curio_rapier::build(&task, &TaskOptions::profile(TaskProfile::Paper)).unwrap(), &curiosity, seed, budget)
-            };
-            println!(
-                "{task} {curiosity} arm={arm} seed {seed}: {:?} samples-to-goal, {} steps, feasible {}/{} ({:.1} s)",
-                r.solved,
-                r.steps,
-                r.feasible,
-                r.samples,
-                t.elapsed().as_secs_f64()
-            );
-            samples.push(r.solved);
-        }
-        let mut ok: Vec<u64> = samples.iter().flatten().copied().collect();
-        ok.sort();
-        let median = ok.get(ok.len() / 2).copied();
-        println!("{task} {curiosity} arm={arm}: solved {}/{seeds} within {budget}; samples {ok:?}; median {median:?}", ok.len());
     }
 }
