@@ -70,9 +70,10 @@ impl WorldConfig {
     /// The paper's appendix architecture (d→64→64→d tanh, minibatch 128, the 1024 most recent
     /// samples) with the released code's schedule (Adam lr 3e-4, 30 passes per update) in
     /// place of the appendix's lr 5e-5 and single pass, under which the RND loss almost never
-    /// reaches the gate and every insertion is forced by a full buffer. Measured in
-    /// docs/search-efficiency.md: three-stack median 8,994 samples at lr 5e-5 × 8 passes,
-    /// 1,440 at 5e-5 × 30, 659–831 at 3e-4 × 30 (paper profile, RND, uniform actions).
+    /// reaches the gate and every insertion is forced by a full buffer. Three-stack medians
+    /// (paper profile, RND, uniform actions, orientations omitted, docs/search-efficiency.md):
+    /// 1,440 samples at lr 5e-5 × 30 passes, 659 at 3e-4 × 30 (20 seeds), 1,385 and 1,726 at
+    /// 3e-4 × 15 and × 50.
     pub fn paper(loss_threshold: f32) -> Self {
         Self {
             arch: MlpConfig::new(&[64, 64], Activation::Tanh),

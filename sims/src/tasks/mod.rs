@@ -140,8 +140,8 @@ pub(crate) fn cube(name: &str, side: f32, mass: f32, pose: Pose) -> BodyDesc {
 /// inputs orientations only mislead it: Euler angles jump at gimbal lock and ±π, and even the
 /// continuous matrix encoding tells apart the 24 resting orientations of a cube that are one
 /// physical state, so tipping a cube looks novel. Over 20 seeds of three-stack (paper, RND,
-/// uniform actions, 30 epochs): Euler median 5,232 samples, matrix 4,272, omitted 1,440
-/// (docs/search-efficiency.md).
+/// uniform actions, lr 5e-5 × 30 passes): Euler median 5,232 samples, matrix 4,272, omitted
+/// 1,440 (docs/search-efficiency.md).
 pub const PAPER_ORIENTATION: Orientation = Orientation::Omitted;
 
 /// The profile's settle rule, start settling, carrying, codec and orientation encoding.
