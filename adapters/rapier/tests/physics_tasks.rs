@@ -41,9 +41,18 @@ fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
     }
     let bookshelf = build("bookshelf", &options(TaskProfile::Reference)).unwrap().spec();
     assert_eq!(bookshelf.predict_mask, vec![0, 1, 2, 6, 7, 8, 18, 19, 20, 21]);
-    // The paper profile leaves orientations out of the state: 3 values per body.
-    let three = build("three-stack", &options(TaskProfile::Paper)).unwrap().spec();
-    assert_eq!((three.obs_dim, three.action_dim), (9, 7));
+    // The paper profile leaves orientations out where every body is a cube (3 values per body)
+    // and encodes them as two rotation-matrix columns where one is not (9 values per body).
+    let three = build("three-stack", &options(TaskProfile::Paper)).unwrap();
+    assert_eq!((three.spec().obs_dim, three.spec().action_dim), (9, 7));
+    assert_eq!(three.task().orientation, curio_sims::Orientation::Omitted);
+    for name in ["push-away", "bookshelf", "launch-block-reference"] {
+        let sim = build(name, &options(TaskProfile::Paper)).unwrap();
+        assert_eq!(sim.task().orientation, curio_sims::Orientation::Matrix, "{name} has a body that is not a cube");
+    }
+    for name in ["push-away", "three-stack"] {
+        assert_eq!(build(name, &options(TaskProfile::Reference)).unwrap().task().orientation, curio_sims::Orientation::Euler);
+    }
     // Paper launch-block: 5 cubes + red block, seesaw angle, knot bit; macro logits + objects + pose.
     let launch = build("launch-block", &options(TaskProfile::Paper)).unwrap().spec();
     assert_eq!((launch.obs_dim, launch.action_dim), (20, 11));

@@ -136,13 +136,25 @@ pub(crate) fn cube(name: &str, side: f32, mass: f32, pose: Pose) -> BodyDesc {
     BodyDesc::dynamic(name, Shape::cuboid(side, side, side), mass, pose)
 }
 
-/// The paper profile's orientation encoding: none. The curiosity target is positions, and as
-/// inputs orientations only mislead it: Euler angles jump at gimbal lock and ±π, and even the
-/// continuous matrix encoding tells apart the 24 resting orientations of a cube that are one
-/// physical state, so tipping a cube looks novel. Over 20 seeds of three-stack (paper, RND,
-/// uniform actions, lr 5e-5 × 30 passes): Euler median 5,232 samples, matrix 4,272, omitted
-/// 1,440 (docs/search-efficiency.md).
-pub const PAPER_ORIENTATION: Orientation = Orientation::Omitted;
+/// The paper profile's orientation encoding: none where every body in the state is a centred
+/// cube or ball, the continuous matrix encoding otherwise. The curiosity target is positions; as
+/// inputs, orientations tell apart states that differ physically (a tilted plank, a rod's
+/// heading) but also the 24 resting orientations of a cube, which are one physical state, so with
+/// them a tipped cube looks novel. Euler angles are worse still: they jump at gimbal lock and ±π.
+/// Medians over dev seeds (docs/search-efficiency.md): three-stack (cubes only) Euler 5,232,
+/// matrix 4,272, omitted 1,440; push-away (a plank among cubes) Euler 7,930, omitted 3,958,
+/// matrix 2,879.
+pub fn paper_orientation(spec: &TaskSpec) -> Orientation {
+    let free = |b: &BodyDesc| match b.parts.as_slice() {
+        [p] if p.local.translation.length() < 1e-6 => match p.shape {
+            Shape::Ball { .. } => true,
+            Shape::Cuboid { half_extents: h } => h.max_element() - h.min_element() <= 1e-6 * h.max_element(),
+            _ => false,
+        },
+        _ => false,
+    };
+    if spec.objects.iter().chain(&spec.observed).all(|&b| free(&spec.scene.bodies[b])) { Orientation::Omitted } else { Orientation::Matrix }
+}
 
 /// The profile's settle rule, start settling, carrying, codec and orientation encoding.
 pub(crate) fn apply_profile(mut spec: TaskSpec, options: &TaskOptions) -> TaskSpec {
@@ -152,7 +164,7 @@ pub(crate) fn apply_profile(mut spec: TaskSpec, options: &TaskOptions) -> TaskSp
             spec.settle_start = true;
             spec.carry = Carry::Component;
             spec.codec = Codec::Paper;
-            spec.orientation = PAPER_ORIENTATION;
+            spec.orientation = paper_orientation(&spec);
         }
         TaskProfile::Reference => {
             spec.settle = Settle::REFERENCE;
