@@ -673,8 +673,8 @@ where
         let full = len + self.config.batch_size > self.config.buffer_cap;
         let gate = !self.config.adaptive || mean_novelty <= self.curiosity.loss_threshold() || full;
         let mut inserted = 0;
-        let before = self.tree.len();
         if gate {
+            let before = self.tree.len();
             inserted = self.insert_best(observer);
             self.buffer.clear();
             // P(V) is recomputed when the gate passes, whether or not anything joined the tree:
@@ -687,11 +687,11 @@ where
             } else if inserted > 0 {
                 self.rescore(before);
             }
-        }
-        if inserted > 0
-            && let Some(mass) = self.config.prune_mass
-        {
-            self.tree.prune_low_probability(mass, &mut self.round.prune_order);
+            if inserted > 0
+                && let Some(mass) = self.config.prune_mass
+            {
+                self.tree.prune_low_probability(mass, &mut self.round.prune_order);
+            }
         }
         self.progress.batches += 1;
         self.progress.nodes = self.tree.len();
