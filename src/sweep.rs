@@ -218,12 +218,11 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
     }
     let done = read_log(&args.out)?;
-    let mut file = OpenOptions::new()
+    let file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(&args.out)
         .map_err(|e| CliError::Input(format!("cannot write '{}': {e}", args.out.display())))?;
-    let _ = file.flush();
 
     let mut grid = Vec::new();
     for task in &args.tasks {
