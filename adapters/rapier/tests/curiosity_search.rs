@@ -74,9 +74,10 @@ fn run(seed: u64, batches: u64) -> Watch {
 
 #[test]
 fn the_gate_opens_on_its_threshold_within_the_first_batches() {
-    // Measured on seeds 100..139 (release): the first insertion comes at batch 1–3. With the
-    // appendix's schedule (lr 5e-5, 8 passes) it came only when the 4,096-sample buffer forced
-    // it, after batch 31.
+    // Seeds 100..139 (`curio plan three-stack --no-arm --policy random --seed S`, the `batch`
+    // of the first inserted node in tree.json, which counts from 1): the first insertion comes
+    // at batch 2 (33 seeds) or 3 (7 seeds). Under the appendix's lr 5e-5 it waited for the
+    // 4,096-sample buffer to force the gate, at batch 31.
     for seed in [3, 11, 29] {
         let w = run(seed, 6);
         let Some((b, _, _)) = w.batches.iter().find(|(b, _, _)| b.inserted > 0) else {
