@@ -3,21 +3,13 @@
 
 use crate::CliError;
 use crate::progress::Bar;
-use crate::tasks::Task;
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
-use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, Simulator, Status, TerminationExt};
-use serde::{Deserialize, Serialize};
+use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, Simulator, Status, StepRecord, TerminationExt};
+use curio_rapier::run::{ArmSim, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_with_arm, parse_profile, start_seed};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-
-/// Stream of the master seed that draws the task's start state.
-const START_STREAM: u64 = 0x57a7;
-/// Stream of the master seed that initialises the curiosity networks.
-const CURIOSITY_STREAM: u64 = 0xc0;
-/// Stream of the master seed that initialises the policy networks.
-const POLICY_STREAM: u64 = 0x90;
 
 /// Arguments of `curio plan`.
 #[derive(Debug, clap::Args)]
@@ -88,14 +80,6 @@ impl PlanArgs {
 /// scoring, insertion) dominates.
 const MAX_DEFAULT_THREADS: usize = 8;
 
-fn parse_profile(s: &str) -> Result<Profile, String> {
-    match s {
-        "paper" => Ok(Profile::Paper),
-        "reference" => Ok(Profile::Reference),
-        _ => Err(format!("unknown profile '{s}' (paper, reference)")),
-    }
-}
-
 pub(crate) fn positive_u64(s: &str) -> Result<u64, String> {
     match s.parse::<i128>() {
         Ok(v) if v > 0 && v <= u64::MAX as i128 => Ok(v as u64),
@@ -114,68 +98,6 @@ pub(crate) fn positive_f64(s: &str) -> Result<f64, String> {
         Ok(v) => Err(format!("must be a positive number of seconds, got {v}")),
         Err(_) => Err(format!("'{s}' is not a number")),
     }
-}
-
-/// One macro-action of a saved plan.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StepRecord {
-    /// The decoded macro-action and its parameters.
-    pub macro_action: serde_json::Value,
-    /// The policy's raw action.
-    pub raw_action: Vec<f32>,
-    /// The expansion seed.
-    pub seed: u64,
-    /// Observation of the state reached.
-    pub state: Vec<f32>,
-    /// The arm's joint trajectories for this macro-action (approach, carry, retreat waypoints),
-    /// when the arm decided feasibility.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub motion: Option<serde_json::Value>,
-}
-
-/// `run.json`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct RunFile {
-    /// Task name.
-    pub task: String,
-    /// `paper` or `reference`.
-    pub profile: String,
-    /// Curiosity module name.
-    pub curiosity: String,
-    /// Policy name.
-    pub policy: String,
-    /// Master seed.
-    pub seed: u64,
-    /// Whether a plan was found.
-    pub solved: bool,
-    /// `solved`, `budget:samples`, `budget:wall-time`, …
-    pub status: String,
-    /// Samples spent (to the goal when solved).
-    pub samples: u64,
-    /// Feasible samples.
-    pub feasible_samples: u64,
-    /// Tree size.
-    pub nodes: usize,
-    /// Batch steps run.
-    pub batches: u64,
-    /// Planning wall time (s).
-    pub wall_s: f64,
-    /// Samples per second of wall time.
-    pub samples_per_s: f64,
-    /// Expansion threads.
-    pub threads: usize,
-    /// Whether the arm decided feasibility (physical tasks).
-    #[serde(default)]
-    pub arm: bool,
-    /// The URDF file of the arm, when not the built-in iiwa 14.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub robot: Option<PathBuf>,
-    /// The planner configuration.
-    pub config: serde_json::Value,
-    /// Observation of the start state.
-    pub start_state: Vec<f32>,
-    /// The plan (empty when not solved).
-    pub plan: Vec<StepRecord>,
 }
 
 /// Runs `curio plan`: plans, writes the run folder and prints one line.
@@ -202,7 +124,7 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
     if let Some(out) = out {
         ensure_writable(out)?;
     }
-    let start_seed = curio::derive_seed(args.seed, START_STREAM);
+    let start_seed = start_seed(args.seed);
     match task {
         Task::Simple2d => {
             let sim = curio_sims::analytic::Simple2d;
@@ -216,7 +138,7 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
         Task::Physical(name) => {
             let options = crate::tasks::options(args.profile);
             if args.arm() {
-                let mut sim = crate::tasks::build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
+                let mut sim = build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
                 plan_with(args, out, progress, sim, root, &arm_motions)
             } else {
@@ -272,16 +194,16 @@ fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), 
 
 /// Re-derives the arm's joint trajectories of a found plan: (simulator, root, (raw action, seed)
 /// per step) → one JSON motion per step.
-type Motions<'a, S> = &'a dyn Fn(&mut S, &<S as Simulator>::State, &[(Vec<f32>, u64)]) -> Result<Vec<Option<serde_json::Value>>, String>;
+type Motions<'a, S> = &'a dyn Fn(&mut S, &<S as Simulator>::State, &[StepRecord]) -> Result<Vec<Option<serde_json::Value>>, String>;
 
-fn no_motions<S: Simulator>(_: &mut S, _: &S::State, steps: &[(Vec<f32>, u64)]) -> Result<Vec<Option<serde_json::Value>>, String> {
+fn no_motions<S: Simulator>(_: &mut S, _: &S::State, steps: &[StepRecord]) -> Result<Vec<Option<serde_json::Value>>, String> {
     Ok(vec![None; steps.len()])
 }
 
 fn arm_motions(
-    sim: &mut crate::tasks::ArmSim,
-    root: &<crate::tasks::ArmSim as Simulator>::State,
-    steps: &[(Vec<f32>, u64)],
+    sim: &mut ArmSim,
+    root: &<ArmSim as Simulator>::State,
+    steps: &[StepRecord],
 ) -> Result<Vec<Option<serde_json::Value>>, String> {
     let motions = curio_sims::arm::plan_trajectories(sim, root, steps).map_err(|e| e.to_string())?;
     Ok(motions.into_iter().map(|m| m.and_then(|m| serde_json::to_value(m).ok())).collect())
@@ -312,29 +234,14 @@ where
     bar.finish();
     let p = planner.progress();
     let (solved, status_name, samples, steps) = match &status {
-        Status::Solved(plan) => (
-            true,
-            "solved".to_string(),
-            plan.samples,
-            plan.steps
-                .iter()
-                .map(|s| StepRecord {
-                    macro_action: serde_json::to_value(&s.macro_action).unwrap_or(serde_json::Value::Null),
-                    raw_action: s.raw_action.clone(),
-                    seed: s.seed,
-                    state: s.obs.clone(),
-                    motion: None,
-                })
-                .collect::<Vec<_>>(),
-        ),
+        Status::Solved(plan) => (true, "solved".to_string(), plan.samples, plan.steps.iter().map(StepRecord::of).collect::<Vec<_>>()),
         Status::Exhausted(r) => (false, format!("budget:{}", reason_name(*r)), p.samples, Vec::new()),
         Status::Aborted => (false, "aborted".to_string(), p.samples, Vec::new()),
     };
     let mut steps = steps;
     if !steps.is_empty() {
-        let pairs: Vec<(Vec<f32>, u64)> = steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
         let mut sim = planner.simulator().clone();
-        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &pairs)
+        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &steps)
             .map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
         for (step, m) in steps.iter_mut().zip(found) {
             step.motion = m;
@@ -401,60 +308,15 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     fs::rename(&tmp, path).map_err(fail)
 }
 
-/// Runs `curio replay DIR`.
+/// Runs `curio replay DIR`: re-simulates the run folder's plan as [`curio_rapier::run::replay_run`]
+/// does for any embedder.
 pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
     let path = dir.join("run.json");
     let text = fs::read_to_string(&path).map_err(|e| CliError::Input(format!("cannot read '{}': {e}", path.display())))?;
     let run: RunFile =
         serde_json::from_str(&text).map_err(|e| CliError::Input(format!("'{}' is not a curio run file: {e}", path.display())))?;
-    if !run.solved || run.plan.is_empty() {
-        return Err(CliError::Input(format!("'{}' holds no plan to replay (status {})", path.display(), run.status)));
-    }
-    let task = Task::by_name(&run.task).map_err(CliError::Input)?;
-    let start_seed = curio::derive_seed(run.seed, START_STREAM);
-    let holds = match task {
-        Task::Simple2d => {
-            let sim = curio_sims::analytic::Simple2d;
-            let root = sim.start_state();
-            replay_with(sim, root, &run)?
-        }
-        Task::Blocks(sim) => {
-            let root = sim.start_state(start_seed);
-            replay_with(sim, root, &run)?
-        }
-        Task::Physical(name) => {
-            let profile = parse_profile(&run.profile).map_err(CliError::Input)?;
-            let options = crate::tasks::options(profile);
-            if run.arm {
-                let mut sim = crate::tasks::build_with_arm(name, &options, run.robot.as_deref()).map_err(CliError::Input)?;
-                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                replay_with(sim, root, &run)?
-            } else {
-                let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
-                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                replay_with(sim, root, &run)?
-            }
-        }
-    };
-    if holds {
-        println!("{}: replayed {} macro-actions; the goal holds", run.task, run.plan.len());
-        Ok(ExitCode::SUCCESS)
-    } else {
-        println!("{}: replayed {} macro-actions; the goal does not hold", run.task, run.plan.len());
-        Ok(ExitCode::from(1))
-    }
-}
-
-/// Re-simulates `run`'s plan from the start state on a fresh world. Errors when the file does
-/// not fit the task (dimensions, non-finite values, a recorded state the world does not reach).
-fn replay_with<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Result<bool, CliError> {
-    let spec = sim.spec();
-    let mut obs = vec![0.0; spec.obs_dim];
-    sim.observe(&root, &mut obs);
-    if run.start_state.len() != spec.obs_dim || run.start_state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
-        return Err(CliError::Input(format!("run.json's start state does not match task '{}' with seed {}", run.task, run.seed)));
-    }
-    let recorded = run.plan.iter().map(|s| curio::RecordedStep { raw_action: &s.raw_action, seed: s.seed, obs: Some(&s.state) });
-    let replayed = curio::replay(&mut sim, root, recorded, |_, _| ()).map_err(|e| CliError::Input(format!("plan {e}")))?;
-    Ok(replayed.goal_reached)
+    let done = curio_rapier::run::replay_run(&run).map_err(|e| CliError::Input(format!("'{}': {e}", path.display())))?;
+    let holds = if done.goal_reached { "holds" } else { "does not hold" };
+    println!("{}: replayed {} macro-actions; the goal {holds}", run.task, done.steps);
+    Ok(if done.goal_reached { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

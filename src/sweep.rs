@@ -211,7 +211,7 @@ fn read_log(path: &Path) -> Result<Vec<Trial>, CliError> {
 /// Runs `curio sweep`.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     for t in &args.tasks {
-        crate::tasks::Task::by_name(t).map_err(CliError::Input)?;
+        curio_rapier::run::Task::by_name(t).map_err(CliError::Input)?;
     }
     let algos = args.algos.iter().map(|a| algo(a)).collect::<Result<Vec<_>, _>>()?;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {

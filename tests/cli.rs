@@ -154,6 +154,43 @@ fn replay_rejects_corrupt_and_mismatched_run_folders() {
     one_error_line(&o);
 }
 
+/// Regression: `curio_rapier::replay` took a *start* seed while run.json stores the *master*
+/// seed, so a library user feeding it a run file's seed replayed another start state, and it
+/// skipped the recorded-state check `curio replay` makes. The library's `replay_run` now reads
+/// the run file itself, and it and the CLI agree on a good file and on a tampered one.
+#[test]
+fn regression_library_replay_reads_run_json_like_the_cli() {
+    use curio::Simulator;
+    use curio_rapier::run::{RunError, RunFile, replay_run, start_seed};
+    let out = tmp("library-replay");
+    let o = curio(&["plan", "three-stack", "--no-arm", "--seed", "4", "--max-samples", "20000", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("run.json")).unwrap();
+    let run: RunFile = serde_json::from_str(&text).unwrap();
+    assert_eq!(replay_run(&run), Ok(curio_rapier::run::RunReplay { steps: run.plan.len(), goal_reached: true }));
+    // The trap the old API set: the master seed is not the start state's seed.
+    let mut sim = curio_rapier::build("three-stack", &curio_sims::TaskOptions::default()).unwrap();
+    let obs = |sim: &mut curio_rapier::RapierSim, seed| {
+        let s = sim.start_state(seed).unwrap();
+        let mut o = vec![0.0; sim.spec().obs_dim];
+        sim.observe(&s, &mut o);
+        o
+    };
+    assert_ne!(obs(&mut sim, run.seed), run.start_state);
+    assert_eq!(obs(&mut sim, start_seed(run.seed)), run.start_state);
+    // A recorded state the world does not reach: both refuse it.
+    let mut tampered = run.clone();
+    tampered.plan[0].state[0] += 1e-3;
+    assert!(matches!(replay_run(&tampered), Err(RunError::Replay(curio::ReplayError::Diverged { step: 0 }))));
+    std::fs::write(out.join("run.json"), serde_json::to_string(&tampered).unwrap()).unwrap();
+    let o = curio(&["replay", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("different state"));
+    let mut moved = run.clone();
+    moved.seed += 1;
+    assert!(matches!(replay_run(&moved), Err(RunError::StartMismatch { .. })));
+}
+
 #[test]
 fn tasks_lists_dimensions() {
     let o = curio(&["tasks"]);

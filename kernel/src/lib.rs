@@ -52,7 +52,7 @@ pub use export::{NodeData, TreeData};
 pub use observer::{BatchReport, Observer};
 pub use planner::{Insertion, Plan, PlanStep, Planner, PlannerConfig, Profile, Progress, RewardKind, Status};
 pub use policy::{Feedback, Policy, RandomPolicy};
-pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, replay};
+pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, StepRecord, replay, replay_records};
 pub use rng::{PlanRng, derive_seed};
 pub use sampler::Selection;
 pub use sim::{Infeasible, Outcome, SimSpec, Simulator};

@@ -4,7 +4,45 @@
 
 use crate::sim::{Infeasible, Outcome, Simulator};
 
-/// One recorded edge of a plan.
+/// One macro-action of a saved plan, as a run folder stores it (`run.json`'s `plan`) and every
+/// replay reads it back: the planner's [`crate::PlanStep`] without the live state.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepRecord {
+    /// The decoded macro-action as the simulator serialises it (checked against a fresh decode
+    /// on replay; `null` when the simulator's macro-actions are not serialisable).
+    pub macro_action: serde_json::Value,
+    /// The policy's raw action.
+    pub raw_action: Vec<f32>,
+    /// The per-sample expansion seed.
+    pub seed: u64,
+    /// Observation of the state reached; a replay must reach it bit for bit.
+    pub state: Vec<f32>,
+    /// What the expander found for this step, when it records anything (the arm's joint
+    /// trajectories).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<serde_json::Value>,
+}
+
+impl StepRecord {
+    /// The record of a planned step.
+    pub fn of<S: Simulator>(step: &crate::PlanStep<S>) -> Self {
+        Self {
+            macro_action: serde_json::to_value(&step.macro_action).unwrap_or(serde_json::Value::Null),
+            raw_action: step.raw_action.clone(),
+            seed: step.seed,
+            state: step.obs.clone(),
+            motion: None,
+        }
+    }
+
+    /// The view [`replay`] consumes, checking the recorded observation.
+    pub fn recorded(&self) -> RecordedStep<'_> {
+        RecordedStep { raw_action: &self.raw_action, seed: self.seed, obs: Some(&self.state) }
+    }
+}
+
+/// One recorded edge of a plan, borrowed: what [`replay`] reads (from a [`StepRecord`], or from
+/// the planner's tree without copying).
 #[derive(Debug, Clone, Copy)]
 pub struct RecordedStep<'a> {
     /// The policy's raw action (`SimSpec::action_dim` values).
@@ -55,6 +93,17 @@ pub enum ReplayError {
         /// Plan step.
         step: usize,
     },
+    /// A step's raw action decodes to another macro-action than the one recorded (the file was
+    /// written by another action codec).
+    #[error("step {step}: the raw action decodes to {decoded}, the file records {recorded}")]
+    MacroMismatch {
+        /// Plan step.
+        step: usize,
+        /// In the file.
+        recorded: String,
+        /// Decoded now.
+        decoded: String,
+    },
 }
 
 impl ReplayError {
@@ -62,7 +111,7 @@ impl ReplayError {
     pub fn step(&self) -> usize {
         match *self {
             Self::Dimension { step, .. } | Self::NonFinite { step } | Self::Undecodable { step } => step,
-            Self::Infeasible { step, .. } | Self::Diverged { step } => step,
+            Self::Infeasible { step, .. } | Self::Diverged { step } | Self::MacroMismatch { step, .. } => step,
         }
     }
 }
@@ -123,4 +172,29 @@ pub fn replay<'a, S: Simulator>(
     }
     let goal_reached = sim.is_goal(&state);
     Ok(Replayed { steps: out, goal_reached })
+}
+
+/// [`replay`] over saved [`StepRecord`]s, also checking each recorded macro-action against a
+/// fresh decode (a `null` record is not checked): the one entry point for re-simulating a file.
+pub fn replay_records<S: Simulator>(
+    sim: &mut S,
+    root: S::State,
+    steps: &[StepRecord],
+    after_step: impl FnMut(&mut S, usize),
+) -> Result<Replayed<S>, ReplayError> {
+    // Decoding is pure, so a file whose actions decode differently is refused before anything
+    // runs (it would otherwise show up later as a diverged state).
+    let action_dim = sim.spec().action_dim;
+    for (step, record) in steps.iter().enumerate() {
+        let raw = &record.raw_action;
+        if record.macro_action.is_null() || raw.len() != action_dim || raw.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        if let Some(decoded) = sim.decode(raw).map(|m| serde_json::to_value(&m).unwrap_or(serde_json::Value::Null))
+            && decoded != record.macro_action
+        {
+            return Err(ReplayError::MacroMismatch { step, recorded: record.macro_action.to_string(), decoded: decoded.to_string() });
+        }
+    }
+    replay(sim, root, steps.iter().map(StepRecord::recorded), after_step)
 }

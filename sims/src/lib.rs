@@ -12,8 +12,8 @@ pub mod scene;
 pub mod tasks;
 
 pub use manip::{
-    Evidence, Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, Orientation, ReplayError, ReplayReport, ReplayStep, Settle,
-    SettleRule, TaskProfile, TaskSpec, Teleport, replay,
+    Evidence, Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, Orientation, Settle, SettleRule, TaskProfile, TaskSpec,
+    Teleport,
 };
 pub use physics::{Physics, PhysicsError, StepParams, Velocity};
 pub use scene::{BodyId, JointId, Pose, Scene};

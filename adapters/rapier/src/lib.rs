@@ -15,8 +15,7 @@
 #![warn(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
-use curio_sims::ReplayError;
-use curio_sims::manip::{ManipSim, ReplayReport, ReplayStep};
+use curio_sims::manip::ManipSim;
 use curio_sims::physics::{Physics, PhysicsError, StepParams, Velocity};
 use curio_sims::scene::{BodyId, BodyKind, FrictionCombine, JointId, JointKind, Pose, Scene};
 use curio_sims::tasks::{TaskError, TaskOptions};
@@ -24,6 +23,8 @@ use rapier3d::prelude::*;
 use std::sync::Arc;
 
 pub use curio_sims;
+
+pub mod run;
 
 /// The state rapier needs to continue a simulation exactly (see the crate docs).
 #[derive(Clone)]
@@ -333,12 +334,4 @@ pub type RapierSim = ManipSim<RapierWorld>;
 /// Builds task `task` (a name from [`curio_sims::tasks()`]) on rapier.
 pub fn build(task: &str, options: &TaskOptions) -> Result<RapierSim, TaskError> {
     RapierSim::new(curio_sims::task_spec(task, options)?)
-}
-
-/// Re-simulates a saved plan of `task` on a fresh world: the start state from `start_seed`,
-/// then each step's raw action decoded and expanded with its seed; reports whether the goal
-/// holds at the end.
-pub fn replay(task: &str, options: &TaskOptions, start_seed: u64, steps: &[ReplayStep]) -> Result<ReplayReport<Snapshot>, ReplayError> {
-    let mut sim = build(task, options)?;
-    curio_sims::replay(&mut sim, start_seed, steps)
 }

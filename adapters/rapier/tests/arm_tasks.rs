@@ -5,7 +5,7 @@
 //! Samples-to-goal with and without the arm is a distribution over seeds:
 //! `curio sweep --tasks three-stack --algos csp-noac,csp-noarm --seeds 10..29`.
 
-use curio::{MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
+use curio::{MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, ReplayError, Simulator, Status, StepRecord};
 use curio_rapier::RapierWorld;
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig, StepMotion, plan_trajectories};
 use curio_sims::{MacroAction, ManipSim, TaskOptions, TaskProfile, TaskSpec, task_spec};
@@ -17,10 +17,30 @@ use common::{at, pp, run};
 /// The arm as the CLI builds it: iiwa 14 at the released per-task scale, default budgets.
 fn arm_sim(task: &str, profile: TaskProfile) -> ArmSim {
     let spec = task_spec(task, &TaskOptions::profile(profile)).unwrap();
-    let scale = if task == "bookshelf" || task.starts_with("push-away") { 1.0 } else { 1.2 };
-    let planner = ArmPlanner::new(Arm::iiwa14(scale).unwrap(), FeasibilityConfig::default()).unwrap();
+    let planner = ArmPlanner::new(Arm::iiwa14_mounted(&spec.robot).unwrap(), FeasibilityConfig::default()).unwrap();
     let expander = ArmExpander::new(planner, &spec).unwrap();
     ManipSim::with_expander(spec, expander).unwrap()
+}
+
+/// A scripted plan of `(raw action, seed)` steps as run.json records it, by expanding each step.
+fn records(sim: &mut ArmSim, root: &<ArmSim as Simulator>::State, steps: &[(Vec<f32>, u64)]) -> Vec<StepRecord> {
+    let mut state = root.clone();
+    let mut out = Vec::new();
+    for (raw, seed) in steps {
+        let m = sim.decode(raw).expect("scripted steps decode");
+        state = match sim.expand(&state, &m, *seed) {
+            Outcome::Child(c) => c,
+            Outcome::Infeasible(why) => panic!("scripted step {m:?} infeasible: {why:?}"),
+        };
+        out.push(StepRecord {
+            macro_action: serde_json::to_value(&m).unwrap(),
+            raw_action: raw.clone(),
+            seed: *seed,
+            state: state.obs().to_vec(),
+            motion: None,
+        });
+    }
+    out
 }
 
 /// Inverse of `curio_sims::manip::reparameterize` on `[lo, hi)`.
@@ -50,8 +70,9 @@ fn trajectories_of_a_scripted_two_stack_plan() {
     let w = sim.task().row_len();
     let (r, theta) = (o[w].hypot(o[w + 1]), o[w + 1].atan2(o[w]));
     // Cube 0 onto cube 1, one raw action (the decoded position is cube 1's, up to rounding).
-    let steps = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64)];
-    let end = match sim.expand(&root, &sim.task().decode(&steps[0].0).unwrap(), steps[0].1) {
+    let script = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64)];
+    let steps = records(&mut sim, &root, &script);
+    let end = match sim.expand(&root, &sim.task().decode(&script[0].0).unwrap(), script[0].1) {
         Outcome::Child(c) => c,
         Outcome::Infeasible(why) => panic!("scripted stack infeasible for the arm: {why:?}"),
     };
@@ -79,7 +100,7 @@ fn trajectories_of_a_scripted_two_stack_plan() {
 
     // Deterministic, and recording changes nothing the planner sees.
     assert_eq!(plan_trajectories(&mut sim, &root, &steps).unwrap(), motions);
-    let again = match sim.expand(&root, &sim.task().decode(&steps[0].0).unwrap(), steps[0].1) {
+    let again = match sim.expand(&root, &sim.task().decode(&script[0].0).unwrap(), script[0].1) {
         Outcome::Child(c) => c,
         Outcome::Infeasible(why) => panic!("{why:?}"),
     };
@@ -88,16 +109,10 @@ fn trajectories_of_a_scripted_two_stack_plan() {
     assert_eq!(plan_trajectories(&mut sim.clone(), &root, &steps).unwrap(), motions);
 
     // Bad input is an error, not a panic.
-    let short = vec![(vec![0.0; 2], 0u64)];
-    assert!(matches!(
-        plan_trajectories(&mut sim, &root, &short),
-        Err(curio_sims::ReplayError::Replay(curio::ReplayError::Dimension { step: 0, .. }))
-    ));
-    let far = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64), (vec![f32::NAN; 6], 0)];
-    assert!(matches!(
-        plan_trajectories(&mut sim, &root, &far),
-        Err(curio_sims::ReplayError::Replay(curio::ReplayError::NonFinite { step: 1 }))
-    ));
+    let short = vec![StepRecord { raw_action: vec![0.0; 2], ..steps[0].clone() }];
+    assert!(matches!(plan_trajectories(&mut sim, &root, &short), Err(ReplayError::Dimension { step: 0, .. })));
+    let far = vec![steps[0].clone(), StepRecord { raw_action: vec![f32::NAN; 6], ..steps[0].clone() }];
+    assert!(matches!(plan_trajectories(&mut sim, &root, &far), Err(ReplayError::NonFinite { step: 1 })));
 }
 
 #[test]
@@ -122,7 +137,8 @@ fn link_steps_record_the_reach_configuration_and_unlinks_none() {
         raw[2 + k + 3] = unparam(0.0, -pi, pi);
         raw
     };
-    let steps = vec![(place(1, 0.45, -0.05), 0), (place(0, 0.49, -0.40), 1), (link.clone(), 2), (link, 3)];
+    let script = vec![(place(1, 0.45, -0.05), 0), (place(0, 0.49, -0.40), 1), (link.clone(), 2), (link, 3)];
+    let steps = records(&mut sim, &root, &script);
     let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
     assert!(matches!(motions[0], Some(StepMotion::PickPlace { .. })));
     assert!(matches!(motions[1], Some(StepMotion::PickPlace { .. })));
@@ -254,7 +270,7 @@ fn planner_solves_three_stack_with_the_arm() {
     };
     let (mut sim, root, plan) = solve_once();
     assert!(sim.is_goal(&plan.steps.last().unwrap().state));
-    let steps: Vec<(Vec<f32>, u64)> = plan.steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
+    let steps: Vec<StepRecord> = plan.steps.iter().map(StepRecord::of).collect();
     let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
     assert_eq!(motions.len(), plan.steps.len());
     // Three-Stack has only PickPlace: every step has a motion through the arm.
@@ -282,7 +298,7 @@ fn planner_solves_bookshelf_with_the_arm() {
     println!("bookshelf with the arm: {} samples, {} steps, {} feasible", plan.samples, plan.steps.len(), p.feasible);
     let mut sim = sim;
     assert!(sim.is_goal(&plan.steps.last().unwrap().state));
-    let steps: Vec<(Vec<f32>, u64)> = plan.steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
+    let steps: Vec<StepRecord> = plan.steps.iter().map(StepRecord::of).collect();
     let motions = plan_trajectories(&mut sim, &root, &steps).unwrap();
     for (step, motion) in plan.steps.iter().zip(&motions) {
         match (&step.macro_action, motion) {
@@ -290,4 +306,20 @@ fn planner_solves_bookshelf_with_the_arm() {
             (a, m) => panic!("{a:?} has motion {m:?}"),
         }
     }
+}
+
+/// Regression: on Launch-Block every PickPlace failed for the arm, so the defaults could not
+/// solve it (0 of 10 seeds). The arm's home pose stood in the hanging bucket and the gallows
+/// post rose between the robot and the bucket. Now the arm waits facing +y and the gallows
+/// stands on the pivot side: the scripted solution (five cubes into the bucket, untie) is
+/// feasible for the arm step by step.
+#[test]
+fn regression_launch_block_bucket_is_reachable_by_the_arm() {
+    let mut sim = arm_sim("launch-block", TaskProfile::Paper);
+    let start = sim.start_state(1).unwrap();
+    let spots = [(0.47, -0.08), (0.47, 0.0), (0.47, 0.08), (0.6, -0.05), (0.6, 0.05)];
+    let mut script: Vec<_> = spots.iter().enumerate().map(|(i, &(x, y))| pp(i, x, y, 0.9, 0.0)).collect();
+    script.push(MacroAction::Untie { knot: 0 });
+    let end = run(&mut sim, &start, &script);
+    assert!(sim.is_goal(&end), "launched gap {}", end.evidence().peak_gap);
 }

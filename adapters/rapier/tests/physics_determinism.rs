@@ -3,9 +3,12 @@
 //! result does not depend on the thread count, saved plans replay to the goal, and bad input is
 //! an infeasible outcome or a typed error, never a panic.
 
-use curio::{Infeasible, MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, Simulator, Status};
+use curio::{
+    Infeasible, MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, ReplayError, Simulator, Status, StepRecord,
+    replay_records,
+};
 use curio_rapier::{RapierSim, build};
-use curio_sims::{MacroAction, ManipState, Physics, ReplayError, ReplayStep, TaskError, TaskOptions, TaskProfile};
+use curio_sims::{MacroAction, ManipState, Physics, TaskError, TaskOptions, TaskProfile};
 
 type State = ManipState<curio_rapier::Snapshot>;
 
@@ -116,8 +119,8 @@ fn clones_are_independent_worlds() {
     assert_eq!(threaded, want);
 }
 
-/// (samples, per step (raw action, seed, macro-action), final observation).
-type PlanSummary = (u64, Vec<(Vec<f32>, u64, MacroAction)>, Vec<f32>);
+/// (samples, the plan as run.json records it, final observation).
+type PlanSummary = (u64, Vec<StepRecord>, Vec<f32>);
 
 fn plan(threads: usize, budget: u64) -> PlanSummary {
     let mut sim = build("three-stack", &TaskOptions::default()).unwrap();
@@ -127,7 +130,7 @@ fn plan(threads: usize, budget: u64) -> PlanSummary {
     match planner.solve(&MaxSamples(budget), &mut ()).unwrap() {
         Status::Solved(p) => {
             let last = p.steps.last().unwrap().obs.clone();
-            (p.samples, p.steps.into_iter().map(|s| (s.raw_action, s.seed, s.macro_action)).collect(), last)
+            (p.samples, p.steps.iter().map(StepRecord::of).collect(), last)
         }
         other => panic!("three-stack not solved within {budget} samples: {other:?}"),
     }
@@ -147,42 +150,57 @@ fn planner_solves_three_stack_identically_on_one_and_two_threads() {
     assert!(samples1 <= THREE_STACK_BUDGET);
 
     // The plan, saved the way run.json holds it, replays to the goal on a fresh world.
-    let saved: Vec<ReplayStep> =
-        steps1.iter().map(|(raw, seed, m)| ReplayStep { raw_action: raw.clone(), seed: *seed, macro_action: Some(m.clone()) }).collect();
-    let json = serde_json::to_string(&saved).unwrap();
-    let loaded: Vec<ReplayStep> = serde_json::from_str(&json).unwrap();
-    assert_eq!(loaded, saved);
-    let report = curio_rapier::replay("three-stack", &TaskOptions::default(), 1, &loaded).unwrap();
-    assert!(report.goal_reached);
-    assert_eq!(report.states.last().unwrap().obs(), &last1[..]);
+    let json = serde_json::to_string(&steps1).unwrap();
+    let loaded: Vec<StepRecord> = serde_json::from_str(&json).unwrap();
+    assert_eq!(loaded, steps1);
+    let (mut fresh, root) = three_stack(1);
+    let replayed = replay_records(&mut fresh, root.clone(), &loaded, |_, _| ()).unwrap();
+    assert!(replayed.goal_reached);
+    assert_eq!(replayed.steps.last().unwrap().obs, last1);
     // Without its last step it does not.
-    let short = curio_rapier::replay("three-stack", &TaskOptions::default(), 1, &loaded[..loaded.len() - 1]).unwrap();
+    let short = replay_records(&mut fresh, root, &loaded[..loaded.len() - 1], |_, _| ()).unwrap();
     assert!(!short.goal_reached);
+}
+
+fn three_stack(start_seed: u64) -> (RapierSim, State) {
+    let mut sim = build("three-stack", &TaskOptions::default()).unwrap();
+    let root = sim.start_state(start_seed).unwrap();
+    (sim, root)
 }
 
 #[test]
 fn replay_rejects_mismatched_plans_with_typed_errors() {
-    let opts = TaskOptions::default();
-    let good = ReplayStep { raw_action: vec![0.5; 7], seed: 0, macro_action: None };
-    assert!(matches!(
-        curio_rapier::replay("nine-stack", &opts, 0, std::slice::from_ref(&good)),
-        Err(ReplayError::Task(TaskError::Unknown { .. }))
-    ));
-    let short = ReplayStep { raw_action: vec![0.5; 6], ..good.clone() };
-    assert!(matches!(
-        curio_rapier::replay("three-stack", &opts, 0, &[good.clone(), short]),
-        Err(ReplayError::Replay(curio::ReplayError::Dimension { step: 1, expected: 7, got: 6 }))
-    ));
+    let (mut sim, root) = three_stack(0);
+    let mut replay = |steps: &[StepRecord]| replay_records(&mut sim, root.clone(), steps, |_, _| ());
+    let raw = vec![0.5; 7];
+    let Outcome::Child(child) = build("three-stack", &TaskOptions::default()).unwrap().expand(&root, &sim_decode(&raw), 0) else {
+        panic!("the probe step is feasible")
+    };
+    let good = StepRecord {
+        macro_action: serde_json::to_value(sim_decode(&raw)).unwrap(),
+        raw_action: raw,
+        seed: 0,
+        state: child.obs().to_vec(),
+        motion: None,
+    };
+    let ok = replay(std::slice::from_ref(&good)).unwrap();
+    assert_eq!(ok.steps.len(), 1);
+    let short = StepRecord { raw_action: vec![0.5; 6], ..good.clone() };
+    assert!(matches!(replay(&[good.clone(), short]), Err(ReplayError::Dimension { step: 1, expected: 7, got: 6 })));
     let mut nan = good.clone();
     nan.raw_action[3] = f32::NAN;
-    assert!(matches!(
-        curio_rapier::replay("three-stack", &opts, 0, &[nan]),
-        Err(ReplayError::Replay(curio::ReplayError::NonFinite { step: 0 }))
-    ));
-    let wrong = ReplayStep { macro_action: Some(MacroAction::Untie { knot: 0 }), ..good.clone() };
-    assert!(matches!(curio_rapier::replay("three-stack", &opts, 0, &[wrong]), Err(ReplayError::MacroMismatch { step: 0, .. })));
-    let ok = curio_rapier::replay("three-stack", &opts, 0, &[good]).unwrap();
-    assert_eq!(ok.states.len(), 2);
+    assert!(matches!(replay(&[nan]), Err(ReplayError::NonFinite { step: 0 })));
+    let wrong = StepRecord { macro_action: serde_json::to_value(MacroAction::Untie { knot: 0 }).unwrap(), ..good.clone() };
+    assert!(matches!(replay(&[wrong]), Err(ReplayError::MacroMismatch { step: 0, .. })));
+    let mut elsewhere = good.clone();
+    elsewhere.state[0] += 1e-3;
+    assert!(matches!(replay(&[elsewhere]), Err(ReplayError::Diverged { step: 0 })));
+    let unchecked = StepRecord { macro_action: serde_json::Value::Null, ..good };
+    assert!(replay(&[unchecked]).is_ok(), "a null macro-action is not checked");
+}
+
+fn sim_decode(raw: &[f32]) -> MacroAction {
+    build("three-stack", &TaskOptions::default()).unwrap().decode(raw).unwrap()
 }
 
 #[test]

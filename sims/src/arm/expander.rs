@@ -15,10 +15,11 @@ use super::collision::{ArmWorld, WorldCapsule};
 use super::feasibility::{ArmPlanner, PickPlacePlan};
 use super::grasp::HeldShape;
 use super::kinematics::Fk;
-use crate::manip::{Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, ReplayError, TaskSpec};
+use crate::manip::{Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, TaskSpec};
 use crate::physics::Physics;
 use crate::scene::{BodyId, Shape, TOUCH_DISTANCE, body_shapes};
 use curio::Infeasible;
+use curio::{ReplayError, StepRecord};
 use glam::{Quat, Vec3};
 use parry3d::math::Pose;
 use parry3d::shape::{Capsule, SharedShape};
@@ -239,17 +240,17 @@ impl Expander for ArmExpander {
 }
 
 /// Re-derives the arm motion of every step of a plan found on `sim` from `root`: each step's
-/// raw action is decoded and expanded from its parent state with its seed, as the planner did,
-/// and the motion the feasibility check found is kept. `steps` are `(raw action, seed)` in plan
-/// order (`PlanStep::raw_action`, `PlanStep::seed`). Per step: the PickPlace or AddLink motion,
-/// or `None` where the arm is not consulted (Untie, and RemoveLink of linked objects).
+/// raw action is decoded and expanded from its parent state with its seed, as the planner did
+/// (the recorded macro-actions and states are checked on the way), and the motion the
+/// feasibility check found is kept. Per step: the PickPlace or AddLink motion, or `None` where
+/// the arm is not consulted (Untie, and RemoveLink of linked objects).
 ///
 /// Deterministic: the same arguments give the same motions. What `sim` plans afterwards is
 /// unchanged (recording is switched off again, also on error).
 pub fn plan_trajectories<P: Physics>(
     sim: &mut ManipSim<P, ArmExpander>,
     root: &ManipState<P::Snapshot>,
-    steps: &[(Vec<f32>, u64)],
+    steps: &[StepRecord],
 ) -> Result<Vec<Option<StepMotion>>, ReplayError>
 where
     P::Snapshot: 'static,
@@ -257,8 +258,7 @@ where
     sim.expander_mut().record = true;
     sim.expander_mut().last = None;
     let mut motions = Vec::with_capacity(steps.len());
-    let recorded = steps.iter().map(|(raw, seed)| curio::RecordedStep { raw_action: raw, seed: *seed, obs: None });
-    let replayed = curio::replay(sim, root.clone(), recorded, |sim, _| motions.push(sim.expander_mut().last.take()));
+    let replayed = curio::replay_records(sim, root.clone(), steps, |sim, _| motions.push(sim.expander_mut().last.take()));
     let ex = sim.expander_mut();
     ex.record = false;
     ex.last = None;

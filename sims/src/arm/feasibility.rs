@@ -432,9 +432,6 @@ impl ArmPlanner {
                     break;
                 }
                 Err(e) => {
-                    if std::env::var("ARM_DEBUG").is_ok() {
-                        eprintln!("  grasp {} -> {:?}", g.index, e);
-                    }
                     if e.progress() >= worst.progress() {
                         worst = e;
                     }

@@ -114,6 +114,15 @@ impl Arm {
         Self::from_chain(chain, &IIWA_RADII, Gripper::default(), scale, IIWA_HOME.to_vec())
     }
 
+    /// The iiwa 14 as a task mounts it: at the mount's scale, home [`IIWA_HOME`] turned about
+    /// the first joint to the mount's bearing.
+    pub fn iiwa14_mounted(mount: &crate::manip::RobotMount) -> Result<Self, ArmError> {
+        let arm = Self::iiwa14(mount.scale)?;
+        let mut home = arm.home.clone();
+        home[0] += mount.home_bearing;
+        arm.with_home(home)
+    }
+
     /// An arm from a chain that ends at the flange. `radii[k]` is the capsule radius of frame
     /// `k` (0 = base; the capsule runs from the frame origin to the next joint's origin; the
     /// last value repeats for frames past the end), before `scale`; the gripper is scaled by

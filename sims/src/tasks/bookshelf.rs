@@ -67,6 +67,7 @@ pub fn bookshelf(name: &'static str, options: &TaskOptions) -> TaskSpec {
         start_z: vec![ROD[2] / 2.0; 2],
         settle_start: false,
         reach: Reach::RELEASED,
+        robot: crate::manip::RobotMount::UNSCALED,
         goal: Goal::Below { slot: 2, z: GOAL_Z },
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,

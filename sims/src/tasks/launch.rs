@@ -94,6 +94,13 @@ fn open_box(inner: f32, wall_h: f32, t: f32) -> Vec<Part> {
     ]
 }
 
+/// The released scale; the arm waits facing +y, because at its +x home it would stand in the
+/// hanging bucket (or the released cup).
+pub const ROBOT: crate::manip::RobotMount = crate::manip::RobotMount { scale: 1.2, home_bearing: std::f64::consts::FRAC_PI_2 };
+
+/// Gap between the bucket's far wall and the gallows post (m).
+const GALLOWS_CLEARANCE: f32 = 0.04;
+
 const CUBES: [&str; 5] = ["blue", "purple", "green", "red_small", "yellow"];
 
 /// The paper's rope-pulley-bucket-seesaw world with the default [`LaunchParams`].
@@ -117,12 +124,18 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
         vec![Part::new(Shape::cuboid(0.1, 0.2, base_h))],
         Pose::from_translation(Vec3::new(p.pivot_x, 0.0, base_h / 2.0)),
     ));
-    // The gallows: a post on the near end and an arm over the bucket, vertical at the start.
-    let near_top = pivot + rot * Vec3::new(-p.near + 0.015, 0.0, 0.01);
-    let post_h = p.hook_z + 0.02 - near_top.z;
-    let post = Pose::from_translation(Vec3::new(near_top.x, 0.0, near_top.z + post_h / 2.0));
-    let arm_len = p.bucket_x + 0.03 - (near_top.x - 0.015);
-    let arm = Pose::from_translation(Vec3::new(near_top.x - 0.015 + arm_len / 2.0, 0.0, p.hook_z + 0.01));
+    // The gallows: a post on the near arm just beyond the bucket's far wall and an arm back
+    // over the bucket to the hook, vertical at the start. Nothing of it stands between the robot
+    // and the bucket, so the arm can reach in from above.
+    let (inner, wall_h) = p.bucket;
+    let t = 0.02;
+    let post_x = p.bucket_x + inner / 2.0 + t + GALLOWS_CLEARANCE + 0.015;
+    let along = (p.pivot_x - post_x) / a.cos();
+    let post_foot = pivot + rot * Vec3::new(-along, 0.0, 0.01);
+    let post_h = p.hook_z + 0.02 - post_foot.z;
+    let post = Pose::from_translation(Vec3::new(post_foot.x, 0.0, post_foot.z + post_h / 2.0));
+    let arm_len = post_foot.x + 0.015 - (p.bucket_x - 0.03);
+    let arm = Pose::from_translation(Vec3::new(post_foot.x + 0.015 - arm_len / 2.0, 0.0, p.hook_z + 0.01));
     let plank = scene.add_body(BodyDesc {
         name: "seesaw_plank".into(),
         kind: BodyKind::Dynamic,
@@ -150,8 +163,6 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
     });
     let red_at = pivot + rot * Vec3::new(far - p.red_inset - p.red.0 / 2.0, 0.0, 0.01 + p.red.0 / 2.0);
     let red = scene.add_body(cube("red_target", p.red.0, p.red.1, Pose::from_parts(red_at, rot)));
-    let (inner, wall_h) = p.bucket;
-    let t = 0.02;
     let bucket_origin = Vec3::new(p.bucket_x, 0.0, p.bucket_z + t / 2.0);
     let bucket = scene.add_body(BodyDesc {
         name: "bucket".into(),
@@ -215,6 +226,7 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
         start_z: vec![CUBE / 2.0; 5],
         settle_start: true,
         reach: REACH,
+        robot: ROBOT,
         goal: Goal::Launched { target: red, surface: plank, gap: p.launch_gap },
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,
@@ -281,6 +293,7 @@ pub fn launch_block_reference(name: &'static str, options: &TaskOptions) -> Task
         start_z: vec![CUBE / 2.0; 5],
         settle_start: false,
         reach: REACH,
+        robot: ROBOT,
         goal: Goal::AllNear { slots: (0..5).collect(), point: Vec3::new(0.7, 0.1, 1.0), radius: 0.5 },
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,

@@ -64,6 +64,37 @@ pub enum TaskError {
     /// A pose is non-finite or outside the world.
     #[error("non-finite pose or pose outside the world")]
     NonFinite,
+    /// A task with links has more movable objects than the state's link bits can hold.
+    #[error("{objects} linkable objects; at most {max} fit the link bits")]
+    TooManyLinkedObjects {
+        /// Movable objects in the task.
+        objects: usize,
+        /// The most a linking task may have.
+        max: usize,
+    },
+    /// More knots than the state's untied bits can hold.
+    #[error("{knots} knots; at most {max}")]
+    TooManyKnots {
+        /// Knots in the task.
+        knots: usize,
+        /// The most a task may have.
+        max: usize,
+    },
+    /// A task names a body or joint its scene does not have.
+    #[error("{role} refers to {kind} {index}, but the scene has {count}")]
+    UnknownHandle {
+        /// Where the handle appears (`objects`, `observed`, `knots`, `hinge`, `goal`, …).
+        role: &'static str,
+        /// `body` or `joint`.
+        kind: &'static str,
+        /// The handle.
+        index: usize,
+        /// How many the scene has.
+        count: usize,
+    },
+    /// A task has no movable object, so no macro-action can change it.
+    #[error("the task has no movable objects")]
+    NoObjects,
 }
 
 /// A catalogue entry.

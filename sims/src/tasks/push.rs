@@ -71,6 +71,7 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
         start_z: z,
         settle_start: false,
         reach: Reach::RELEASED,
+        robot: crate::manip::RobotMount::UNSCALED,
         goal: Goal::Outside { slot: 0, radius: GOAL_RADIUS },
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,

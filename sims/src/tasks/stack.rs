@@ -49,6 +49,7 @@ pub fn stack(name: &'static str, tower: usize, cubes: usize, options: &TaskOptio
         start_z: vec![BLOCK / 2.0; cubes],
         settle_start: false,
         reach: Reach::RELEASED,
+        robot: crate::manip::RobotMount::STACKING,
         goal,
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,

@@ -1,0 +1,219 @@
+//! A planning run as a file: the catalogue of tasks by name, the seeds a run derives from its
+//! master seed, the `run.json` record, and the one replay of such a record that `curio replay`
+//! and an embedding program share — so a library user and the CLI accept the same file and
+//! agree about it.
+
+use crate::RapierWorld;
+use curio::{ReplayError, Simulator, StepRecord};
+use curio_sims::analytic::{Blocks, Simple2d};
+use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
+use curio_sims::{ManipSim, TaskOptions, TaskProfile};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Stream of the master seed that draws the task's start state.
+pub const START_STREAM: u64 = 0x57a7;
+/// Stream of the master seed that initialises the curiosity networks.
+pub const CURIOSITY_STREAM: u64 = 0xc0;
+/// Stream of the master seed that initialises the policy networks.
+pub const POLICY_STREAM: u64 = 0x90;
+
+/// The seed of a run's start state, from the run's master seed (`run.json`'s `seed`).
+pub fn start_seed(master: u64) -> u64 {
+    curio::derive_seed(master, START_STREAM)
+}
+
+/// A task on rapier with the 7-DOF arm deciding feasibility (IK + RRT-Connect).
+pub type ArmSim = ManipSim<RapierWorld, ArmExpander>;
+
+/// A task resolved from its name: the analytic worlds of curio-sims or a physical task.
+#[derive(Debug, Clone)]
+pub enum Task {
+    /// `simple-2d`.
+    Simple2d,
+    /// `blocks-K`.
+    Blocks(Blocks),
+    /// A physical task of the paper's suite (`curio_sims::tasks()`).
+    Physical(&'static str),
+}
+
+/// Analytic tasks: (name, summary).
+pub const ANALYTIC: &[(&str, &str)] = &[
+    ("simple-2d", "analytic: the released code's 2-D point world (goal x, y > 0.5)"),
+    ("blocks-3", "analytic: 3 blocks, goal a 3-block tower"),
+    ("blocks-4", "analytic: 4 blocks, goal a 4-block tower"),
+    ("blocks-5", "analytic: 5 blocks, goal a 5-block tower"),
+];
+
+impl Task {
+    /// Resolves `name`, or says which names exist.
+    pub fn by_name(name: &str) -> Result<Task, String> {
+        if name == "simple-2d" {
+            return Ok(Task::Simple2d);
+        }
+        if let Some(k) = name.strip_prefix("blocks-").and_then(|k| k.parse::<usize>().ok())
+            && let Some(b) = Blocks::new(k)
+        {
+            return Ok(Task::Blocks(b));
+        }
+        if let Some(t) = curio_sims::tasks().iter().find(|t| t.name == name) {
+            return Ok(Task::Physical(t.name));
+        }
+        Err(format!("unknown task '{name}'; known tasks: {}", task_names().join(", ")))
+    }
+}
+
+/// Every task name, in catalogue order.
+pub fn task_names() -> Vec<&'static str> {
+    curio_sims::tasks().iter().map(|t| t.name).chain(ANALYTIC.iter().map(|(n, _)| *n)).collect()
+}
+
+/// Capsule radius of every link of an arm loaded from a URDF file (m): the URDF's collision
+/// geometry is not read. 0.05 m clears a grasped 0.1 m cube with the default gripper; 0.06 m does not.
+const URDF_LINK_RADIUS: f32 = 0.05;
+
+/// Builds `task` on rapier with the arm deciding feasibility: the iiwa 14 as the task mounts it,
+/// or the serial arm described by the URDF file `robot`.
+pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -> Result<ArmSim, String> {
+    let spec = curio_sims::task_spec(task, options).map_err(|e| e.to_string())?;
+    let arm = match robot {
+        None => Arm::iiwa14_mounted(&spec.robot).map_err(|e| e.to_string())?,
+        Some(path) => {
+            let xml = std::fs::read_to_string(path).map_err(|e| format!("cannot read robot '{}': {e}", path.display()))?;
+            Arm::from_serial_urdf(&xml, URDF_LINK_RADIUS).map_err(|e| format!("robot '{}': {e}", path.display()))?
+        }
+    };
+    let planner = ArmPlanner::new(arm, FeasibilityConfig::default()).map_err(|e| e.to_string())?;
+    let expander = ArmExpander::new(planner, &spec).map_err(|e| e.to_string())?;
+    ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())
+}
+
+/// `run.json`: what a planning run was asked to do and what it found.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunFile {
+    /// Task name.
+    pub task: String,
+    /// `paper` or `reference`.
+    pub profile: String,
+    /// Curiosity module name.
+    pub curiosity: String,
+    /// Policy name.
+    pub policy: String,
+    /// Master seed: the start state ([`start_seed`]), the networks and the search derive from it.
+    pub seed: u64,
+    /// Whether a plan was found.
+    pub solved: bool,
+    /// `solved`, `budget:samples`, `budget:wall-time`, …
+    pub status: String,
+    /// Samples spent (to the goal when solved).
+    pub samples: u64,
+    /// Feasible samples.
+    pub feasible_samples: u64,
+    /// Tree size.
+    pub nodes: usize,
+    /// Batch steps run.
+    pub batches: u64,
+    /// Planning wall time (s).
+    pub wall_s: f64,
+    /// Samples per second of wall time.
+    pub samples_per_s: f64,
+    /// Expansion threads.
+    pub threads: usize,
+    /// Whether the arm decided feasibility (physical tasks).
+    #[serde(default)]
+    pub arm: bool,
+    /// The URDF file of the arm, when not the built-in iiwa 14.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<PathBuf>,
+    /// The planner configuration.
+    pub config: serde_json::Value,
+    /// Observation of the start state.
+    pub start_state: Vec<f32>,
+    /// The plan (empty when not solved).
+    pub plan: Vec<StepRecord>,
+}
+
+/// Why a run file does not replay.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The file names a task, profile or robot this build cannot construct.
+    #[error("{0}")]
+    Task(String),
+    /// The file holds no plan.
+    #[error("the run holds no plan to replay (status {status})")]
+    NoPlan {
+        /// The run's status.
+        status: String,
+    },
+    /// The start state drawn from the file's seed is not the one the file records.
+    #[error("the recorded start state does not match task '{task}' with seed {seed}")]
+    StartMismatch {
+        /// Task name.
+        task: String,
+        /// Master seed.
+        seed: u64,
+    },
+    /// The plan does not re-simulate as recorded.
+    #[error("plan {0}")]
+    Replay(#[from] ReplayError),
+}
+
+/// The outcome of re-simulating a run's plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunReplay {
+    /// Macro-actions replayed.
+    pub steps: usize,
+    /// Whether the goal holds at the end.
+    pub goal_reached: bool,
+}
+
+/// Parses a profile name (`paper` or `reference`).
+pub fn parse_profile(s: &str) -> Result<curio::Profile, String> {
+    match s {
+        "paper" => Ok(curio::Profile::Paper),
+        "reference" => Ok(curio::Profile::Reference),
+        other => Err(format!("unknown profile '{other}' (paper or reference)")),
+    }
+}
+
+/// Re-simulates `run`'s plan on a fresh world built as the run was (task, profile, arm or
+/// teleport, robot): the start state from the run's master seed must be the recorded one, every
+/// step must decode to its recorded macro-action and reach its recorded state bit for bit.
+/// `Ok` says whether the goal holds at the end.
+pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
+    if !run.solved || run.plan.is_empty() {
+        return Err(RunError::NoPlan { status: run.status.clone() });
+    }
+    let seed = start_seed(run.seed);
+    let goal_reached = match Task::by_name(&run.task).map_err(RunError::Task)? {
+        Task::Simple2d => replay_on(Simple2d, Simple2d.start_state(), run)?,
+        Task::Blocks(sim) => {
+            let root = sim.start_state(seed);
+            replay_on(sim, root, run)?
+        }
+        Task::Physical(name) => {
+            let options = TaskOptions::profile(TaskProfile::from(parse_profile(&run.profile).map_err(RunError::Task)?));
+            let task_error = |e: curio_sims::TaskError| RunError::Task(e.to_string());
+            if run.arm {
+                let mut sim = build_with_arm(name, &options, run.robot.as_deref()).map_err(RunError::Task)?;
+                let root = sim.start_state(seed).map_err(task_error)?;
+                replay_on(sim, root, run)?
+            } else {
+                let mut sim = crate::build(name, &options).map_err(task_error)?;
+                let root = sim.start_state(seed).map_err(task_error)?;
+                replay_on(sim, root, run)?
+            }
+        }
+    };
+    Ok(RunReplay { steps: run.plan.len(), goal_reached })
+}
+
+fn replay_on<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Result<bool, RunError> {
+    let mut obs = vec![0.0; sim.spec().obs_dim];
+    sim.observe(&root, &mut obs);
+    if run.start_state.len() != obs.len() || run.start_state.iter().zip(&obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
+        return Err(RunError::StartMismatch { task: run.task.clone(), seed: run.seed });
+    }
+    Ok(curio::replay_records(&mut sim, root, &run.plan, |_, _| ())?.goal_reached)
+}

@@ -1,0 +1,46 @@
+//! The feasibility slot between decoding and execution: an [`Expander`] (the arm, or
+//! [`Teleport`]) may veto a macro-action without changing anything else.
+
+use super::{MacroAction, TaskSpec};
+use crate::scene::{BodyId, Pose};
+use curio::Infeasible;
+
+/// What a feasibility check sees: the world before the macro-action executes.
+#[derive(Debug)]
+pub struct FeasibilityQuery<'a> {
+    /// The task.
+    pub task: &'a TaskSpec,
+    /// Every body's current pose, indexed by [`BodyId`].
+    pub poses: &'a [Pose],
+    /// The macro-action.
+    pub action: &'a MacroAction,
+    /// For PickPlace: the picked body and its target pose.
+    pub target: Option<(BodyId, Pose)>,
+    /// For PickPlace: every body that moves (the picked one and what is carried with it).
+    pub moved: &'a [BodyId],
+}
+
+/// Turns a macro-action into motion or rejects it — the slot an arm (IK, RRT-Connect) fills.
+/// Executing the motion itself is the teleport plus settle of [`ManipSim`].
+pub trait Expander: Clone + Send {
+    /// `Ok` if the macro-action can be executed; `seed` feeds any randomness (IK restarts).
+    fn check(&mut self, query: &FeasibilityQuery<'_>, seed: u64) -> Result<(), Infeasible>;
+
+    /// Whether body `body` at `poses[body]` (every body's pose, indexed by [`BodyId`]) touches
+    /// the robot where it rests between macro-actions (an arm at its home configuration). The
+    /// paper's Block-Stack goal does not count a tower whose top block leans on the robot.
+    /// Without a robot nothing touches it.
+    fn touches_robot(&mut self, _poses: &[Pose], _body: BodyId) -> bool {
+        false
+    }
+}
+
+/// No robot: every PickPlace is feasible (the released planning path, `detailed_gmp = False`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Teleport;
+
+impl Expander for Teleport {
+    fn check(&mut self, _query: &FeasibilityQuery<'_>, _seed: u64) -> Result<(), Infeasible> {
+        Ok(())
+    }
+}

@@ -1,0 +1,348 @@
+//! [`ManipSim`]: a task on a physics engine as a [`curio::Simulator`] — start states, the
+//! observation vector, and executing macro-actions (teleport, links, untie).
+
+use super::{Carry, Evidence, Expander, FeasibilityQuery, Goal, MacroAction, ManipState, TaskSpec, Teleport, reparameterize};
+use crate::physics::{Physics, PhysicsError, Velocity};
+use crate::scene::{BodyId, Pose, body_shapes, parts_distance};
+use crate::tasks::TaskError;
+use curio::{Infeasible, Outcome, SimSpec, Simulator};
+use glam::{EulerRot, Quat, Vec3};
+use std::sync::Arc;
+
+/// Bodies whose position grows beyond this (or becomes non-finite) count as a physics blow-up.
+pub const WORLD_LIMIT: f32 = 50.0;
+
+pub(super) fn sane(p: &Pose) -> bool {
+    p.is_finite() && p.translation.abs().max_element() < WORLD_LIMIT
+}
+
+/// A task running on physics engine `P`, with feasibility from `E`. Implements
+/// [`curio::Simulator`]; a clone is an independent world.
+pub struct ManipSim<P: Physics, E: Expander = Teleport> {
+    pub(super) task: Arc<TaskSpec>,
+    pub(super) world: P,
+    pub(super) pristine: Arc<P::Snapshot>,
+    pub(super) expander: E,
+    pub(super) dynamic: Arc<[BodyId]>,
+    pub(super) shapes: Arc<[Vec<(parry3d::shape::SharedShape, Pose)>]>,
+    pub(super) initial: Arc<[Pose]>,
+    pub(super) obs: Vec<f32>,
+    pub(super) prev: Vec<f32>,
+    pub(super) poses: Vec<Pose>,
+    pub(super) moved: Vec<BodyId>,
+}
+
+impl<P: Physics, E: Expander> Clone for ManipSim<P, E> {
+    fn clone(&self) -> Self {
+        Self {
+            task: Arc::clone(&self.task),
+            world: self.world.clone(),
+            pristine: Arc::clone(&self.pristine),
+            expander: self.expander.clone(),
+            dynamic: Arc::clone(&self.dynamic),
+            shapes: Arc::clone(&self.shapes),
+            initial: Arc::clone(&self.initial),
+            obs: self.obs.clone(),
+            prev: self.prev.clone(),
+            poses: self.poses.clone(),
+            moved: self.moved.clone(),
+        }
+    }
+}
+
+impl<P: Physics> ManipSim<P, Teleport> {
+    /// Builds the task's world on engine `P` with no robot.
+    pub fn new(task: TaskSpec) -> Result<Self, TaskError> {
+        Self::with_expander(task, Teleport)
+    }
+}
+
+impl<P: Physics, E: Expander> ManipSim<P, E> {
+    /// Builds the task's world on engine `P` with feasibility from `expander`.
+    pub fn with_expander(task: TaskSpec, expander: E) -> Result<Self, TaskError> {
+        task.validate()?;
+        let world = P::build(&task.scene, task.settle.params).map_err(TaskError::Physics)?;
+        let shapes: Vec<_> = task
+            .scene
+            .bodies
+            .iter()
+            .map(|b| body_shapes(b).ok_or(TaskError::Physics(PhysicsError::BadParams("degenerate shape"))))
+            .collect::<Result<_, _>>()?;
+        let dynamic: Vec<BodyId> = (0..world.body_count()).filter(|&b| world.is_dynamic(b)).collect();
+        let initial: Vec<Pose> = task.scene.bodies.iter().map(|b| b.pose).collect();
+        let n = world.body_count();
+        let obs_dim = task.obs_dim();
+        let k = task.k();
+        Ok(Self {
+            pristine: Arc::new(world.snapshot()),
+            world,
+            expander,
+            dynamic: dynamic.into(),
+            shapes: shapes.into(),
+            initial: initial.into(),
+            obs: vec![0.0; obs_dim],
+            prev: vec![0.0; obs_dim],
+            poses: Vec::with_capacity(n),
+            moved: Vec::with_capacity(k),
+            task: Arc::new(task),
+        })
+    }
+
+    /// The task.
+    pub fn task(&self) -> &TaskSpec {
+        &self.task
+    }
+
+    /// The live world (its contents after the last call are unspecified between calls).
+    pub fn world(&self) -> &P {
+        &self.world
+    }
+
+    /// The expander.
+    pub fn expander_mut(&mut self) -> &mut E {
+        &mut self.expander
+    }
+
+    /// A seeded start state: the objects uniformly on the placement annulus (rejection sampling
+    /// until no two objects are within 1 mm), zero rotation; settled first in the paper profile.
+    pub fn start_state(&mut self, seed: u64) -> Result<ManipState<P::Snapshot>, TaskError> {
+        const ATTEMPTS: usize = 100_000;
+        let mut rng = curio::rng::stream(seed, 0x5741_5254);
+        let k = self.task.k();
+        let mut poses = vec![Pose::IDENTITY; k];
+        let mut found = false;
+        for _ in 0..ATTEMPTS {
+            for (i, p) in poses.iter_mut().enumerate() {
+                let u: [f32; 4] = std::array::from_fn(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0));
+                let th = reparameterize(u[0], -std::f32::consts::PI, std::f32::consts::PI);
+                let r = reparameterize(u[1], self.task.reach.radius[0], self.task.reach.radius[1]);
+                *p = Pose::from_translation(Vec3::new(r * th.cos(), r * th.sin(), self.task.start_z[i]));
+            }
+            let clear = (0..k).all(|i| {
+                (i + 1..k).all(|j| {
+                    let (bi, bj) = (self.task.objects[i], self.task.objects[j]);
+                    parts_distance(&self.shapes[bi], &poses[i], &self.shapes[bj], &poses[j]) > crate::scene::TOUCH_DISTANCE
+                })
+            });
+            if clear {
+                found = true;
+                break;
+            }
+        }
+        if !found {
+            return Err(TaskError::NoStartState { attempts: ATTEMPTS });
+        }
+        self.world.restore(&self.pristine);
+        for (i, p) in poses.iter().enumerate() {
+            let b = self.task.objects[i];
+            self.world.set_pose(b, *p);
+            self.world.set_velocity(b, Velocity::default());
+        }
+        let mut steps = 0;
+        if self.task.settle_start {
+            steps = self.settle().map_err(|_| TaskError::StartBlowUp)?;
+        }
+        Ok(self.capture(0, 0, Evidence::default(), steps))
+    }
+
+    /// A hand-built state: the movable objects at `poses` (at rest, unlinked, knots tied), the
+    /// rest as in the scene. Not settled; goal evidence (the tower hold test) is measured from
+    /// here, so a toppling tower fails it.
+    pub fn state_from_poses(&mut self, poses: &[Pose]) -> Result<ManipState<P::Snapshot>, TaskError> {
+        if poses.len() != self.task.k() {
+            return Err(TaskError::Dimension { expected: self.task.k(), got: poses.len() });
+        }
+        if !poses.iter().all(sane) {
+            return Err(TaskError::NonFinite);
+        }
+        self.world.restore(&self.pristine);
+        for (i, p) in poses.iter().enumerate() {
+            self.world.set_pose(self.task.objects[i], *p);
+            self.world.set_velocity(self.task.objects[i], Velocity::default());
+        }
+        let (evidence, steps) = self.measure_evidence(Evidence::default()).map_err(|_| TaskError::StartBlowUp)?;
+        Ok(self.capture(0, 0, evidence, steps))
+    }
+
+    /// Restores `state` into the live world (for inspection or rendering).
+    pub fn load(&mut self, state: &ManipState<P::Snapshot>) {
+        self.world.restore(&state.snapshot);
+    }
+
+    pub(super) fn write_obs(&mut self, links: u64, untied: u32) {
+        let task = &*self.task;
+        let (mut o, w) = (0, task.row_len());
+        for b in task.slots() {
+            task.orientation.write(&self.world.pose(b), &mut self.obs[o..o + w]);
+            o += w;
+        }
+        let k = task.k();
+        if task.linking {
+            for i in 0..k * k {
+                self.obs[o + i] = (links >> i & 1) as f32;
+            }
+            o += k * k;
+        }
+        if let Some(h) = task.hinge {
+            let rest = self.initial[h.body].rotation;
+            let rel: Quat = self.world.pose(h.body).rotation * rest.inverse();
+            let (axis, angle) = rel.to_axis_angle();
+            self.obs[o] = if axis.dot(h.axis) < 0.0 { -angle } else { angle };
+            self.obs[o] = wrap_angle(self.obs[o]);
+            o += 1;
+        }
+        for i in 0..task.knots.len() {
+            self.obs[o + i] = (untied >> i & 1) as f32;
+        }
+    }
+
+    pub(super) fn capture(&mut self, links: u64, untied: u32, evidence: Evidence, settle_steps: u32) -> ManipState<P::Snapshot> {
+        self.write_obs(links, untied);
+        ManipState { snapshot: Arc::new(self.world.snapshot()), obs: self.obs.as_slice().into(), links, untied, evidence, settle_steps }
+    }
+
+    fn execute(&mut self, state: &ManipState<P::Snapshot>, action: &MacroAction, seed: u64) -> Result<ManipState<P::Snapshot>, Infeasible> {
+        let task = Arc::clone(&self.task);
+        let k = task.k();
+        self.world.restore(&state.snapshot);
+        for &b in &task.reset_each_expand {
+            self.world.set_pose(b, self.initial[b]);
+            self.world.set_velocity(b, Velocity::default());
+        }
+        self.poses.clear();
+        for b in 0..self.world.body_count() {
+            self.poses.push(self.world.pose(b));
+        }
+        let mut links = state.links;
+        let mut untied = state.untied;
+        match *action {
+            MacroAction::PickPlace { object, position, yaw } => {
+                if object >= k || !yaw.is_finite() {
+                    return Err(Infeasible::BadAction);
+                }
+                let p = Vec3::from_array(position);
+                if !p.is_finite() || p.truncate().length() > 5.0 || p.z < 0.0 || p.z > 3.0 {
+                    return Err(Infeasible::OutOfWorld);
+                }
+                let body = task.objects[object];
+                let current = self.poses[body];
+                let (_, pitch, roll) = current.rotation.to_euler(EulerRot::ZYX);
+                let goal = Pose::from_parts(p, Quat::from_euler(EulerRot::ZYX, yaw, pitch, roll));
+                self.moved.clear();
+                self.moved.push(object);
+                let mut i = 0;
+                while i < self.moved.len() {
+                    let o = self.moved[i];
+                    for j in 0..k {
+                        if links >> (o * k + j) & 1 == 1 && !self.moved.contains(&j) && (task.carry == Carry::Component || o == object) {
+                            self.moved.push(j);
+                        }
+                    }
+                    i += 1;
+                }
+                for m in self.moved.iter_mut() {
+                    *m = task.objects[*m];
+                }
+                let query = FeasibilityQuery { task: &task, poses: &self.poses, action, target: Some((body, goal)), moved: &self.moved };
+                self.expander.check(&query, seed)?;
+                let delta = goal * current.inverse();
+                for idx in 0..self.moved.len() {
+                    let m = self.moved[idx];
+                    let to = if m == body { goal } else { delta * self.poses[m] };
+                    self.world.set_pose(m, to);
+                    self.world.set_velocity(m, Velocity::default());
+                }
+            }
+            MacroAction::Link { a, b } => {
+                if a >= k || b >= k {
+                    return Err(Infeasible::BadAction);
+                }
+                if a == b {
+                    return Err(Infeasible::NotTouching);
+                }
+                let bits = 1u64 << (a * k + b) | 1u64 << (b * k + a);
+                if links & bits != 0 {
+                    self.world.remove_link(task.objects[a], task.objects[b]);
+                    links &= !bits;
+                } else {
+                    if !self.world.touching(task.objects[a], task.objects[b]) {
+                        return Err(Infeasible::NotTouching);
+                    }
+                    let query = FeasibilityQuery { task: &task, poses: &self.poses, action, target: None, moved: &[] };
+                    self.expander.check(&query, seed)?;
+                    self.world.add_link(task.objects[a], task.objects[b]).map_err(|_| Infeasible::NotApplicable)?;
+                    links |= bits;
+                }
+            }
+            MacroAction::Untie { knot } => {
+                if knot >= task.knots.len() {
+                    return Err(Infeasible::BadAction);
+                }
+                if untied >> knot & 1 == 1 || !self.world.remove_joint(task.knots[knot]) {
+                    return Err(Infeasible::NotApplicable);
+                }
+                untied |= 1 << knot;
+            }
+        }
+        let mut evidence = Evidence::default();
+        let mut steps = if let Goal::Launched { target, surface, .. } = task.goal {
+            let mut peak = 0.0f32;
+            let r = self.settle_with(
+                &mut |w: &P| {
+                    if w.pose(target).translation.z > w.pose(surface).translation.z {
+                        peak = peak.max(w.distance(target, surface));
+                    }
+                },
+                links,
+                untied,
+            );
+            evidence.peak_gap = peak;
+            r?
+        } else {
+            self.settle_with(&mut |_| {}, links, untied)?
+        };
+        let (evidence, hold_steps) = self.measure_evidence(evidence)?;
+        steps += hold_steps;
+        Ok(self.capture(links, untied, evidence, steps))
+    }
+}
+
+fn wrap_angle(a: f32) -> f32 {
+    let tau = std::f32::consts::TAU;
+    let mut a = a.rem_euclid(tau);
+    if a > std::f32::consts::PI {
+        a -= tau;
+    }
+    a
+}
+
+impl<P: Physics, E: Expander> Simulator for ManipSim<P, E>
+where
+    P::Snapshot: 'static,
+{
+    type State = ManipState<P::Snapshot>;
+    type MacroAction = MacroAction;
+
+    fn spec(&self) -> SimSpec {
+        self.task.sim_spec()
+    }
+
+    fn observe(&self, state: &Self::State, obs: &mut [f32]) {
+        obs.copy_from_slice(&state.obs);
+    }
+
+    fn decode(&self, raw: &[f32]) -> Option<MacroAction> {
+        self.task.decode(raw)
+    }
+
+    fn expand(&mut self, state: &Self::State, action: &MacroAction, seed: u64) -> Outcome<Self::State> {
+        match self.execute(state, action, seed) {
+            Ok(child) => Outcome::Child(child),
+            Err(why) => Outcome::Infeasible(why),
+        }
+    }
+
+    fn is_goal(&self, state: &Self::State) -> bool {
+        self.goal_holds(state)
+    }
+}
