@@ -63,7 +63,11 @@ fn main() -> ExitCode {
             let msg = e.to_string();
             let first = msg.lines().find(|l| !l.trim().is_empty()).unwrap_or("invalid arguments");
             let first = first.strip_prefix("error: ").unwrap_or(first);
-            eprintln!("error: {first}");
+            let valid = match e.get(clap::error::ContextKind::ValidValue) {
+                Some(clap::error::ContextValue::Strings(v)) => format!(" (possible values: {})", v.join(", ")),
+                _ => String::new(),
+            };
+            eprintln!("error: {first}{valid}");
             return ExitCode::from(2);
         }
     };

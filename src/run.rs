@@ -19,11 +19,11 @@ pub struct PlanArgs {
     /// Master seed: start state, networks and search all derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Curiosity module: rnd, rnd-mlp, fd or none.
-    #[arg(long, default_value = "rnd")]
+    /// Curiosity module (the kernel's `curio::nn::CURIOSITY_NAMES`).
+    #[arg(long, default_value = "rnd", value_parser = clap::builder::PossibleValuesParser::new(curio::nn::CURIOSITY_NAMES))]
     pub curiosity: String,
-    /// Action-selection policy: ppo, a2c or random.
-    #[arg(long, default_value = "ppo")]
+    /// Action-selection policy (the kernel's `curio::nn::POLICY_NAMES`).
+    #[arg(long, default_value = "ppo", value_parser = clap::builder::PossibleValuesParser::new(curio::nn::POLICY_NAMES))]
     pub policy: String,
     /// paper (what the paper describes) or reference (what the released code does).
     #[arg(long, default_value = "paper", value_parser = parse_profile)]

@@ -72,7 +72,7 @@ fn same_seed_same_plan_and_threads_do_not_matter() {
 }
 
 #[test]
-fn networks_save_and_load_across_tasks() {
+fn networks_saved_by_a_run_load_into_the_same_task_and_refuse_another() {
     let nets = tmp("nets");
     let out = tmp("nets-run");
     let o = curio(&["plan", "blocks-3", "--seed", "2", "--save-nets", nets.to_str().unwrap(), "--out", out.to_str().unwrap()]);
@@ -84,6 +84,30 @@ fn networks_save_and_load_across_tasks() {
     let o = curio(&["plan", "blocks-4", "--load-nets", nets.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(one_error_line(&o).contains("cannot load"));
+}
+
+/// Loaded weights are what the run uses: the same seed scores its nodes differently with loaded
+/// networks than with fresh ones, and identically when the same file is loaded twice.
+#[test]
+fn loaded_networks_are_used_by_the_run() {
+    let nets = tmp("nets-used");
+    let trained = tmp("nets-used-train");
+    let o = curio(&["plan", "blocks-3", "--seed", "2", "--save-nets", nets.to_str().unwrap(), "--out", trained.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let novelties = |args: &[&str]| {
+        let out = tmp("nets-used-run");
+        let mut all = vec!["plan", "blocks-3", "--seed", "5", "--out", out.to_str().unwrap()];
+        all.extend_from_slice(args);
+        assert!(curio(&all).status.success());
+        let tree = curio::TreeData::from_json(&std::fs::read_to_string(out.join("tree.json")).unwrap()).unwrap();
+        assert!(tree.nodes.len() > 1, "the tree must have scored nodes to compare");
+        tree.nodes.iter().map(|n| n.novelty.to_bits()).collect::<Vec<_>>()
+    };
+    let fresh = novelties(&[]);
+    let loaded = novelties(&["--load-nets", nets.to_str().unwrap()]);
+    let again = novelties(&["--load-nets", nets.to_str().unwrap()]);
+    assert_ne!(fresh, loaded, "loading changed nothing: the weights are not used");
+    assert_eq!(loaded, again, "the same weights give the same run");
 }
 
 #[test]
@@ -124,7 +148,8 @@ fn bad_input_is_one_line_and_exit_two() {
     for (flag, value) in [("--curiosity", "telepathy"), ("--policy", "oracle")] {
         let o = curio(&["plan", "blocks-3", flag, value, "--out", out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2));
-        assert!(one_error_line(&o).contains("unknown"));
+        let line = one_error_line(&o);
+        assert!(line.contains(value) && line.contains("possible values: "), "{line}");
     }
 }
 

@@ -154,15 +154,35 @@ fn low_probability_pruning_keeps_the_likely_nodes() {
 fn malformed_tree_data_is_rejected() {
     let t = build(&[(0, 1.0), (1, 2.0)], Selection::PAPER);
     let good = TreeData::from_tree(&t, |_| None);
+    assert!(good.validate().is_ok());
+    // Each malformation is refused for what it is, by validate() and by from_json() of
+    // well-formed JSON holding it (not by a JSON syntax error).
+    let tree_error = |d: &TreeData| match d.validate() {
+        Err(curio::Error::Malformed { what: "tree", detail }) => {
+            let parsed = TreeData::from_json(&d.to_json());
+            assert!(matches!(&parsed, Err(curio::Error::Malformed { what: "tree", .. })), "from_json: {parsed:?}");
+            detail
+        }
+        other => panic!("expected a malformed tree, got {other:?}"),
+    };
     let mut bad = good.clone();
     bad.nodes[2].parent = Some(2);
-    assert!(bad.validate().is_err());
+    assert!(tree_error(&bad).contains("does not precede"));
     let mut bad = good.clone();
     bad.nodes[1].obs.pop();
+    assert!(tree_error(&bad).contains("observation"));
     assert!(bad.to_tree().is_err());
     let mut bad = good.clone();
     bad.nodes[1].depth = 5;
-    assert!(bad.validate().is_err());
-    assert!(TreeData::from_json("{not json").is_err());
-    assert!(TreeData::from_json(&good.to_json().replace("\"nodes\":[", "\"nodes\":[{}]").replace("[{}]{", "[")).is_err());
+    assert!(tree_error(&bad).contains("depth"));
+    let mut bad = good.clone();
+    bad.nodes[1].id = 7;
+    assert!(tree_error(&bad).contains("has id"));
+    let mut bad = good.clone();
+    bad.nodes[2].parent = None;
+    assert!(tree_error(&bad).contains("no parent"));
+    let mut bad = good.clone();
+    bad.nodes.clear();
+    assert!(tree_error(&bad).contains("no nodes"));
+    assert!(matches!(TreeData::from_json("{not json"), Err(curio::Error::Malformed { what: "tree JSON", .. })));
 }

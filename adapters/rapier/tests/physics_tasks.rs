@@ -18,12 +18,33 @@ fn options(p: TaskProfile) -> TaskOptions {
 
 #[test]
 fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
+    // The paper profile's layout per task, written out by hand: rows of 3 (cubes only) or 9
+    // values per body (objects, then observed bodies), k² link bits, the seesaw angle and the
+    // knot bit; actions are macro logits (when there is more than one kind), k object logits,
+    // 4 pose values and k² pair logits.
+    let paper = [
+        ("two-stack", (6, 6)),
+        ("three-stack", (9, 7)),
+        ("four-stack", (12, 8)),
+        ("five-stack", (15, 9)),
+        ("three-stack-5obj", (15, 9)),
+        ("push-away", (36, 8)),
+        ("push-away-sphere", (36, 8)),
+        ("push-away-sticky", (36, 8)),
+        ("push-away-5obj", (45, 9)),
+        ("bookshelf", (31, 12)),
+        ("launch-block", (20, 11)),
+        ("launch-block-reference", (72, 9)),
+    ];
+    assert_eq!(paper.len(), tasks().len(), "every catalogue task has its expected layout here");
     for info in tasks() {
+        let &(_, dims) = paper.iter().find(|(n, _)| *n == info.name).unwrap_or_else(|| panic!("{} has no expected layout", info.name));
         for p in PROFILES {
             let sim = build(info.name, &options(p)).unwrap_or_else(|e| panic!("{}: {e}", info.name));
-            let spec = sim.spec();
-            assert_eq!((spec.obs_dim, spec.action_dim), info.dims(p), "{}", info.name);
             assert_eq!(sim.task().k(), info.objects);
+            if p == TaskProfile::Paper {
+                assert_eq!((sim.spec().obs_dim, sim.spec().action_dim), dims, "{}", info.name);
+            }
         }
     }
     // original-code.md §3.6 (released code, reference profile).
