@@ -10,10 +10,49 @@ use parry3d::shape::SharedShape;
 
 pub use parry3d::math::Pose;
 
-/// Index of a body in [`Scene::bodies`].
-pub type BodyId = usize;
-/// Index of a joint in [`Scene::joints`].
-pub type JointId = usize;
+/// A body of a [`Scene`]: its index in [`Scene::bodies`]. A typed handle, so a body is never
+/// confused with a movable object's index in a task's state (a plain `usize`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(transparent)]
+pub struct BodyId(pub u32);
+
+/// A joint of a [`Scene`]: its index in [`Scene::joints`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(transparent)]
+pub struct JointId(pub u32);
+
+impl BodyId {
+    /// The handle as an index into per-body lists.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// The handles of a world with `count` bodies, in order.
+    pub fn all(count: usize) -> impl Iterator<Item = BodyId> {
+        (0..count as u32).map(BodyId)
+    }
+}
+
+impl std::fmt::Display for BodyId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::fmt::Display for JointId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl JointId {
+    /// The handle as an index into per-joint lists.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
 
 /// Distance at or below which two bodies count as touching (the released `getClosestPoints`
 /// threshold, used for link feasibility and start-state rejection).
@@ -286,6 +325,9 @@ pub enum SceneError {
         /// What is wrong.
         reason: &'static str,
     },
+    /// More bodies or joints than a 32-bit handle addresses.
+    #[error("more than 2^32 bodies or joints")]
+    TooLarge,
 }
 
 impl Scene {
@@ -297,13 +339,24 @@ impl Scene {
     /// Adds a body and returns its id.
     pub fn add_body(&mut self, body: BodyDesc) -> BodyId {
         self.bodies.push(body);
-        self.bodies.len() - 1
+        // A scene past u32::MAX bodies cannot be built by any engine; `validate` refuses it.
+        BodyId(u32::try_from(self.bodies.len() - 1).unwrap_or(u32::MAX))
     }
 
     /// Adds a joint and returns its id.
     pub fn add_joint(&mut self, joint: JointDesc) -> JointId {
         self.joints.push(joint);
-        self.joints.len() - 1
+        JointId(u32::try_from(self.joints.len() - 1).unwrap_or(u32::MAX))
+    }
+
+    /// The body `id`, if the scene has it.
+    pub fn body(&self, id: BodyId) -> Option<&BodyDesc> {
+        self.bodies.get(id.index())
+    }
+
+    /// Every body's handle, in order.
+    pub fn body_ids(&self) -> impl Iterator<Item = BodyId> + use<> {
+        BodyId::all(self.bodies.len())
     }
 
     /// The released floor: an 8 × 8 × 0.1 m fixed box with its top face at z = 0.
@@ -317,6 +370,9 @@ impl Scene {
 
     /// Checks every value an engine would trip over.
     pub fn validate(&self) -> Result<(), SceneError> {
+        if self.bodies.len() > u32::MAX as usize || self.joints.len() > u32::MAX as usize {
+            return Err(SceneError::TooLarge);
+        }
         for (index, b) in self.bodies.iter().enumerate() {
             let bad = |reason| Err(SceneError::BadBody { index, name: b.name.clone(), reason });
             if b.parts.is_empty() {
@@ -337,7 +393,7 @@ impl Scene {
         }
         for (index, j) in self.joints.iter().enumerate() {
             let bad = |reason| Err(SceneError::BadJoint { index, name: j.name.clone(), reason });
-            if j.a >= self.bodies.len() || j.b >= self.bodies.len() {
+            if j.a.index() >= self.bodies.len() || j.b.index() >= self.bodies.len() {
                 return bad("unknown body");
             }
             if j.a == j.b {
@@ -418,8 +474,8 @@ mod tests {
         assert!(s.validate().is_ok());
         s.add_joint(JointDesc {
             name: "self".into(),
-            a: 0,
-            b: 0,
+            a: BodyId(0),
+            b: BodyId(0),
             kind: JointKind::Fixed { frame_a: Pose::IDENTITY, frame_b: Pose::IDENTITY },
         });
         assert!(matches!(s.validate(), Err(SceneError::BadJoint { index: 0, .. })));

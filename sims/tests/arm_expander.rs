@@ -17,10 +17,10 @@ fn two_stack_pick_place_through_the_expander() {
     let mut ex = expander(&task);
     let (a, b) = (task.objects[0], task.objects[1]);
     let mut poses: Vec<Pose> = task.scene.bodies.iter().map(|body| body.pose).collect();
-    poses[a] = Pose::from_translation(Vec3::new(0.5, -0.2, 0.05));
-    poses[b] = Pose::from_translation(Vec3::new(0.5, 0.25, 0.05));
+    poses[a.index()] = Pose::from_translation(Vec3::new(0.5, -0.2, 0.05));
+    poses[b.index()] = Pose::from_translation(Vec3::new(0.5, 0.25, 0.05));
     // Put cube a on top of cube b.
-    let goal = Pose::from_parts(poses[b].translation + Vec3::Z * 0.1, Quat::from_rotation_z(0.3));
+    let goal = Pose::from_parts(poses[b.index()].translation + Vec3::Z * 0.1, Quat::from_rotation_z(0.3));
     let action = MacroAction::PickPlace { object: 0, position: goal.translation.to_array(), yaw: 0.3 };
     let moved = [a];
     let query = FeasibilityQuery { task: &task, poses: &poses, action: &action, target: Some((a, goal)), moved: &moved };
@@ -42,13 +42,13 @@ fn links_through_the_expander() {
         let q = FeasibilityQuery { task: &task, poses, action: &action, target: None, moved: &[] };
         ex.clone().check(&q, 3)
     };
-    poses[a] = Pose::from_translation(Vec3::new(0.55, -0.05, 0.05));
-    poses[b] = Pose::from_translation(Vec3::new(0.55, 0.05, 0.05));
+    poses[a.index()] = Pose::from_translation(Vec3::new(0.55, -0.05, 0.05));
+    poses[b.index()] = Pose::from_translation(Vec3::new(0.55, 0.05, 0.05));
     assert_eq!(query(&poses), Ok(()));
-    poses[b] = Pose::from_translation(Vec3::new(0.55, 0.2, 0.05));
+    poses[b.index()] = Pose::from_translation(Vec3::new(0.55, 0.2, 0.05));
     assert_eq!(query(&poses), Err(Infeasible::NotTouching));
-    poses[a] = Pose::from_translation(Vec3::new(1.6, -0.05, 0.05));
-    poses[b] = Pose::from_translation(Vec3::new(1.6, 0.05, 0.05));
+    poses[a.index()] = Pose::from_translation(Vec3::new(1.6, -0.05, 0.05));
+    poses[b.index()] = Pose::from_translation(Vec3::new(1.6, 0.05, 0.05));
     assert_eq!(query(&poses), Err(Infeasible::Unreachable));
 }
 
@@ -59,10 +59,10 @@ fn touches_robot_measures_against_the_arm_at_home() {
     let top = task.objects[2];
     let mut poses: Vec<Pose> = task.scene.bodies.iter().map(|body| body.pose).collect();
     // Out on the placement annulus, at the height of a 3-tower's top block: clear of the arm.
-    poses[top] = Pose::from_translation(Vec3::new(0.5, 0.0, 0.25));
+    poses[top.index()] = Pose::from_translation(Vec3::new(0.5, 0.0, 0.25));
     assert!(!ex.touches_robot(&poses, top));
     // Against the column above the shoulder (iiwa at scale 1.2: capsule radius 9 cm).
-    poses[top] = Pose::from_translation(Vec3::new(0.13, 0.0, 0.25));
+    poses[top.index()] = Pose::from_translation(Vec3::new(0.13, 0.0, 0.25));
     assert!(ex.touches_robot(&poses, top));
     // 1 mm is the threshold: beside the vertical capsule of the first link, a cube 0.5 mm from
     // its surface touches and one 2 mm away does not.
@@ -75,12 +75,12 @@ fn touches_robot_measures_against_the_arm_at_home() {
     let z = 0.5 * (c.a.z + c.b.z);
     let half = 0.05;
     for (gap, touching) in [(0.0005, true), (0.002, false)] {
-        poses[top] = Pose::from_translation(Vec3::new(0.0, -(c.radius + half + gap), z));
+        poses[top.index()] = Pose::from_translation(Vec3::new(0.0, -(c.radius + half + gap), z));
         assert_eq!(ex.touches_robot(&poses, top), touching, "gap {gap}");
     }
     // Bad input is "not touching", not a panic.
     assert!(!ex.touches_robot(&poses[..1], top));
-    assert!(!ex.touches_robot(&poses, 999));
+    assert!(!ex.touches_robot(&poses, curio_sims::BodyId(999)));
     // Without a robot nothing touches.
     assert!(!curio_sims::Teleport.touches_robot(&poses, top));
 }

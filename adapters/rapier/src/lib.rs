@@ -72,11 +72,11 @@ impl Clone for RapierWorld {
 
 impl RapierWorld {
     fn body(&self, b: BodyId) -> &RigidBody {
-        &self.sets.bodies[self.handles[b]]
+        &self.sets.bodies[self.handles[b.index()]]
     }
 
     fn body_mut(&mut self, b: BodyId) -> &mut RigidBody {
-        &mut self.sets.bodies[self.handles[b]]
+        &mut self.sets.bodies[self.handles[b.index()]]
     }
 
     /// Number of run-time links.
@@ -90,8 +90,10 @@ impl RapierWorld {
     }
 }
 
+/// The link table's key: `build` refuses scenes past `u16::MAX` bodies, so ids fit.
 fn pair(a: BodyId, b: BodyId) -> (u16, u16) {
-    if a < b { (a as u16, b as u16) } else { (b as u16, a as u16) }
+    let (a, b) = (a.0 as u16, b.0 as u16);
+    if a < b { (a, b) } else { (b, a) }
 }
 
 impl Physics for RapierWorld {
@@ -141,7 +143,7 @@ impl Physics for RapierWorld {
         let mut impulse_joints = ImpulseJointSet::new();
         let mut scene_joints = Vec::with_capacity(scene.joints.len());
         for j in &scene.joints {
-            let (ha, hb) = (handles[j.a], handles[j.b]);
+            let (ha, hb) = (handles[j.a.index()], handles[j.b.index()]);
             let data: GenericJoint = match j.kind {
                 JointKind::Hinge { axis, anchor_a, anchor_b, limits, friction_torque } => {
                     let mut r =
@@ -199,7 +201,7 @@ impl Physics for RapierWorld {
     }
 
     fn is_dynamic(&self, body: BodyId) -> bool {
-        self.dynamic[body]
+        self.dynamic[body.index()]
     }
 
     fn pose(&self, body: BodyId) -> Pose {
@@ -231,12 +233,12 @@ impl Physics for RapierWorld {
 
     fn add_link(&mut self, a: BodyId, b: BodyId) -> Result<(), PhysicsError> {
         let n = self.handles.len();
-        if a >= n || b >= n || a == b || !self.dynamic[a] || !self.dynamic[b] || self.has_link(a, b) {
+        if a.index() >= n || b.index() >= n || a == b || !self.dynamic[a.index()] || !self.dynamic[b.index()] || self.has_link(a, b) {
             return Err(PhysicsError::BadLink(a, b));
         }
         let (pa, pb) = (self.pose(a), self.pose(b));
         let joint = FixedJointBuilder::new().local_frame1(pa.inv_mul(&pb)).local_frame2(Pose::IDENTITY).contacts_enabled(false);
-        let h = self.sets.impulse_joints.insert(self.handles[a], self.handles[b], joint, true);
+        let h = self.sets.impulse_joints.insert(self.handles[a.index()], self.handles[b.index()], joint, true);
         let (x, y) = pair(a, b);
         self.sets.links.push((x, y, h));
         Ok(())
@@ -260,7 +262,7 @@ impl Physics for RapierWorld {
     }
 
     fn remove_joint(&mut self, joint: JointId) -> bool {
-        match self.sets.scene_joints.get_mut(joint).and_then(Option::take) {
+        match self.sets.scene_joints.get_mut(joint.index()).and_then(Option::take) {
             Some(h) => {
                 self.sets.impulse_joints.remove(h, true);
                 true
@@ -270,7 +272,7 @@ impl Physics for RapierWorld {
     }
 
     fn has_joint(&self, joint: JointId) -> bool {
-        self.sets.scene_joints.get(joint).is_some_and(Option::is_some)
+        self.sets.scene_joints.get(joint.index()).is_some_and(Option::is_some)
     }
 
     fn step(&mut self) {

@@ -17,7 +17,7 @@ fn fingerprint(sim: &mut RapierSim, s: &State) -> Vec<u32> {
     sim.load(s);
     let w = sim.world();
     let mut out = Vec::new();
-    for b in 0..w.body_count() {
+    for b in curio_sims::BodyId::all(w.body_count()) {
         let p = w.pose(b);
         let v = w.velocity(b);
         for x in p.translation.to_array().into_iter().chain(p.rotation.to_array()).chain(v.linear.to_array()).chain(v.angular.to_array()) {

@@ -87,7 +87,7 @@ impl StepMotion {
 pub enum ExpanderError {
     /// A body has a degenerate shape.
     #[error("body {0} has a degenerate shape")]
-    BadShape(usize),
+    BadShape(BodyId),
 }
 
 impl ArmExpander {
@@ -97,10 +97,10 @@ impl ArmExpander {
         let mut parts = Vec::with_capacity(bodies.len());
         let mut held = vec![None; bodies.len()];
         for (i, b) in bodies.iter().enumerate() {
-            parts.push(body_shapes(b).ok_or(ExpanderError::BadShape(i))?);
+            parts.push(body_shapes(b).ok_or(ExpanderError::BadShape(BodyId(i as u32)))?);
         }
         for &o in &task.objects {
-            let body = &bodies[o];
+            let body = &bodies[o.index()];
             let g = match body.parts.as_slice() {
                 [p] if p.local == Pose::IDENTITY => match p.shape {
                     Shape::Cuboid { half_extents } => {
@@ -119,7 +119,7 @@ impl ArmExpander {
                 None => {
                     // Box bounding every part, in the body frame.
                     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-                    for (s, local) in &parts[o] {
+                    for (s, local) in &parts[o.index()] {
                         let bb = s.compute_aabb(local);
                         lo = lo.min(bb.mins);
                         hi = hi.max(bb.maxs);
@@ -131,7 +131,7 @@ impl ArmExpander {
                     Graspable { shape: HeldShape::Cuboid { half_extents: half }, local: Pose::from_parts((hi + lo) * 0.5, Quat::IDENTITY) }
                 }
             };
-            held[o] = Some(g);
+            held[o.index()] = Some(g);
         }
         let arm = planner.arm();
         let mut fk = Fk::new(arm.chain());
@@ -147,13 +147,12 @@ impl ArmExpander {
     }
 
     /// Fills `self.world` with every body except those in `skip`, at `poses`.
-    fn fill_world(&mut self, poses: &[Pose], skip: &[usize]) {
+    fn fill_world(&mut self, poses: &[Pose], skip: &[BodyId]) {
         self.world.clear();
-        for (b, parts) in self.parts.iter().enumerate() {
-            if skip.contains(&b) {
+        for ((b, parts), pose) in self.parts.iter().enumerate().zip(poses) {
+            if skip.contains(&BodyId(b as u32)) {
                 continue;
             }
-            let Some(pose) = poses.get(b) else { continue };
             for (s, local) in parts {
                 // Poses come from the physics engine and are finite; a non-finite one is skipped
                 // here and rejected by the planner's own input checks where it matters.
@@ -168,7 +167,7 @@ impl Expander for ArmExpander {
         match *query.action {
             MacroAction::PickPlace { .. } => {
                 let Some((body, goal)) = query.target else { return Err(Infeasible::BadAction) };
-                let (Some(g), Some(&from)) = (self.held.get(body).copied().flatten(), query.poses.get(body)) else {
+                let (Some(g), Some(&from)) = (self.held.get(body.index()).copied().flatten(), query.poses.get(body.index())) else {
                     return Err(Infeasible::BadAction);
                 };
                 self.fill_world(query.poses, query.moved);
@@ -190,12 +189,14 @@ impl Expander for ArmExpander {
                 let (Some(&ba), Some(&bb)) = (query.task.objects.get(a), query.task.objects.get(b)) else {
                     return Err(Infeasible::BadAction);
                 };
-                let (Some(&pa), Some(&pb)) = (query.poses.get(ba), query.poses.get(bb)) else { return Err(Infeasible::BadAction) };
+                let (Some(&pa), Some(&pb)) = (query.poses.get(ba.index()), query.poses.get(bb.index())) else {
+                    return Err(Infeasible::BadAction);
+                };
                 // The closest pair of parts gives the contact point the arm must reach.
                 let tol = self.planner.config().touch_tolerance;
                 let mut best: Option<(f32, Vec3)> = None;
-                for (sa, la) in &self.parts[ba] {
-                    for (sb, lb) in &self.parts[bb] {
+                for (sa, la) in &self.parts[ba.index()] {
+                    for (sb, lb) in &self.parts[bb.index()] {
                         let (wa, wb) = (pa * *la, pb * *lb);
                         if let Ok(Some(c)) = parry3d::query::contact(&wa, &**sa, &wb, &**sb, tol)
                             && best.is_none_or(|(d, _)| c.dist < d)
@@ -227,7 +228,7 @@ impl Expander for ArmExpander {
 
     /// Whether any of the arm's capsules at home is within [`TOUCH_DISTANCE`] of `body`.
     fn touches_robot(&mut self, poses: &[Pose], body: BodyId) -> bool {
-        let (Some(parts), Some(&pose)) = (self.parts.get(body), poses.get(body)) else { return false };
+        let (Some(parts), Some(&pose)) = (self.parts.get(body.index()), poses.get(body.index())) else { return false };
         self.home_capsules.iter().any(|c| {
             let cap = Capsule::new(c.a, c.b, c.radius);
             parts.iter().any(|(s, local)| {

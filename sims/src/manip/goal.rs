@@ -89,7 +89,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             return false;
         };
         self.poses.clear();
-        for b in 0..self.world.body_count() {
+        for b in BodyId::all(self.world.body_count()) {
             self.poses.push(self.world.pose(b));
         }
         self.expander.touches_robot(&self.poses, top)

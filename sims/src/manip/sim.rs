@@ -30,6 +30,8 @@ pub struct ManipSim<P: Physics, E: Expander = Teleport> {
     pub(super) prev: Vec<f32>,
     pub(super) poses: Vec<Pose>,
     pub(super) moved: Vec<BodyId>,
+    /// Scratch: object indices carried by the current PickPlace.
+    pub(super) carried: Vec<usize>,
 }
 
 impl<P: Physics, E: Expander> Clone for ManipSim<P, E> {
@@ -46,6 +48,7 @@ impl<P: Physics, E: Expander> Clone for ManipSim<P, E> {
             prev: self.prev.clone(),
             poses: self.poses.clone(),
             moved: self.moved.clone(),
+            carried: self.carried.clone(),
         }
     }
 }
@@ -68,7 +71,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             .iter()
             .map(|b| body_shapes(b).ok_or(TaskError::Physics(PhysicsError::BadParams("degenerate shape"))))
             .collect::<Result<_, _>>()?;
-        let dynamic: Vec<BodyId> = (0..world.body_count()).filter(|&b| world.is_dynamic(b)).collect();
+        let dynamic: Vec<BodyId> = BodyId::all(world.body_count()).filter(|&b| world.is_dynamic(b)).collect();
         let initial: Vec<Pose> = task.scene.bodies.iter().map(|b| b.pose).collect();
         let n = world.body_count();
         let obs_dim = task.obs_dim();
@@ -84,6 +87,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             prev: vec![0.0; obs_dim],
             poses: Vec::with_capacity(n),
             moved: Vec::with_capacity(k),
+            carried: Vec::with_capacity(k),
             task: Arc::new(task),
         })
     }
@@ -121,7 +125,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             let clear = (0..k).all(|i| {
                 (i + 1..k).all(|j| {
                     let (bi, bj) = (self.task.objects[i], self.task.objects[j]);
-                    parts_distance(&self.shapes[bi], &poses[i], &self.shapes[bj], &poses[j]) > crate::scene::TOUCH_DISTANCE
+                    parts_distance(&self.shapes[bi.index()], &poses[i], &self.shapes[bj.index()], &poses[j]) > crate::scene::TOUCH_DISTANCE
                 })
             });
             if clear {
@@ -184,7 +188,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             o += k * k;
         }
         if let Some(h) = task.hinge {
-            let rest = self.initial[h.body].rotation;
+            let rest = self.initial[h.body.index()].rotation;
             let rel: Quat = self.world.pose(h.body).rotation * rest.inverse();
             let (axis, angle) = rel.to_axis_angle();
             self.obs[o] = if axis.dot(h.axis) < 0.0 { -angle } else { angle };
@@ -206,11 +210,11 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         let k = task.k();
         self.world.restore(&state.snapshot);
         for &b in &task.reset_each_expand {
-            self.world.set_pose(b, self.initial[b]);
+            self.world.set_pose(b, self.initial[b.index()]);
             self.world.set_velocity(b, Velocity::default());
         }
         self.poses.clear();
-        for b in 0..self.world.body_count() {
+        for b in BodyId::all(self.world.body_count()) {
             self.poses.push(self.world.pose(b));
         }
         let mut links = state.links;
@@ -225,30 +229,30 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                     return Err(Infeasible::OutOfWorld);
                 }
                 let body = task.objects[object];
-                let current = self.poses[body];
+                let current = self.poses[body.index()];
                 let (_, pitch, roll) = current.rotation.to_euler(EulerRot::ZYX);
                 let goal = Pose::from_parts(p, Quat::from_euler(EulerRot::ZYX, yaw, pitch, roll));
-                self.moved.clear();
-                self.moved.push(object);
+                // The objects that move with the picked one (by object index), then their bodies.
+                self.carried.clear();
+                self.carried.push(object);
                 let mut i = 0;
-                while i < self.moved.len() {
-                    let o = self.moved[i];
+                while i < self.carried.len() {
+                    let o = self.carried[i];
                     for j in 0..k {
-                        if links >> (o * k + j) & 1 == 1 && !self.moved.contains(&j) && (task.carry == Carry::Component || o == object) {
-                            self.moved.push(j);
+                        if links >> (o * k + j) & 1 == 1 && !self.carried.contains(&j) && (task.carry == Carry::Component || o == object) {
+                            self.carried.push(j);
                         }
                     }
                     i += 1;
                 }
-                for m in self.moved.iter_mut() {
-                    *m = task.objects[*m];
-                }
+                self.moved.clear();
+                self.moved.extend(self.carried.iter().map(|&o| task.objects[o]));
                 let query = FeasibilityQuery { task: &task, poses: &self.poses, action, target: Some((body, goal)), moved: &self.moved };
                 self.expander.check(&query, seed)?;
                 let delta = goal * current.inverse();
                 for idx in 0..self.moved.len() {
                     let m = self.moved[idx];
-                    let to = if m == body { goal } else { delta * self.poses[m] };
+                    let to = if m == body { goal } else { delta * self.poses[m.index()] };
                     self.world.set_pose(m, to);
                     self.world.set_velocity(m, Velocity::default());
                 }

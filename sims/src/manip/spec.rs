@@ -155,7 +155,8 @@ impl TaskSpec {
             return Err(TaskError::Dimension { expected: k, got: self.start_z.len() });
         }
         let (bodies, joints) = (self.scene.bodies.len(), self.scene.joints.len());
-        let body = |role, index: BodyId| {
+        let body = |role, id: BodyId| {
+            let index = id.index();
             if index < bodies { Ok(()) } else { Err(TaskError::UnknownHandle { role, kind: "body", index, count: bodies }) }
         };
         let slots = k + self.observed.len();
@@ -169,8 +170,8 @@ impl TaskSpec {
             body("hinge", h.body)?;
         }
         for &j in &self.knots {
-            if j >= joints {
-                return Err(TaskError::UnknownHandle { role: "knots", kind: "joint", index: j, count: joints });
+            if j.index() >= joints {
+                return Err(TaskError::UnknownHandle { role: "knots", kind: "joint", index: j.index(), count: joints });
             }
         }
         match &self.goal {
@@ -254,10 +255,10 @@ mod tests {
     fn a_hand_built_task_naming_a_missing_body_is_an_error() {
         let mut spec = task_spec("three-stack", &TaskOptions::default()).unwrap();
         let n = spec.scene.bodies.len();
-        spec.observed.push(n);
+        spec.observed.push(BodyId(n as u32));
         assert_eq!(spec.validate(), Err(TaskError::UnknownHandle { role: "observed", kind: "body", index: n, count: n }));
         spec.observed.clear();
-        spec.knots.push(0);
+        spec.knots.push(JointId(0));
         assert!(matches!(spec.validate(), Err(TaskError::UnknownHandle { role: "knots", .. })));
         spec.knots.clear();
         spec.objects.clear();

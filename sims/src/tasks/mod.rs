@@ -184,7 +184,11 @@ pub fn paper_orientation(spec: &TaskSpec) -> Orientation {
         },
         _ => false,
     };
-    if spec.objects.iter().chain(&spec.observed).all(|&b| free(&spec.scene.bodies[b])) { Orientation::Omitted } else { Orientation::Matrix }
+    if spec.objects.iter().chain(&spec.observed).all(|&b| free(&spec.scene.bodies[b.index()])) {
+        Orientation::Omitted
+    } else {
+        Orientation::Matrix
+    }
 }
 
 /// The profile's settle rule, start settling, carrying, codec and orientation encoding.
