@@ -379,6 +379,8 @@ fn reason_name(r: curio::StopReason) -> &'static str {
         curio::StopReason::WallTime => "wall-time",
         curio::StopReason::Nodes => "nodes",
         curio::StopReason::External => "external",
+        curio::StopReason::Condition => "condition",
+        curio::StopReason::TreeFull => "tree-full",
     }
 }
 

@@ -21,7 +21,8 @@ pub enum Error {
     /// A value that must be finite is NaN or infinite.
     #[error("non-finite value in {0}")]
     NonFinite(&'static str),
-    /// The start state is already a goal or cannot be observed.
+    /// The start state cannot be observed (its observation is not finite). A start that is
+    /// already a goal is not an error: [`crate::Planner::solve`] returns the empty plan.
     #[error("invalid start state: {0}")]
     InvalidStart(String),
     /// Re-simulating a found plan from the root did not reproduce it: the simulator's expansion

@@ -1,8 +1,8 @@
-//! Watching a search as it runs: the [`Observer`] hook (node added, batch trained, solution
-//! found), with a no-op `()` implementation.
+//! Watching a search as it runs: the [`Observer`] hook (sample expanded, node added, batch
+//! trained, solution found), with a no-op `()` implementation.
 
 use crate::planner::Plan;
-use crate::sim::Simulator;
+use crate::sim::{Infeasible, InfeasibleCounts, Simulator};
 use crate::tree::{NodeId, Tree};
 
 /// What one batch step did.
@@ -24,10 +24,30 @@ pub struct BatchReport {
     pub feasible_fraction: f32,
     /// Whether the gate passed and children were inserted.
     pub inserted: usize,
+    /// This batch's infeasible samples per reason.
+    pub infeasible: InfeasibleCounts,
+}
+
+/// What became of one expanded sample (one macro-action attempt from a node).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleOutcome {
+    /// A child state that is not a goal.
+    Feasible,
+    /// A child state in the goal set (the search ends with this sample).
+    Goal,
+    /// No child, and why.
+    Infeasible(Infeasible),
 }
 
 /// Callbacks on tree events. Every method has a no-op default; `()` ignores everything.
 pub trait Observer<S: Simulator> {
+    /// A sample was expanded from `parent`. Called on the planner's thread once per sample that
+    /// [`crate::Progress::samples`] counts, in the batch's row order whatever the thread count,
+    /// after the batch's expansions and before it is trained on. Runs on the hot path: an
+    /// implementation that must stay allocation-free should only count.
+    fn sample_expanded(&mut self, parent: NodeId, outcome: SampleOutcome) {
+        let _ = (parent, outcome);
+    }
     /// A node joined the tree.
     fn node_added(&mut self, tree: &Tree<S::State>, id: NodeId) {
         let _ = (tree, id);

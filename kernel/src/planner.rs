@@ -5,17 +5,18 @@
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
 use crate::export::TreeData;
-use crate::observer::{BatchReport, Observer};
+use crate::observer::{BatchReport, Observer, SampleOutcome};
 use crate::policy::{Feedback, Policy};
 use crate::replay::{RecordedStep, replay};
 use crate::rng::{PlanRng, stream};
 use crate::sampler::Selection;
-use crate::sim::{Infeasible, Outcome, SimSpec, Simulator};
+use crate::sim::{Infeasible, InfeasibleCounts, Outcome, SimSpec, Simulator};
 use crate::termination::{StopReason, Termination};
 use crate::tree::{NodeId, Tree};
 use rand::Rng;
 use serde::Serialize;
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Which description of CSP a configuration follows.
@@ -190,6 +191,8 @@ pub struct Progress {
     pub samples: u64,
     /// Feasible attempts.
     pub feasible: u64,
+    /// Infeasible attempts per reason (they add up to `samples - feasible`).
+    pub infeasible: InfeasibleCounts,
     /// Tree size.
     pub nodes: usize,
     /// Batch steps run.
@@ -285,6 +288,19 @@ impl<S: Simulator> fmt::Debug for Status<S> {
     }
 }
 
+/// Samples a worker takes at a time, and how many run between two termination checks.
+const CHUNK: usize = 4;
+
+/// How the expansion of a batch ended.
+enum BatchEnd {
+    /// Every row was expanded and none is a goal.
+    Complete,
+    /// Row `row` is the first goal child; rows `..expanded` were expanded.
+    Goal { row: usize, expanded: usize },
+    /// A stop cut the batch short before any goal.
+    Interrupted(StopReason),
+}
+
 /// The result of one expansion, as workers hand it back.
 struct Expanded<St> {
     child: Option<St>,
@@ -355,6 +371,9 @@ struct Round<St> {
     seeds: Vec<u64>,
     child_obs: Vec<f32>,
     results: Vec<Option<Expanded<St>>>,
+    feasible: Vec<bool>,
+    novelty: Vec<f32>,
+    infeasible: InfeasibleCounts,
     rewards: Vec<f32>,
     rescore_parent: Vec<f32>,
     rescore_feasible: Vec<bool>,
@@ -420,6 +439,9 @@ where
             seeds: vec![0; b],
             child_obs: vec![0.0; b * d],
             results: (0..b).map(|_| None).collect(),
+            feasible: vec![false; b],
+            novelty: vec![0.0; b],
+            infeasible: InfeasibleCounts::default(),
             rewards: vec![0.0; b],
             rescore_parent: vec![0.0; b * d],
             rescore_feasible: vec![true; b],
@@ -499,7 +521,21 @@ where
         })
     }
 
-    /// Runs until a goal is reached or `termination` says stop.
+    /// Runs until a goal is reached or `termination` says stop; it may be called again to
+    /// continue the same search (every counter, and [`MaxWallTime`](crate::MaxWallTime)'s clock,
+    /// carries over).
+    ///
+    /// A start state that is already a goal is solved by the empty plan, without a sample.
+    ///
+    /// `termination` is checked before every batch and at sample boundaries inside one. A batch
+    /// it interrupts is cut to its longest prefix of expanded rows (workers finish the sample in
+    /// hand and take no more; rows expanded past the prefix are dropped). The prefix's samples
+    /// are counted (in [`Progress`] and by [`Observer::sample_expanded`]): they were spent. If a
+    /// goal child lies in the prefix it is the goal the uninterrupted batch would have returned,
+    /// and the search is solved with the same plan. Otherwise the batch is discarded: the
+    /// candidate buffer, the curiosity module, the tree and the policy are as before it (the
+    /// policy's `act` for that batch gets no feedback), and the status is the stop's. A search
+    /// that is never interrupted is bit-for-bit the same whatever the thread count.
     pub fn solve<T: Termination, O: Observer<S>>(&mut self, termination: &T, observer: &mut O) -> Result<Status<S>, Error> {
         let started = Instant::now();
         let base = self.progress.elapsed;
@@ -508,29 +544,47 @@ where
             observer.solution_found(&plan);
             return Ok(Status::Solved(plan));
         }
+        let stopped = |reason| match reason {
+            StopReason::External => Status::Aborted,
+            r => Status::Exhausted(r),
+        };
         loop {
             self.progress.elapsed = base + started.elapsed();
             self.progress.nodes = self.tree.len();
             if let Some(reason) = termination.check(&self.progress) {
-                return Ok(match reason {
-                    StopReason::External => Status::Aborted,
-                    r => Status::Exhausted(r),
-                });
+                return Ok(stopped(reason));
             }
             let allowance = termination.sample_allowance(&self.progress).max(1);
             let n = (self.config.batch_size as u64).min(allowance) as usize;
-            if let Some(goal_row) = self.expand_batch(n) {
-                let plan = self.extract_plan(goal_row)?;
-                self.progress.elapsed = base + started.elapsed();
-                observer.solution_found(&plan);
-                return Ok(Status::Solved(plan));
+            let at_start = self.progress;
+            let poll = || {
+                let mut p = at_start;
+                p.elapsed = base + started.elapsed();
+                termination.check(&p)
+            };
+            match self.expand_batch(n, poll, observer) {
+                BatchEnd::Complete => self.batch_step(n, observer),
+                BatchEnd::Goal { row, expanded } => {
+                    if expanded == n {
+                        self.reward_solving_batch(n);
+                    }
+                    let plan = self.extract_plan(row)?;
+                    self.progress.elapsed = base + started.elapsed();
+                    observer.solution_found(&plan);
+                    return Ok(Status::Solved(plan));
+                }
+                BatchEnd::Interrupted(reason) => {
+                    self.progress.elapsed = base + started.elapsed();
+                    return Ok(stopped(reason));
+                }
             }
-            self.batch_step(n, observer);
         }
     }
 
-    /// Selects `n` nodes, acts, expands and goal-checks. Returns the row of the first goal child.
-    fn expand_batch(&mut self, n: usize) -> Option<usize> {
+    /// Selects `n` nodes, acts, expands and goal-checks, asking `poll` between chunks of samples
+    /// whether to stop. Counts the samples it keeps (see [`Planner::solve`] for an interrupted
+    /// batch) and reports each to the observer.
+    fn expand_batch<O: Observer<S>>(&mut self, n: usize, mut poll: impl FnMut() -> Option<StopReason>, observer: &mut O) -> BatchEnd {
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let r = &mut self.round;
         r.ids.clear();
@@ -545,21 +599,28 @@ where
             *s = self.rng.next_u64();
         }
         let tree = &self.tree;
-        if self.sims.len() == 1 || n == 1 {
-            for i in 0..n {
-                r.results[i] = Some(expand_one(
-                    &mut self.sims[0],
-                    tree.state(r.ids[i]),
-                    &r.actions[i * a..(i + 1) * a],
-                    r.seeds[i],
-                    &mut r.child_obs[i * d..(i + 1) * d],
-                ));
+        let halt = AtomicBool::new(false);
+        let mut stop = None;
+        if self.sims.len() == 1 || n <= CHUNK {
+            let chunks = r.ids[..n]
+                .chunks(CHUNK)
+                .zip(r.actions[..n * a].chunks(CHUNK * a))
+                .zip(r.seeds[..n].chunks(CHUNK))
+                .zip(r.child_obs[..n * d].chunks_mut(CHUNK * d))
+                .zip(r.results[..n].chunks_mut(CHUNK));
+            for (k, ((((ids, actions), seeds), obs), out)) in chunks.enumerate() {
+                if k > 0 {
+                    stop = poll();
+                    if stop.is_some() {
+                        break;
+                    }
+                }
+                expand_chunk(&mut self.sims[0], tree, ids, actions, seeds, obs, out, d, a, &halt);
             }
         } else {
             // Workers pull small chunks from a shared queue: settle times vary a lot between
             // samples, so a static split leaves one core idle. Which worker expands a sample
             // cannot change its result (expansion is a pure function of state, action, seed).
-            const CHUNK: usize = 4;
             let ids = &r.ids[..n];
             let queue = std::sync::Mutex::new(
                 ids.chunks(CHUNK)
@@ -568,9 +629,11 @@ where
                     .zip(r.child_obs[..n * d].chunks_mut(CHUNK * d))
                     .zip(r.results[..n].chunks_mut(CHUNK)),
             );
-            let queue = &queue;
-            let work = move |sim: &mut S| {
-                loop {
+            let (queue, halt) = (&queue, &halt);
+            // The planner's own thread is a worker too, and the only one that asks `poll`
+            // (the termination need not be `Sync`); it tells the others through `halt`.
+            let work = move |sim: &mut S, poll: &mut dyn FnMut() -> bool| {
+                while !halt.load(Ordering::Relaxed) {
                     // A poisoned queue means another worker panicked; its panic is re-raised
                     // when the scope joins, so this worker just stops.
                     let next = match queue.lock() {
@@ -578,28 +641,100 @@ where
                         Err(_) => None,
                     };
                     let Some(((((ids, actions), seeds), obs), out)) = next else { break };
-                    expand_chunk(sim, tree, ids, actions, seeds, obs, out, d, a);
+                    expand_chunk(sim, tree, ids, actions, seeds, obs, out, d, a, halt);
+                    if poll() {
+                        halt.store(true, Ordering::Relaxed);
+                    }
                 }
             };
             std::thread::scope(|scope| {
                 let (first, rest) = self.sims.split_first_mut().expect("at least one simulator");
                 for sim in rest {
-                    scope.spawn(move || work(sim));
+                    scope.spawn(move || work(sim, &mut || false));
                 }
-                work(first);
+                work(first, &mut || {
+                    stop = poll();
+                    stop.is_some()
+                });
             });
         }
-        for i in 0..n {
-            self.progress.samples += 1;
-            let e = r.results[i].as_ref().expect("every row was expanded");
-            if e.infeasible.is_none() {
-                self.progress.feasible += 1;
+        // Rows expanded past the first unexpanded one are the scheduler's accident, not the
+        // batch's: only the prefix is kept, so an interrupted batch keeps what a single thread
+        // would have.
+        let kept = r.results[..n].iter().position(Option::is_none).unwrap_or(n);
+        r.infeasible = InfeasibleCounts::default();
+        let mut goal = None;
+        for i in 0..kept {
+            let e = r.results[i].as_ref().expect("rows before `kept` are expanded");
+            r.feasible[i] = e.infeasible.is_none();
+            if goal.is_some() {
+                // Rows after the goal are expanded and the policy hears of them, but the
+                // search ended at the goal: they are not counted.
+                continue;
             }
+            self.progress.samples += 1;
+            let outcome = match e.infeasible {
+                None if e.goal => SampleOutcome::Goal,
+                None => SampleOutcome::Feasible,
+                Some(why) => SampleOutcome::Infeasible(why),
+            };
+            match e.infeasible {
+                None => self.progress.feasible += 1,
+                Some(why) => {
+                    self.progress.infeasible.add(why);
+                    r.infeasible.add(why);
+                }
+            }
+            observer.sample_expanded(r.ids[i], outcome);
             if e.goal {
-                return Some(i);
+                goal = Some(i);
             }
         }
-        None
+        if let Some(row) = goal {
+            return BatchEnd::Goal { row, expanded: kept };
+        }
+        if kept < n {
+            for e in &mut r.results[..n] {
+                *e = None;
+            }
+            // `kept < n` only happens when a worker stopped early, which only `poll` causes.
+            return BatchEnd::Interrupted(stop.unwrap_or(StopReason::External));
+        }
+        BatchEnd::Complete
+    }
+
+    /// Rewards the policy for every row of the batch that reached the goal, so that each `act`
+    /// gets its feedback: the batch's own novelty scores (nothing is trained), or the
+    /// environment reward with the goal reward on goal rows.
+    fn reward_solving_batch(&mut self, n: usize) {
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let r = &mut self.round;
+        if let RewardKind::Novelty = self.config.reward {
+            let samples = Samples {
+                obs_dim: d,
+                action_dim: a,
+                parent_obs: &r.obs[..n * d],
+                actions: &r.actions[..n * a],
+                child_obs: &r.child_obs[..n * d],
+                feasible: &r.feasible[..n],
+            };
+            self.curiosity.score(samples, &mut r.novelty[..n], &mut self.curiosity_rng);
+        }
+        for i in 0..n {
+            let goal = r.results[i].as_ref().is_some_and(|e| e.goal);
+            r.rewards[i] = match self.config.reward {
+                RewardKind::Novelty => {
+                    let v = r.novelty[i];
+                    if !v.is_finite() || (self.config.zero_infeasible && !r.feasible[i]) { 0.0 } else { v }
+                }
+                RewardKind::Environment { goal: g, .. } if goal => g,
+                RewardKind::Environment { step, .. } => step,
+            };
+        }
+        self.policy.feedback(
+            Feedback { obs_dim: d, rewards: &r.rewards[..n], next_obs: &r.child_obs[..n * d], feasible: &r.feasible[..n] },
+            &mut self.policy_rng,
+        );
     }
 
     /// Buffers the batch, trains and scores curiosity, rewards the policy, and inserts the most
@@ -707,6 +842,7 @@ where
             mean_novelty,
             feasible_fraction: self.progress.feasible_fraction,
             inserted,
+            infeasible: self.round.infeasible,
         });
     }
 
@@ -851,6 +987,8 @@ fn expand_one<S: Simulator>(sim: &mut S, state: &S::State, raw: &[f32], seed: u6
     }
 }
 
+/// Expands the rows of one chunk in order, stopping before the next row once `halt` is raised
+/// (the unexpanded rows stay `None`).
 #[allow(clippy::too_many_arguments)]
 fn expand_chunk<S: Simulator>(
     sim: &mut S,
@@ -862,8 +1000,12 @@ fn expand_chunk<S: Simulator>(
     out: &mut [Option<Expanded<S::State>>],
     d: usize,
     a: usize,
+    halt: &AtomicBool,
 ) {
     for (i, id) in ids.iter().enumerate() {
+        if halt.load(Ordering::Relaxed) {
+            return;
+        }
         out[i] = Some(expand_one(sim, tree.state(*id), &actions[i * a..(i + 1) * a], seeds[i], &mut obs[i * d..(i + 1) * d]));
     }
 }

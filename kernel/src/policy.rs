@@ -22,7 +22,10 @@ pub struct Feedback<'a> {
 /// rewards of what they produced.
 ///
 /// The planner calls [`Policy::reserve`] once, then per batch [`Policy::act`] followed by exactly
-/// one [`Policy::feedback`] for the same rows. After `reserve`, neither may allocate.
+/// one [`Policy::feedback`] for the same rows, the batch that reaches the goal included. The one
+/// exception is a batch a stop interrupts (see [`crate::Planner::solve`]): its `act` gets no
+/// feedback, so an implementation must let the next `act` replace an unanswered one. After
+/// `reserve`, neither may allocate.
 pub trait Policy: Send {
     /// Short name for logs and run files (`ppo`, `a2c`, `random`, …).
     fn name(&self) -> &str;

@@ -50,6 +50,85 @@ pub enum Infeasible {
     NotApplicable,
 }
 
+impl Infeasible {
+    /// Every reason, in the order [`InfeasibleCounts`] keeps them.
+    pub const ALL: [Infeasible; 7] = [
+        Infeasible::BadAction,
+        Infeasible::Unreachable,
+        Infeasible::NoPath,
+        Infeasible::NotTouching,
+        Infeasible::OutOfWorld,
+        Infeasible::PhysicsBlowUp,
+        Infeasible::NotApplicable,
+    ];
+
+    /// Snake-case name for logs and run files (`bad_action`, `unreachable`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Infeasible::BadAction => "bad_action",
+            Infeasible::Unreachable => "unreachable",
+            Infeasible::NoPath => "no_path",
+            Infeasible::NotTouching => "not_touching",
+            Infeasible::OutOfWorld => "out_of_world",
+            Infeasible::PhysicsBlowUp => "physics_blow_up",
+            Infeasible::NotApplicable => "not_applicable",
+        }
+    }
+
+    fn slot(self) -> usize {
+        match self {
+            Infeasible::BadAction => 0,
+            Infeasible::Unreachable => 1,
+            Infeasible::NoPath => 2,
+            Infeasible::NotTouching => 3,
+            Infeasible::OutOfWorld => 4,
+            Infeasible::PhysicsBlowUp => 5,
+            Infeasible::NotApplicable => 6,
+        }
+    }
+}
+
+/// Infeasible samples counted per [`Infeasible`] reason: where a search spends its failed
+/// samples (IK, motion planning, physics) is what tells a task's tuning apart from its luck.
+/// A fixed array, so counting never allocates.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct InfeasibleCounts([u64; Infeasible::ALL.len()]);
+
+impl InfeasibleCounts {
+    /// Counts one more sample infeasible for `why`.
+    #[inline]
+    pub fn add(&mut self, why: Infeasible) {
+        self.0[why.slot()] += 1;
+    }
+
+    /// Samples infeasible for `why`.
+    #[inline]
+    pub fn get(&self, why: Infeasible) -> u64 {
+        self.0[why.slot()]
+    }
+
+    /// Infeasible samples over every reason.
+    pub fn total(&self) -> u64 {
+        self.0.iter().sum()
+    }
+
+    /// `(reason, count)` for every reason, zeros included, in [`Infeasible::ALL`]'s order.
+    pub fn iter(&self) -> impl Iterator<Item = (Infeasible, u64)> + '_ {
+        Infeasible::ALL.iter().map(|&r| (r, self.get(r)))
+    }
+}
+
+impl Serialize for InfeasibleCounts {
+    fn serialize<Se: serde::Serializer>(&self, serializer: Se) -> Result<Se::Ok, Se::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = serializer.serialize_map(Some(Infeasible::ALL.len()))?;
+        for (r, n) in self.iter() {
+            m.serialize_entry(r.name(), &n)?;
+        }
+        m.end()
+    }
+}
+
 /// The result of expanding a macro-action from a state.
 #[derive(Debug, Clone)]
 pub enum Outcome<S> {

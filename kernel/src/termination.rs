@@ -1,7 +1,14 @@
 //! When to stop: termination conditions as composable values (OMPL's
 //! `PlannerTerminationCondition`). Running out is a [`crate::Status`], not an error.
+//!
+//! The planner asks [`Termination::check`] before every batch and again at sample boundaries
+//! inside a batch (every few samples, with [`Progress::elapsed`] refreshed and every other
+//! counter as of the batch's start), so a wall-time limit or a stop flag interrupts a batch of
+//! slow arm samples instead of waiting for it. What happens to the interrupted batch is
+//! described on [`crate::Planner::solve`].
 
 use crate::planner::Progress;
+use std::cell::RefCell;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -17,9 +24,15 @@ pub enum StopReason {
     Nodes,
     /// Someone raised the external stop flag.
     External,
+    /// A condition built with [`from_fn`] said stop.
+    Condition,
+    /// The tree holds [`crate::PlannerConfig::node_capacity`] nodes: it never grows past the
+    /// room reserved for it (growing would allocate on the search path).
+    TreeFull,
 }
 
-/// A condition checked between planner batches (and, for the sample budget, per sample).
+/// A condition checked before every planner batch and at sample boundaries inside one (see the
+/// module docs); the sample budget is honoured exactly through [`Termination::sample_allowance`].
 pub trait Termination {
     /// `Some(reason)` once the search should stop.
     fn check(&self, progress: &Progress) -> Option<StopReason>;
@@ -45,7 +58,12 @@ impl Termination for MaxSamples {
     }
 }
 
-/// Stop once this much wall time has passed since `solve` was called.
+/// Stop once the planner has spent this much wall time in `solve`, summed over every call (as
+/// [`MaxSamples`] counts samples over every call): a search resumed by another `solve` call runs
+/// against what is left of the same budget, and one already past it stops at once. For a
+/// per-call limit, pass `MaxWallTime(planner.progress().elapsed + limit)`.
+///
+/// It interrupts a batch at a sample boundary, so a run it stops is not reproducible.
 #[derive(Debug, Clone, Copy)]
 pub struct MaxWallTime(pub Duration);
 
@@ -83,6 +101,32 @@ impl StopFlag {
 impl Termination for StopFlag {
     fn check(&self, _p: &Progress) -> Option<StopReason> {
         self.0.load(Ordering::Relaxed).then_some(StopReason::External)
+    }
+}
+
+/// A condition from a closure over the counters (see [`from_fn`]). Its reason is
+/// [`StopReason::Condition`].
+pub struct FromFn<F>(RefCell<F>);
+
+/// A termination condition that stops once `f` returns `true`, e.g.
+/// `from_fn(|p| p.feasible > 100)`. `f` may keep state (`FnMut`): the planner calls it from its
+/// own thread only. Inside a batch it sees [`Progress::elapsed`] refreshed and the other counters
+/// as of the batch's start, so a condition on counters stops at a batch boundary.
+pub fn from_fn<F: FnMut(&Progress) -> bool>(f: F) -> FromFn<F> {
+    FromFn(RefCell::new(f))
+}
+
+impl<F: FnMut(&Progress) -> bool> Termination for FromFn<F> {
+    fn check(&self, p: &Progress) -> Option<StopReason> {
+        // `check` is never re-entered, so the borrow cannot fail; a failed one just says go on.
+        let mut f = self.0.try_borrow_mut().ok()?;
+        f(p).then_some(StopReason::Condition)
+    }
+}
+
+impl<F> std::fmt::Debug for FromFn<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("FromFn")
     }
 }
 
@@ -159,5 +203,20 @@ mod tests {
         assert_eq!(t.check(&at(0, 0, 0)), None);
         flag.raise();
         assert_eq!(t.check(&at(0, 0, 0)), Some(StopReason::External));
+    }
+
+    #[test]
+    fn closures_are_conditions_and_may_keep_state() {
+        let mut calls = 0;
+        let t = from_fn(|p: &Progress| {
+            calls += 1;
+            p.nodes >= 3 || calls > 3
+        })
+        .or(MaxSamples(50));
+        assert_eq!(t.check(&at(0, 1, 0)), None);
+        assert_eq!(t.check(&at(0, 3, 0)), Some(StopReason::Condition));
+        assert_eq!(t.sample_allowance(&at(20, 1, 0)), 30, "a closure leaves the sample allowance alone");
+        assert_eq!(t.check(&at(0, 1, 0)), None);
+        assert_eq!(t.check(&at(0, 1, 0)), Some(StopReason::Condition), "the fourth call stops on the closure's own state");
     }
 }
