@@ -66,7 +66,8 @@ fn planner_batch(c: &mut Criterion) {
 fn report_bytes_per_node() {
     let sim = Blocks::new(5).unwrap();
     let root = sim.start_state(1);
-    let mut p = Planner::new(sim, NoCuriosity, RandomPolicy, root, PlannerConfig::paper().with_node_capacity(1), 3).unwrap();
+    // The tree no longer grows past its capacity: reserve about what a million samples insert.
+    let mut p = Planner::new(sim, NoCuriosity, RandomPolicy, root, PlannerConfig::paper().with_node_capacity(1 << 17), 3).unwrap();
     p.solve(&MaxSamples(1_000_000), &mut ()).unwrap();
     let t = p.tree();
     println!(

@@ -75,8 +75,10 @@ impl<'a> Samples<'a> {
 /// A novelty scorer that learns online (the paper's curiosity module H).
 ///
 /// The planner calls [`Curiosity::reserve`] once, then per batch: [`Curiosity::train`] on the
-/// candidate buffer, [`Curiosity::score`] on it, and [`Curiosity::rescore`] on tree nodes. After
-/// `reserve`, none of these may allocate.
+/// candidate buffer, [`Curiosity::score`] on it, and [`Curiosity::rescore`] on tree nodes, never
+/// with more than `reserve`'s `max_batch` samples. After `reserve`, none of these may allocate:
+/// given more samples than it reserved for, an implementation makes do with its reservation (the
+/// learned modules train on the most recent rows that fit) rather than reallocate.
 pub trait Curiosity: Send {
     /// Short name for logs and run files (`rnd`, `fd`, `none`, …).
     fn name(&self) -> &str;

@@ -32,6 +32,13 @@ pub enum Error {
         /// Index of the first plan step that came out differently.
         step: usize,
     },
+    /// A tree has no room for another node: it never grows by itself (growing would allocate on
+    /// the search path); [`crate::Tree::reserve`] makes room.
+    #[error("the tree is full ({capacity} nodes)")]
+    TreeFull {
+        /// The nodes it has room for.
+        capacity: usize,
+    },
     /// A tree or plan file is malformed.
     #[error("malformed {what}: {detail}")]
     Malformed {

@@ -93,7 +93,11 @@ pub struct PlannerConfig {
     pub prune_mass: Option<f64>,
     /// Expansion threads (one simulator clone each). Results do not depend on it.
     pub threads: usize,
-    /// Tree nodes reserved up front, so the tree does not reallocate before this size.
+    /// Tree nodes reserved up front, and the most the tree ever holds: it never reallocates on
+    /// the search path, so a search that fills it stops with
+    /// [`StopReason::TreeFull`] (the children of the batch that filled it are inserted while
+    /// they fit). Reserved address space is about `node_capacity` × (state size + 4 × (obs +
+    /// action dims) + 45) bytes, touched only as nodes arrive.
     pub node_capacity: usize,
 }
 
@@ -112,7 +116,7 @@ impl PlannerConfig {
             buffer_cap: 4096,
             prune_mass: None,
             threads: 1,
-            node_capacity: 1 << 14,
+            node_capacity: 1 << 16,
         }
     }
 
@@ -150,7 +154,7 @@ impl PlannerConfig {
         self
     }
 
-    /// The same configuration reserving `n` tree nodes up front.
+    /// The same configuration whose tree holds at most `n` nodes, reserved up front.
     pub fn with_node_capacity(mut self, n: usize) -> Self {
         self.node_capacity = n;
         self
@@ -406,8 +410,9 @@ where
     C: Curiosity,
     P: Policy,
 {
-    /// A planner whose tree holds only `root`. Sizes every buffer now, so that after the first
-    /// batch nothing on the sequential path allocates (beyond the tree's reserved capacity).
+    /// A planner whose tree holds only `root`. Sizes every buffer now (the tree to
+    /// [`PlannerConfig::node_capacity`]), so that after the first batch nothing on the sequential
+    /// search path allocates.
     pub fn new(sim: S, mut curiosity: C, mut policy: P, root: S::State, config: PlannerConfig, seed: u64) -> Result<Self, Error> {
         config.validate()?;
         let spec = sim.spec();
@@ -553,6 +558,9 @@ where
             self.progress.nodes = self.tree.len();
             if let Some(reason) = termination.check(&self.progress) {
                 return Ok(stopped(reason));
+            }
+            if self.tree.is_full() {
+                return Ok(Status::Exhausted(StopReason::TreeFull));
             }
             let allowance = termination.sample_allowance(&self.progress).max(1);
             let n = (self.config.batch_size as u64).min(allowance) as usize;
@@ -877,7 +885,8 @@ where
                     inserted += 1;
                     observer.node_added(&self.tree, id);
                 }
-                // Only a full (2^32-node) tree refuses a push; the candidate is dropped.
+                // Only a full tree refuses a push: the rest are dropped, and `solve` stops with
+                // `StopReason::TreeFull` before the next batch.
                 Err(_) => break,
             }
         }

@@ -61,10 +61,11 @@ impl NoveltySampler {
     }
 
     /// Recomputes every weight from `novelty` (live nodes only), fixing a new standardisation and
-    /// reference point so that the most novel node weighs exactly 1.
+    /// reference point so that the most novel node weighs exactly 1. `novelty` holds at most the
+    /// capacity's nodes (the tree's room is the sampler's).
     pub(crate) fn rebuild(&mut self, novelty: &[f32], live: &[bool]) {
-        self.grow_to(novelty.len());
-        self.len = novelty.len();
+        debug_assert!(novelty.len() <= self.cap, "the tree never outgrows its sampler");
+        self.len = novelty.len().min(self.cap);
         // Two passes so equal novelties give exactly zero spread (uniform selection).
         let (mut n, mut sum) = (0usize, 0.0f64);
         for (&v, &l) in novelty.iter().zip(live) {
@@ -85,16 +86,25 @@ impl NoveltySampler {
         self.z_ref = 0.0;
         let z_max = novelty.iter().zip(live).filter(|(_, l)| **l).map(|(&v, _)| self.z(v)).fold(f64::NEG_INFINITY, f64::max);
         self.z_ref = if z_max.is_finite() { z_max } else { 0.0 };
-        for i in 0..self.cap {
-            let w = if i < self.len && live[i] { self.exponent(novelty[i]).exp() } else { 0.0 };
+        for i in 0..self.len {
+            let w = if live[i] { self.exponent(novelty[i]).exp() } else { 0.0 };
             self.sums[self.cap + i] = w;
         }
-        for i in (1..self.cap).rev() {
-            self.sums[i] = self.sums[2 * i] + self.sums[2 * i + 1];
+        // Leaves from `len` on are 0 and so is every sum over them alone, whatever the capacity:
+        // only the sums above the first `len` leaves change, so a rebuild costs O(len), not
+        // O(capacity), and adds the same numbers in the same order as a full pass would.
+        let (mut lo, mut hi) = (self.cap, self.cap + self.len);
+        while lo > 1 {
+            lo /= 2;
+            hi = hi.div_ceil(2);
+            for i in lo..hi.max(lo + 1) {
+                self.sums[i] = self.sums[2 * i] + self.sums[2 * i + 1];
+            }
         }
     }
 
-    fn grow_to(&mut self, n: usize) {
+    /// Makes room for `n` nodes (a reallocation: only [`crate::Tree::reserve`] calls it).
+    pub(crate) fn grow_to(&mut self, n: usize) {
         if n > self.cap {
             let cap = n.next_power_of_two();
             let mut sums = vec![0.0; 2 * cap];
@@ -110,7 +120,7 @@ impl NoveltySampler {
     /// Adds node `len` (the next id) with `novelty`. Returns `true` when its weight would have
     /// exceeded the overflow guard; the caller must then [`NoveltySampler::rebuild`].
     pub(crate) fn push(&mut self, novelty: f32) -> bool {
-        self.grow_to(self.len + 1);
+        debug_assert!(self.len < self.cap, "the tree checks its room before pushing");
         let i = self.len;
         self.len += 1;
         let e = self.exponent(novelty);
@@ -191,7 +201,7 @@ mod tests {
     #[test]
     fn extreme_novelty_never_overflows() {
         for sel in [Selection { temperature: 1e-30, standardize: false }, Selection::PAPER, Selection::REFERENCE] {
-            let mut s = NoveltySampler::new(sel, 4);
+            let mut s = NoveltySampler::new(sel, 5);
             let nov = [f32::MAX, -f32::MAX, 0.0, 1e-30, 3.0];
             s.rebuild(&nov, &[true; 5]);
             assert!(s.total().is_finite() && s.total() > 0.0);
@@ -206,6 +216,23 @@ mod tests {
             let mut s = NoveltySampler::new(Selection { temperature: 1e-3, standardize: false }, 2);
             s.rebuild(&[0.0], &[true]);
             assert!(s.push(1.0));
+        }
+    }
+
+    #[test]
+    fn a_rebuild_costs_the_nodes_not_the_capacity_and_sums_the_same() {
+        // The O(len) rebuild must leave exactly the sums a full pass over the capacity leaves.
+        let nov: Vec<f32> = (0..37).map(|i| (i as f32 * 0.71).sin() * 3.0).collect();
+        let live: Vec<bool> = (0..37).map(|i| i % 5 != 2).collect();
+        for cap in [37, 64, 1 << 12] {
+            let mut s = NoveltySampler::new(Selection::PAPER, cap);
+            s.rebuild(&nov[..10], &live[..10]);
+            s.rebuild(&nov, &live);
+            let mut full = s.clone();
+            for i in (1..full.cap).rev() {
+                full.sums[i] = full.sums[2 * i] + full.sums[2 * i + 1];
+            }
+            assert_eq!(s.sums, full.sums, "capacity {cap}");
         }
     }
 

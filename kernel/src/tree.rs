@@ -42,10 +42,14 @@ pub struct Tree<St> {
     actions: Vec<f32>,
     states: Vec<St>,
     sampler: NoveltySampler,
+    /// Nodes the columns and the sampler have room for; [`Tree::push`] never goes past it.
+    capacity: usize,
 }
 
 impl<St> Tree<St> {
-    /// A tree holding only the root, with room for `capacity` nodes before it reallocates.
+    /// A tree holding only the root, with room for `capacity` nodes (at least 1, at most
+    /// 2^32 − 1). The tree never grows by itself: [`Tree::push`] on a full tree is
+    /// [`Error::TreeFull`], and [`Tree::reserve`] is the one call that makes room (and allocates).
     pub fn new(root: St, root_obs: &[f32], action_dim: usize, selection: Selection, capacity: usize) -> Result<Self, Error> {
         if !(selection.temperature > 0.0 && selection.temperature.is_finite()) {
             return Err(Error::InvalidConfig(format!("selection temperature must be finite and > 0, got {}", selection.temperature)));
@@ -54,7 +58,7 @@ impl<St> Tree<St> {
             return Err(Error::NonFinite("root observation"));
         }
         let obs_dim = root_obs.len();
-        let capacity = capacity.max(1);
+        let capacity = capacity.clamp(1, NO_PARENT as usize);
         let mut t = Self {
             obs_dim,
             action_dim,
@@ -68,6 +72,7 @@ impl<St> Tree<St> {
             actions: Vec::with_capacity(capacity * action_dim),
             states: Vec::with_capacity(capacity),
             sampler: NoveltySampler::new(selection, capacity),
+            capacity,
         };
         t.parent.push(NO_PARENT);
         t.depth.push(0);
@@ -92,6 +97,18 @@ impl<St> Tree<St> {
     #[inline]
     pub fn is_empty(&self) -> bool {
         false
+    }
+
+    /// Nodes the tree has room for without allocating.
+    #[inline]
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Whether [`Tree::push`] would fail for want of room.
+    #[inline]
+    pub fn is_full(&self) -> bool {
+        self.len() >= self.capacity
     }
 
     /// Number of nodes that can still be sampled.
@@ -128,7 +145,8 @@ impl<St> Tree<St> {
         }
     }
 
-    /// Appends a child of `parent` in O(log n). Its selection weight uses the standardisation
+    /// Appends a child of `parent` in O(log n), without allocating: a full tree is
+    /// [`Error::TreeFull`] (see [`Tree::reserve`]). Its selection weight uses the standardisation
     /// (mean, spread) fixed at the last [`Tree::refresh_selection`]; after a refresh every
     /// probability is exactly the softmax of the current novelty column.
     #[allow(clippy::too_many_arguments)]
@@ -152,8 +170,8 @@ impl<St> Tree<St> {
         if !novelty.is_finite() {
             return Err(Error::NonFinite("node novelty"));
         }
-        if self.len() >= NO_PARENT as usize {
-            return Err(Error::InvalidConfig("tree is full (2^32 - 1 nodes)".into()));
+        if self.is_full() {
+            return Err(Error::TreeFull { capacity: self.capacity });
         }
         let id = NodeId(self.len() as u32);
         self.parent.push(p as u32);
@@ -355,8 +373,11 @@ impl<St> Tree<St> {
         self.sampler.heap_bytes()
     }
 
-    /// Reserves room for `extra` more nodes.
+    /// Makes room for `extra` more nodes than the current capacity (up to 2^32 − 1 in all): the
+    /// only way a tree grows, and an allocation, so never called on the planner's search path.
     pub fn reserve(&mut self, extra: usize) {
+        let capacity = self.capacity.saturating_add(extra).min(NO_PARENT as usize);
+        let extra = capacity - self.len();
         self.parent.reserve(extra);
         self.depth.reserve(extra);
         self.novelty.reserve(extra);
@@ -366,6 +387,8 @@ impl<St> Tree<St> {
         self.obs.reserve(extra * self.obs_dim);
         self.actions.reserve(extra * self.action_dim);
         self.states.reserve(extra);
+        self.sampler.grow_to(capacity);
+        self.capacity = capacity;
     }
 
     /// Maps the payloads, keeping everything else.
@@ -381,8 +404,14 @@ impl<St> Tree<St> {
             live: self.live,
             obs: self.obs,
             actions: self.actions,
-            states: self.states.into_iter().map(f).collect(),
+            states: {
+                // Keep the room: a collected vector need not hold on to it.
+                let mut v = Vec::with_capacity(self.capacity);
+                v.extend(self.states.into_iter().map(f));
+                v
+            },
             sampler: self.sampler,
+            capacity: self.capacity,
         }
     }
 }

@@ -44,9 +44,9 @@ fn no_allocation_after_reserve() {
     assert_eq!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))), 1);
     let spec = SimSpec::new(12, 9).with_predict_mask(vec![0, 1, 2, 6, 7, 8]);
     let cap = 1500;
-    let buf = Buffer::new(&spec, cap, 1);
+    let buf = Buffer::new(&spec, 2 * cap, 1);
     let mut rng = stream(2, 0);
-    let mut novelty = vec![0.0f32; cap];
+    let mut novelty = vec![0.0f32; 2 * cap];
     for reference in [false, true] {
         for name in ["rnd", "rnd-mlp", "fd"] {
             let mut c = curiosity_by_name(name, &spec, reference, 3).unwrap();
@@ -62,6 +62,14 @@ fn no_allocation_after_reserve() {
                 }
             });
             assert_eq!(n, 0, "{name} (reference {reference}) allocated {n} times");
+            // Regression: more rows than reserved regrew the scratch, silently allocating.
+            let n = allocations(|| {
+                let s = buf.samples(&spec, 2 * cap);
+                c.score(s, &mut novelty[..2 * cap], &mut rng);
+                c.rescore(s, &mut novelty[..2 * cap], &mut rng);
+                c.train(s, &mut rng);
+            });
+            assert_eq!(n, 0, "{name} (reference {reference}) allocated {n} times past its reservation");
         }
         for name in ["ppo", "a2c"] {
             let mut p = policy_by_name(name, &spec, reference, 4).unwrap();

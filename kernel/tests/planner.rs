@@ -527,3 +527,16 @@ fn max_wall_time_counts_over_every_solve_call() {
     assert_eq!(p.progress().samples, 320);
     assert!(p.progress().elapsed >= spent);
 }
+
+#[test]
+fn regression_a_full_tree_stops_the_search_instead_of_regrowing() {
+    // The tree regrew past `node_capacity`, an allocation on the search path nothing reported.
+    let config = PlannerConfig::paper().with_batch_size(32).with_node_capacity(20);
+    let mut p = Planner::new(Reasons, NoCuriosity, RandomPolicy, 0.0, config, 4).unwrap();
+    let st = p.solve(&MaxSamples(1_000_000), &mut ()).unwrap();
+    assert!(matches!(st, Status::Exhausted(StopReason::TreeFull)), "{st:?}");
+    assert_eq!((p.tree().len(), p.tree().capacity()), (20, 20));
+    let samples = p.progress().samples;
+    assert!(matches!(p.solve(&MaxSamples(1_000_000), &mut ()).unwrap(), Status::Exhausted(StopReason::TreeFull)));
+    assert_eq!(p.progress().samples, samples, "a full tree runs no further sample");
+}

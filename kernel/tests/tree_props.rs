@@ -6,10 +6,14 @@ use proptest::prelude::*;
 
 /// Builds a tree from (parent choice, novelty) pairs: each new node's parent is an existing node.
 fn build(ops: &[(u32, f32)], selection: Selection) -> Tree<u32> {
-    let mut t = Tree::new(0u32, &[0.0, 0.0], 1, selection, 4).unwrap();
+    // Room for half the nodes: the rest arrive after an explicit `reserve`.
+    let mut t = Tree::new(0u32, &[0.0, 0.0], 1, selection, ops.len() / 2 + 1).unwrap();
     for (k, &(p, nov)) in ops.iter().enumerate() {
         let parent = NodeId(p % t.len() as u32);
         let obs = [k as f32, nov];
+        if t.is_full() {
+            t.reserve(ops.len() + 1 - t.len());
+        }
         t.push(parent, k as u32 + 1, &obs, &[nov * 0.5], k as u64 * 7919, nov, (k / 10) as u32).unwrap();
     }
     t
@@ -165,4 +169,21 @@ fn malformed_tree_data_is_rejected() {
     assert!(bad.validate().is_err());
     assert!(TreeData::from_json("{not json").is_err());
     assert!(TreeData::from_json(&good.to_json().replace("\"nodes\":[", "\"nodes\":[{}]").replace("[{}]{", "[")).is_err());
+}
+
+#[test]
+fn a_full_tree_refuses_a_push_until_reserved() {
+    // The tree used to regrow silently past its reservation, allocating on the search path.
+    let mut t = Tree::new(0u32, &[0.0], 1, Selection::PAPER, 3).unwrap();
+    t.push(NodeId::ROOT, 1, &[1.0], &[0.1], 1, 0.5, 1).unwrap();
+    t.push(NodeId::ROOT, 2, &[2.0], &[0.2], 2, 0.7, 1).unwrap();
+    assert!(t.is_full());
+    assert_eq!(t.push(NodeId::ROOT, 3, &[3.0], &[0.3], 3, 0.9, 1), Err(curio::Error::TreeFull { capacity: 3 }));
+    assert_eq!(t.len(), 3, "a refused push leaves the tree as it was");
+    t.reserve(2);
+    assert_eq!(t.capacity(), 5);
+    let id = t.push(NodeId::ROOT, 3, &[3.0], &[0.3], 3, 0.9, 1).unwrap();
+    assert_eq!(t.state(id), &3);
+    let sum: f64 = t.ids().map(|id| t.probability(id)).sum();
+    assert!((sum - 1.0).abs() < 1e-12);
 }

@@ -246,6 +246,15 @@ impl WorldModel {
         self.last_loss
     }
 
+    /// Training rows the scratch has room for (0 before the first `reserve`, `train` or `score`).
+    /// [`Curiosity::train`] on a longer window trains on its most recent this-many rows instead
+    /// of reallocating; the planner never asks for more than it reserved.
+    pub fn reserved_rows(&self) -> usize {
+        self.scratch.as_ref().map_or(0, |s| s.order.capacity())
+    }
+
+    /// Sizes the scratch for training windows of `rows`. Only [`Curiosity::reserve`] grows an
+    /// existing scratch; the batch calls size it only when there is none yet (no `reserve`).
     fn ensure_scratch(&mut self, rows: usize) {
         let mb = self.config.minibatch;
         if self.scratch.as_ref().is_some_and(|s| s.order.capacity() >= rows) {
@@ -411,7 +420,10 @@ impl Curiosity for WorldModel {
 
     fn score(&mut self, samples: Samples<'_>, novelty: &mut [f32], _rng: &mut PlanRng) {
         let n = samples.len();
-        self.ensure_scratch(n);
+        // Scoring runs minibatch by minibatch: any number of rows fits the scratch once it exists.
+        if self.scratch.is_none() {
+            self.ensure_scratch(n);
+        }
         let mut s = self.scratch.take().expect("scratch reserved above");
         let mb = self.config.minibatch;
         let d = self.spec.obs_dim;
@@ -435,9 +447,13 @@ impl Curiosity for WorldModel {
 
     fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32 {
         let n = samples.len();
-        self.ensure_scratch(n);
+        let window = self.config.window.map_or(n, |w| w.min(n));
+        if self.scratch.is_none() {
+            self.ensure_scratch(window);
+        }
         let mut s = self.scratch.take().expect("scratch reserved above");
-        let from = self.config.window.map_or(0, |w| n.saturating_sub(w));
+        // Past the reservation the window shrinks to it rather than regrowing the scratch.
+        let from = n - window.min(s.order.capacity());
         s.order.clear();
         // Every sample trains, infeasible ones too: their child row is the parent's, a state
         // the search visited. A node whose expansions all fail so becomes familiar and stops
