@@ -334,7 +334,7 @@ where
     if !steps.is_empty() {
         let pairs: Vec<(Vec<f32>, u64)> = steps.iter().map(|s| (s.raw_action.clone(), s.seed)).collect();
         let mut sim = planner.simulator().clone();
-        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &pairs)
+        let found = motions(&mut sim, planner.tree().root_state(), &pairs)
             .map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
         for (step, m) in steps.iter_mut().zip(found) {
             step.motion = m;
@@ -358,7 +358,7 @@ where
         arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
         robot: args.robot.clone(),
         config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
-        start_state: planner.tree().obs(curio::NodeId::ROOT).to_vec(),
+        start_state: planner.tree().root_obs().to_vec(),
         plan: steps,
     };
     if let Some(dir) = &args.save_nets {

@@ -79,6 +79,10 @@ impl<'a> Samples<'a> {
 /// with more than `reserve`'s `max_batch` samples. After `reserve`, none of these may allocate:
 /// given more samples than it reserved for, an implementation makes do with its reservation (the
 /// learned modules train on the most recent rows that fit) rather than reallocate.
+///
+/// The planner only calls it from its own thread, so it needs neither `Clone` nor `Sync`. `Send`
+/// is on the trait so that a planner holding one, boxed ones included, can be built on one
+/// thread and run on another (a sweep's job, an embedder's worker).
 pub trait Curiosity: Send {
     /// Short name for logs and run files (`rnd`, `fd`, `none`, …).
     fn name(&self) -> &str;

@@ -39,6 +39,14 @@ pub enum Error {
         /// The nodes it has room for.
         capacity: usize,
     },
+    /// A node id that is not in the tree it was used on (from another tree, or made up).
+    #[error("node {id} is not in this tree of {nodes} nodes")]
+    NoSuchNode {
+        /// The id.
+        id: u32,
+        /// The tree's size.
+        nodes: usize,
+    },
     /// A tree or plan file is malformed.
     #[error("malformed {what}: {detail}")]
     Malformed {

@@ -50,19 +50,20 @@ pub struct TreeData {
 impl TreeData {
     /// Exports `tree`, labelling each edge with `macro_action(id)`.
     pub fn from_tree<St>(tree: &Tree<St>, mut macro_action: impl FnMut(NodeId) -> Option<String>) -> Self {
+        // Every id comes from `tree.ids()`, so the checked accessors' defaults are never taken.
         let nodes = tree
             .ids()
             .map(|id| NodeData {
                 id: id.0,
                 parent: tree.parent(id).map(|p| p.0),
-                depth: tree.depth(id),
-                novelty: tree.novelty(id),
+                depth: tree.depth(id).unwrap_or_default(),
+                novelty: tree.novelty(id).unwrap_or_default(),
                 probability: tree.probability(id),
-                batch: tree.batch(id),
-                seed: tree.seed(id),
+                batch: tree.batch(id).unwrap_or_default(),
+                seed: tree.seed(id).unwrap_or_default(),
                 live: tree.is_live(id),
-                obs: tree.obs(id).to_vec(),
-                action: tree.action(id).to_vec(),
+                obs: tree.obs_at(id).to_vec(),
+                action: tree.action_at(id).to_vec(),
                 macro_action: macro_action(id),
             })
             .collect();

@@ -406,7 +406,7 @@ pub struct Planner<S: Simulator, C: Curiosity, P: Policy> {
 
 impl<S, C, P> Planner<S, C, P>
 where
-    S: Simulator + Clone,
+    S: Simulator,
     C: Curiosity,
     P: Policy,
 {
@@ -522,7 +522,7 @@ where
             if id == NodeId::ROOT {
                 return None;
             }
-            sim.decode(self.tree.action(id)).and_then(|m| serde_json::to_string(&m).ok())
+            sim.decode(self.tree.action_at(id)).and_then(|m| serde_json::to_string(&m).ok())
         })
     }
 
@@ -544,8 +544,8 @@ where
     pub fn solve<T: Termination, O: Observer<S>>(&mut self, termination: &T, observer: &mut O) -> Result<Status<S>, Error> {
         let started = Instant::now();
         let base = self.progress.elapsed;
-        if self.progress.samples == 0 && self.sims[0].is_goal(self.tree.state(NodeId::ROOT)) {
-            let plan = Plan { start_obs: self.tree.obs(NodeId::ROOT).to_vec(), steps: Vec::new(), samples: 0 };
+        if self.progress.samples == 0 && self.sims[0].is_goal(self.tree.root_state()) {
+            let plan = Plan { start_obs: self.tree.root_obs().to_vec(), steps: Vec::new(), samples: 0 };
             observer.solution_found(&plan);
             return Ok(Status::Solved(plan));
         }
@@ -600,7 +600,7 @@ where
             r.ids.push(self.tree.sample(&mut self.rng));
         }
         for (i, id) in r.ids.iter().enumerate() {
-            r.obs[i * d..(i + 1) * d].copy_from_slice(self.tree.obs(*id));
+            r.obs[i * d..(i + 1) * d].copy_from_slice(self.tree.obs_at(*id));
         }
         self.policy.act(&r.obs[..n * d], &mut r.actions[..n * a], &mut self.policy_rng);
         for s in &mut r.seeds[..n] {
@@ -907,7 +907,7 @@ where
             for (k, i) in (lo..hi).enumerate() {
                 let id = NodeId(i as u32);
                 let p = self.tree.parent(id).unwrap_or(id);
-                r.rescore_parent[k * d..(k + 1) * d].copy_from_slice(self.tree.obs(p));
+                r.rescore_parent[k * d..(k + 1) * d].copy_from_slice(self.tree.obs_at(p));
             }
             let samples = Samples {
                 obs_dim: d,
@@ -922,7 +922,8 @@ where
                 self.tree.novelty_mut()[lo..hi].copy_from_slice(&r.rescore_novelty[..m]);
             } else {
                 for (k, i) in (lo..hi).enumerate() {
-                    self.tree.set_novelty(NodeId(i as u32), r.rescore_novelty[k]);
+                    // Rows `from..n` are this tree's nodes, so the id is always known.
+                    let _ = self.tree.set_novelty(NodeId(i as u32), r.rescore_novelty[k]);
                 }
             }
             lo = hi;
@@ -937,17 +938,20 @@ where
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let r = &mut self.round;
         let parent = r.ids[row];
-        let path = self.tree.path(parent);
+        let mut path = Vec::new();
+        self.tree.path_into(parent, &mut path)?;
         // (node reached, raw action, seed, recorded observation) per edge, root first.
         type Edge = (Option<NodeId>, Vec<f32>, u64, Vec<f32>);
-        let mut edges: Vec<Edge> =
-            path[1..].iter().map(|&id| (Some(id), self.tree.action(id).to_vec(), self.tree.seed(id), self.tree.obs(id).to_vec())).collect();
+        let mut edges: Vec<Edge> = path[1..]
+            .iter()
+            .map(|&id| (Some(id), self.tree.action_at(id).to_vec(), self.tree.seed_at(id), self.tree.obs_at(id).to_vec()))
+            .collect();
         edges.push((None, r.actions[row * a..(row + 1) * a].to_vec(), r.seeds[row], r.child_obs[row * d..(row + 1) * d].to_vec()));
         for e in r.results.iter_mut() {
             *e = None;
         }
         let recorded = edges.iter().map(|(_, raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: Some(obs) });
-        let root = self.tree.state(NodeId::ROOT).clone();
+        let root = self.tree.root_state().clone();
         let replayed = replay(&mut self.sims[0], root, recorded, |_, _| ()).map_err(|e| Error::ReplayDiverged { step: e.step() })?;
         if !replayed.goal_reached {
             return Err(Error::ReplayDiverged { step: edges.len() - 1 });
@@ -964,7 +968,7 @@ where
                 obs: r.obs,
             })
             .collect();
-        Ok(Plan { start_obs: self.tree.obs(NodeId::ROOT).to_vec(), steps, samples: self.progress.samples })
+        Ok(Plan { start_obs: self.tree.root_obs().to_vec(), steps, samples: self.progress.samples })
     }
 }
 
@@ -1015,6 +1019,6 @@ fn expand_chunk<S: Simulator>(
         if halt.load(Ordering::Relaxed) {
             return;
         }
-        out[i] = Some(expand_one(sim, tree.state(*id), &actions[i * a..(i + 1) * a], seeds[i], &mut obs[i * d..(i + 1) * d]));
+        out[i] = Some(expand_one(sim, tree.state_at(*id), &actions[i * a..(i + 1) * a], seeds[i], &mut obs[i * d..(i + 1) * d]));
     }
 }

@@ -26,6 +26,9 @@ pub struct Feedback<'a> {
 /// exception is a batch a stop interrupts (see [`crate::Planner::solve`]): its `act` gets no
 /// feedback, so an implementation must let the next `act` replace an unanswered one. After
 /// `reserve`, neither may allocate.
+///
+/// As with [`crate::Curiosity`], the planner calls it from its own thread only (no `Clone`, no
+/// `Sync`); `Send` lets a planner holding one, boxed ones included, move to another thread.
 pub trait Policy: Send {
     /// Short name for logs and run files (`ppo`, `a2c`, `random`, …).
     fn name(&self) -> &str;

@@ -142,12 +142,19 @@ pub enum Outcome<S> {
 ///
 /// Contract: [`Simulator::expand`] is a pure function of `(state, action, seed)`. Whatever ran
 /// before, expanding the same triple gives the same child bit for bit; the planner re-simulates
-/// every plan from the root and reports [`crate::Error::ReplayDiverged`] if it does not. Worker
-/// threads each own a clone, so `Clone` must give an independent world.
-pub trait Simulator: Send {
+/// every plan from the root and reports [`crate::Error::ReplayDiverged`] if it does not.
+///
+/// The bounds are what the planner uses, on the trait so that generic code over any simulator
+/// need not repeat them: `Clone` because each expansion thread owns a clone (which must be an
+/// independent world); `Send` because those clones run on the worker threads.
+pub trait Simulator: Clone + Send {
     /// A node's state snapshot (poses, velocities, links: whatever restoring the world needs).
+    /// `Sync` because workers read the tree's states concurrently, `Send` because the children
+    /// they expand come back to the planner's thread, `Clone` for plans and re-simulation.
     type State: Clone + Send + Sync;
-    /// A decoded macro-action with its parameters, as written into plans.
+    /// A decoded macro-action with its parameters, as written into plans. `Debug` and
+    /// `Serialize` for plans and tree exports; `Send + Sync` so a plan or status can cross
+    /// threads (an embedder's worker returning its result).
     type MacroAction: Clone + fmt::Debug + Serialize + Send + Sync;
 
     /// Dimensions and curiosity targets. Called once when a planner is built.

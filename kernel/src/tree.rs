@@ -138,11 +138,7 @@ impl<St> Tree<St> {
 
     fn check(&self, id: NodeId) -> Result<usize, Error> {
         let i = id.index();
-        if i < self.len() {
-            Ok(i)
-        } else {
-            Err(Error::Malformed { what: "node id", detail: format!("{} not in a tree of {} nodes", id.0, self.len()) })
-        }
+        if i < self.len() { Ok(i) } else { Err(Error::NoSuchNode { id: id.0, nodes: self.len() }) }
     }
 
     /// Appends a child of `parent` in O(log n), without allocating: a full tree is
@@ -189,48 +185,54 @@ impl<St> Tree<St> {
         Ok(id)
     }
 
-    /// Parent of `id` (`None` for the root).
+    /// Whether `id` names a node of this tree. Ids are plain indices: one from another tree (or
+    /// made up) is answered with `None` or an error by every accessor, never a panic.
+    #[inline]
+    pub fn contains(&self, id: NodeId) -> bool {
+        id.index() < self.len()
+    }
+
+    /// Parent of `id`: `None` for the root, and for an id not in this tree.
     #[inline]
     pub fn parent(&self, id: NodeId) -> Option<NodeId> {
-        let p = self.parent[id.index()];
+        let p = *self.parent.get(id.index())?;
         (p != NO_PARENT).then_some(NodeId(p))
     }
 
-    /// Number of edges from the root.
+    /// Number of edges from the root (`None` for an id not in this tree).
     #[inline]
-    pub fn depth(&self, id: NodeId) -> u32 {
-        self.depth[id.index()]
+    pub fn depth(&self, id: NodeId) -> Option<u32> {
+        self.depth.get(id.index()).copied()
     }
 
     /// Novelty last assigned to `id`.
     #[inline]
-    pub fn novelty(&self, id: NodeId) -> f32 {
-        self.novelty[id.index()]
+    pub fn novelty(&self, id: NodeId) -> Option<f32> {
+        self.novelty.get(id.index()).copied()
     }
 
     /// The expansion seed of the edge into `id` (0 for the root).
     #[inline]
-    pub fn seed(&self, id: NodeId) -> u64 {
-        self.seed[id.index()]
+    pub fn seed(&self, id: NodeId) -> Option<u64> {
+        self.seed.get(id.index()).copied()
     }
 
     /// The batch step that inserted `id` (0 for the root).
     #[inline]
-    pub fn batch(&self, id: NodeId) -> u32 {
-        self.batch[id.index()]
+    pub fn batch(&self, id: NodeId) -> Option<u32> {
+        self.batch.get(id.index()).copied()
     }
 
-    /// Whether `id` can still be sampled.
+    /// Whether `id` can still be sampled (`false` for an id not in this tree).
     #[inline]
     pub fn is_live(&self, id: NodeId) -> bool {
-        self.live[id.index()]
+        self.live.get(id.index()).copied().unwrap_or(false)
     }
 
     /// Observation row of `id`.
     #[inline]
-    pub fn obs(&self, id: NodeId) -> &[f32] {
-        let i = id.index();
-        &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    pub fn obs(&self, id: NodeId) -> Option<&[f32]> {
+        self.contains(id).then(|| self.obs_at(id))
     }
 
     /// Every observation row, node-major.
@@ -243,21 +245,56 @@ impl<St> Tree<St> {
         &self.actions
     }
 
-    /// Raw action on the edge into `id`.
+    /// Raw action on the edge into `id` (zeros for the root).
     #[inline]
-    pub fn action(&self, id: NodeId) -> &[f32] {
-        let i = id.index();
-        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    pub fn action(&self, id: NodeId) -> Option<&[f32]> {
+        self.contains(id).then(|| self.action_at(id))
     }
 
     /// State payload of `id`.
     #[inline]
-    pub fn state(&self, id: NodeId) -> &St {
+    pub fn state(&self, id: NodeId) -> Option<&St> {
+        self.states.get(id.index())
+    }
+
+    /// The start state: every tree has its root.
+    #[inline]
+    pub fn root_state(&self) -> &St {
+        &self.states[0]
+    }
+
+    /// The start state's observation.
+    #[inline]
+    pub fn root_obs(&self) -> &[f32] {
+        self.obs_at(NodeId::ROOT)
+    }
+
+    // The kernel's own accessors for ids it took from this tree (`sample`, `push`, `ids`).
+    #[inline]
+    pub(crate) fn obs_at(&self, id: NodeId) -> &[f32] {
+        let i = id.index();
+        &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    #[inline]
+    pub(crate) fn action_at(&self, id: NodeId) -> &[f32] {
+        let i = id.index();
+        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    }
+
+    #[inline]
+    pub(crate) fn state_at(&self, id: NodeId) -> &St {
         &self.states[id.index()]
     }
 
+    #[inline]
+    pub(crate) fn seed_at(&self, id: NodeId) -> u64 {
+        self.seed[id.index()]
+    }
+
     /// Ids from the root to `id`, root first, written into `out` (cleared first).
-    pub fn path_into(&self, id: NodeId, out: &mut Vec<NodeId>) {
+    pub fn path_into(&self, id: NodeId, out: &mut Vec<NodeId>) -> Result<(), Error> {
+        self.check(id)?;
         out.clear();
         let mut k = id.0;
         while k != NO_PARENT {
@@ -265,13 +302,14 @@ impl<St> Tree<St> {
             k = self.parent[k as usize];
         }
         out.reverse();
+        Ok(())
     }
 
-    /// Ids from the root to `id`, root first.
-    pub fn path(&self, id: NodeId) -> Vec<NodeId> {
-        let mut v = Vec::with_capacity(self.depth(id) as usize + 1);
-        self.path_into(id, &mut v);
-        v
+    /// Ids from the root to `id`, root first (`None` for an id not in this tree).
+    pub fn path(&self, id: NodeId) -> Option<Vec<NodeId>> {
+        let mut v = Vec::with_capacity(self.depth(id)? as usize + 1);
+        self.path_into(id, &mut v).ok()?;
+        Some(v)
     }
 
     /// Sets the novelty of every node at once (one batched rescoring pass) and recomputes the
@@ -285,13 +323,14 @@ impl<St> Tree<St> {
 
     /// Sets the novelty of one node and its selection weight in O(log n) (a full recomputation
     /// only when the new value would overflow the current reference point).
-    pub fn set_novelty(&mut self, id: NodeId, novelty: f32) {
-        let i = id.index();
+    pub fn set_novelty(&mut self, id: NodeId, novelty: f32) -> Result<(), Error> {
+        let i = self.check(id)?;
         let v = if novelty.is_finite() { novelty } else { 0.0 };
         self.novelty[i] = v;
         if self.live[i] && self.sampler.set(i, v) {
             self.sampler.rebuild(&self.novelty, &self.live);
         }
+        Ok(())
     }
 
     /// Mutable access to the novelty column for in-place rescoring; call
@@ -345,10 +384,10 @@ impl<St> Tree<St> {
         pruned
     }
 
-    /// Probability that [`Tree::sample`] returns `id`.
+    /// Probability that [`Tree::sample`] returns `id` (0 for an id not in this tree).
     pub fn probability(&self, id: NodeId) -> f64 {
         let t = self.sampler.total();
-        if t > 0.0 { self.sampler.weight(id.index()) / t } else { 0.0 }
+        if t > 0.0 && self.contains(id) { self.sampler.weight(id.index()) / t } else { 0.0 }
     }
 
     /// Draws a node from P(V). O(log n); never a pruned node.

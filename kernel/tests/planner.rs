@@ -276,8 +276,8 @@ fn regression_selection_is_recomputed_when_the_gate_passes_with_nothing_inserted
     // Batches 2..5 inserted nothing, yet the tree carries the module's latest scores.
     for i in 0..p.tree().len() {
         let id = curio::NodeId(i as u32);
-        let want = 5.0 * 10.0 + p.tree().obs(id)[0].abs();
-        assert_eq!(p.tree().novelty(id), want, "node {i} keeps a stale novelty");
+        let want = 5.0 * 10.0 + p.tree().obs(id).unwrap()[0].abs();
+        assert_eq!(p.tree().novelty(id), Some(want), "node {i} keeps a stale novelty");
     }
 }
 
@@ -539,4 +539,31 @@ fn regression_a_full_tree_stops_the_search_instead_of_regrowing() {
     let samples = p.progress().samples;
     assert!(matches!(p.solve(&MaxSamples(1_000_000), &mut ()).unwrap(), Status::Exhausted(StopReason::TreeFull)));
     assert_eq!(p.progress().samples, samples, "a full tree runs no further sample");
+}
+
+#[test]
+fn regression_a_foreign_node_id_is_none_not_a_panic() {
+    // Tree accessors indexed their columns with whatever id they were given: an id from a bigger
+    // tree (or a made-up one) panicked inside the library.
+    let mut big = Planner::new(Line, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(16), 3).unwrap();
+    big.solve(&MaxSamples(2000), &mut ()).unwrap();
+    let small = Planner::new(Line, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper(), 3).unwrap();
+    let foreign = big.tree().ids().last().unwrap();
+    let t = small.tree();
+    assert!(foreign.index() >= t.len() && !t.contains(foreign));
+    assert_eq!(
+        (t.parent(foreign), t.depth(foreign), t.novelty(foreign), t.seed(foreign), t.batch(foreign)),
+        (None, None, None, None, None)
+    );
+    assert!(t.obs(foreign).is_none() && t.action(foreign).is_none() && t.state(foreign).is_none() && t.path(foreign).is_none());
+    assert!(!t.is_live(foreign));
+    assert_eq!(t.probability(foreign), 0.0);
+    let made_up = NodeId(u32::MAX);
+    assert!(matches!(t.path_into(made_up, &mut Vec::new()), Err(Error::NoSuchNode { id: u32::MAX, nodes: 1 })));
+    let mut tree = t.clone();
+    assert!(matches!(tree.set_novelty(made_up, 1.0), Err(Error::NoSuchNode { .. })));
+    assert!(matches!(tree.prune(made_up), Err(Error::NoSuchNode { .. })));
+    assert!(matches!(tree.push(made_up, 1.0, &[1.0], &[0.5], 0, 0.0, 1), Err(Error::NoSuchNode { .. })));
+    assert_eq!(t.state(NodeId::ROOT), Some(&0.0));
+    assert_eq!(t.root_state(), &0.0);
 }

@@ -31,14 +31,14 @@ proptest! {
         for id in t.ids() {
             if let Some(p) = t.parent(id) {
                 prop_assert!(p < id);
-                prop_assert_eq!(t.depth(p) + 1, t.depth(id));
+                prop_assert_eq!(t.depth(p).unwrap() + 1, t.depth(id).unwrap());
             } else {
                 prop_assert_eq!(id, NodeId::ROOT);
             }
-            let path = t.path(id);
+            let path = t.path(id).unwrap();
             prop_assert_eq!(path[0], NodeId::ROOT);
             prop_assert_eq!(*path.last().unwrap(), id);
-            prop_assert_eq!(path.len() as u32, t.depth(id) + 1);
+            prop_assert_eq!(path.len() as u32, t.depth(id).unwrap() + 1);
             for w in path.windows(2) {
                 prop_assert_eq!(t.parent(w[1]), Some(w[0]));
             }
@@ -107,7 +107,7 @@ fn sampler_frequencies_match_softmax_weights() {
         let mut t = build(&ops, sel);
         t.refresh_selection();
         // Expected softmax probabilities computed independently of the sum-tree.
-        let all: Vec<f64> = t.ids().map(|id| t.novelty(id) as f64).collect();
+        let all: Vec<f64> = t.ids().map(|id| t.novelty(id).unwrap() as f64).collect();
         let (mean, std) = {
             let m = all.iter().sum::<f64>() / all.len() as f64;
             (m, (all.iter().map(|v| (v - m).powi(2)).sum::<f64>() / all.len() as f64).sqrt())
@@ -149,8 +149,8 @@ fn low_probability_pruning_keeps_the_likely_nodes() {
     assert!(pruned > 0);
     let removed: f64 = t.ids().filter(|&id| !t.is_live(id)).map(|id| before[id.index()]).sum();
     assert!(removed <= 0.05 + 1e-12);
-    let max_pruned = t.ids().filter(|&id| !t.is_live(id)).map(|id| t.novelty(id)).fold(f32::MIN, f32::max);
-    let min_live = t.ids().filter(|&id| t.is_live(id) && id != NodeId::ROOT).map(|id| t.novelty(id)).fold(f32::MAX, f32::min);
+    let max_pruned = t.ids().filter(|&id| !t.is_live(id)).filter_map(|id| t.novelty(id)).fold(f32::MIN, f32::max);
+    let min_live = t.ids().filter(|&id| t.is_live(id) && id != NodeId::ROOT).filter_map(|id| t.novelty(id)).fold(f32::MAX, f32::min);
     assert!(max_pruned <= min_live);
 }
 
@@ -183,7 +183,7 @@ fn a_full_tree_refuses_a_push_until_reserved() {
     t.reserve(2);
     assert_eq!(t.capacity(), 5);
     let id = t.push(NodeId::ROOT, 3, &[3.0], &[0.3], 3, 0.9, 1).unwrap();
-    assert_eq!(t.state(id), &3);
+    assert_eq!(t.state(id), Some(&3));
     let sum: f64 = t.ids().map(|id| t.probability(id)).sum();
     assert!((sum - 1.0).abs() < 1e-12);
 }

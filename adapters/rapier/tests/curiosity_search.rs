@@ -53,7 +53,7 @@ struct Watch {
 
 impl<S: Simulator> Observer<S> for Watch {
     fn node_added(&mut self, tree: &Tree<S::State>, id: NodeId) {
-        self.added.push(tree.novelty(id));
+        self.added.push(tree.novelty(id).unwrap_or(f32::NAN));
     }
     fn batch_trained(&mut self, r: &BatchReport) {
         let buffer = self.last.lock().unwrap().clone();
