@@ -7,6 +7,7 @@ use crate::error::Error;
 use crate::export::TreeData;
 use crate::observer::{BatchReport, Observer, SampleOutcome};
 use crate::policy::{Feedback, Policy};
+use crate::pool::{Local, Pool, Rows};
 use crate::replay::{RecordedStep, replay};
 use crate::rng::{PlanRng, stream};
 use crate::sampler::Selection;
@@ -16,7 +17,6 @@ use crate::tree::{NodeId, Tree};
 use rand::Rng;
 use serde::Serialize;
 use std::fmt;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Which description of CSP a configuration follows.
@@ -293,7 +293,22 @@ impl<S: Simulator> fmt::Debug for Status<S> {
 }
 
 /// Samples a worker takes at a time, and how many run between two termination checks.
-const CHUNK: usize = 4;
+pub(crate) const CHUNK: usize = 4;
+
+/// The helper threads of one `solve` call and the planner thread's own chunk buffers.
+struct Workers<'p, St> {
+    pool: &'p Pool<St>,
+    local: Local<St>,
+}
+
+/// Shuts the pool down when dropped.
+struct StopPool<'p, St>(&'p Pool<St>);
+
+impl<St> Drop for StopPool<'_, St> {
+    fn drop(&mut self) {
+        self.0.shutdown();
+    }
+}
 
 /// How the expansion of a batch ended.
 enum BatchEnd {
@@ -306,7 +321,7 @@ enum BatchEnd {
 }
 
 /// The result of one expansion, as workers hand it back.
-struct Expanded<St> {
+pub(crate) struct Expanded<St> {
     child: Option<St>,
     infeasible: Option<Infeasible>,
     goal: bool,
@@ -369,12 +384,9 @@ impl<St> Buffer<St> {
 
 /// Per-batch scratch, sized to the batch once.
 struct Round<St> {
-    ids: Vec<NodeId>,
+    /// Selected nodes, actions, seeds and what their expansion gave: what workers share.
+    rows: Rows<St>,
     obs: Vec<f32>,
-    actions: Vec<f32>,
-    seeds: Vec<u64>,
-    child_obs: Vec<f32>,
-    results: Vec<Option<Expanded<St>>>,
     feasible: Vec<bool>,
     novelty: Vec<f32>,
     infeasible: InfeasibleCounts,
@@ -390,7 +402,10 @@ struct Round<St> {
 /// Build it with [`Planner::new`], then call [`Planner::solve`] with a termination condition; it
 /// may be called again to continue the same search. Every random choice comes from the seed.
 pub struct Planner<S: Simulator, C: Curiosity, P: Policy> {
-    sims: Vec<S>,
+    /// The planner thread's simulator (expansions, plan replay, exports).
+    sim: S,
+    /// One clone per extra expansion thread.
+    helpers: Vec<S>,
     curiosity: C,
     policy: P,
     spec: SimSpec,
@@ -431,19 +446,16 @@ where
         let tree = Tree::new(root, &root_obs, a, config.selection, config.node_capacity)?;
         curiosity.reserve(&spec, config.buffer_cap.max(b));
         policy.reserve(&spec, b);
-        let mut sims = Vec::with_capacity(config.threads);
-        sims.push(sim);
-        for _ in 1..config.threads {
-            let s = sims[0].clone();
-            sims.push(s);
-        }
+        let helpers = (1..config.threads).map(|_| sim.clone()).collect();
         let round = Round {
-            ids: Vec::with_capacity(b),
+            rows: Rows {
+                ids: Vec::with_capacity(b),
+                actions: vec![0.0; b * a],
+                seeds: vec![0; b],
+                child_obs: vec![0.0; b * d],
+                results: (0..b).map(|_| None).collect(),
+            },
             obs: vec![0.0; b * d],
-            actions: vec![0.0; b * a],
-            seeds: vec![0; b],
-            child_obs: vec![0.0; b * d],
-            results: (0..b).map(|_| None).collect(),
             feasible: vec![false; b],
             novelty: vec![0.0; b],
             infeasible: InfeasibleCounts::default(),
@@ -454,7 +466,8 @@ where
             prune_order: Vec::with_capacity(config.node_capacity),
         };
         Ok(Self {
-            sims,
+            sim,
+            helpers,
             curiosity,
             policy,
             buffer: Buffer::with_capacity(config.buffer_cap, d, a),
@@ -491,7 +504,7 @@ where
 
     /// The simulator (the first worker's).
     pub fn simulator(&self) -> &S {
-        &self.sims[0]
+        &self.sim
     }
 
     /// The curiosity module.
@@ -517,7 +530,7 @@ where
     /// The tree as plain data (OMPL's PlannerData): every node with its novelty, depth and the
     /// decoded macro-action of its incoming edge (JSON of the simulator's `MacroAction`).
     pub fn export(&self) -> TreeData {
-        let sim = &self.sims[0];
+        let sim = &self.sim;
         TreeData::from_tree(&self.tree, |id| {
             if id == NodeId::ROOT {
                 return None;
@@ -542,9 +555,38 @@ where
     /// policy's `act` for that batch gets no feedback), and the status is the stop's. A search
     /// that is never interrupted is bit-for-bit the same whatever the thread count.
     pub fn solve<T: Termination, O: Observer<S>>(&mut self, termination: &T, observer: &mut O) -> Result<Status<S>, Error> {
+        if self.helpers.is_empty() {
+            return self.search(termination, observer, None);
+        }
+        // The helper threads live for this call, not for one batch: spawning allocates, and a
+        // batch of fast samples would spend more on spawning than on expanding.
+        let mut helpers = std::mem::take(&mut self.helpers);
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let pool = Pool::new(Tree::vacant(d, a, self.config.selection), helpers.len(), d, a);
+        let result = std::thread::scope(|scope| {
+            let pool = &pool;
+            // Dropped last, also when the search panics, so no helper is left waiting.
+            let _stop = StopPool(pool);
+            for sim in helpers.iter_mut() {
+                scope.spawn(move || pool.serve(sim));
+            }
+            let mut workers = Workers { pool, local: pool.local() };
+            self.search(termination, observer, Some(&mut workers))
+        });
+        self.helpers = helpers;
+        result
+    }
+
+    /// The search loop of [`Planner::solve`], with the helper threads of this call, if any.
+    fn search<T: Termination, O: Observer<S>>(
+        &mut self,
+        termination: &T,
+        observer: &mut O,
+        mut workers: Option<&mut Workers<'_, S::State>>,
+    ) -> Result<Status<S>, Error> {
         let started = Instant::now();
         let base = self.progress.elapsed;
-        if self.progress.samples == 0 && self.sims[0].is_goal(self.tree.root_state()) {
+        if self.progress.samples == 0 && self.sim.is_goal(self.tree.root_state()) {
             let plan = Plan { start_obs: self.tree.root_obs().to_vec(), steps: Vec::new(), samples: 0 };
             observer.solution_found(&plan);
             return Ok(Status::Solved(plan));
@@ -570,7 +612,7 @@ where
                 p.elapsed = base + started.elapsed();
                 termination.check(&p)
             };
-            match self.expand_batch(n, poll, observer) {
+            match self.expand_batch(n, poll, observer, workers.as_deref_mut()) {
                 BatchEnd::Complete => self.batch_step(n, observer),
                 BatchEnd::Goal { row, expanded } => {
                     if expanded == n {
@@ -592,88 +634,73 @@ where
     /// Selects `n` nodes, acts, expands and goal-checks, asking `poll` between chunks of samples
     /// whether to stop. Counts the samples it keeps (see [`Planner::solve`] for an interrupted
     /// batch) and reports each to the observer.
-    fn expand_batch<O: Observer<S>>(&mut self, n: usize, mut poll: impl FnMut() -> Option<StopReason>, observer: &mut O) -> BatchEnd {
+    fn expand_batch<O: Observer<S>>(
+        &mut self,
+        n: usize,
+        mut poll: impl FnMut() -> Option<StopReason>,
+        observer: &mut O,
+        workers: Option<&mut Workers<'_, S::State>>,
+    ) -> BatchEnd {
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let r = &mut self.round;
-        r.ids.clear();
+        r.rows.ids.clear();
         for _ in 0..n {
-            r.ids.push(self.tree.sample(&mut self.rng));
+            r.rows.ids.push(self.tree.sample(&mut self.rng));
         }
-        for (i, id) in r.ids.iter().enumerate() {
+        for (i, id) in r.rows.ids.iter().enumerate() {
             r.obs[i * d..(i + 1) * d].copy_from_slice(self.tree.obs_at(*id));
         }
-        self.policy.act(&r.obs[..n * d], &mut r.actions[..n * a], &mut self.policy_rng);
-        for s in &mut r.seeds[..n] {
+        self.policy.act(&r.obs[..n * d], &mut r.rows.actions[..n * a], &mut self.policy_rng);
+        for s in &mut r.rows.seeds[..n] {
             *s = self.rng.next_u64();
         }
-        let tree = &self.tree;
-        let halt = AtomicBool::new(false);
         let mut stop = None;
-        if self.sims.len() == 1 || n <= CHUNK {
-            let chunks = r.ids[..n]
-                .chunks(CHUNK)
-                .zip(r.actions[..n * a].chunks(CHUNK * a))
-                .zip(r.seeds[..n].chunks(CHUNK))
-                .zip(r.child_obs[..n * d].chunks_mut(CHUNK * d))
-                .zip(r.results[..n].chunks_mut(CHUNK));
-            for (k, ((((ids, actions), seeds), obs), out)) in chunks.enumerate() {
-                if k > 0 {
-                    stop = poll();
-                    if stop.is_some() {
-                        break;
-                    }
-                }
-                expand_chunk(&mut self.sims[0], tree, ids, actions, seeds, obs, out, d, a, &halt);
-            }
-        } else {
-            // Workers pull small chunks from a shared queue: settle times vary a lot between
-            // samples, so a static split leaves one core idle. Which worker expands a sample
-            // cannot change its result (expansion is a pure function of state, action, seed).
-            let ids = &r.ids[..n];
-            let queue = std::sync::Mutex::new(
-                ids.chunks(CHUNK)
-                    .zip(r.actions[..n * a].chunks(CHUNK * a))
-                    .zip(r.seeds[..n].chunks(CHUNK))
-                    .zip(r.child_obs[..n * d].chunks_mut(CHUNK * d))
-                    .zip(r.results[..n].chunks_mut(CHUNK)),
-            );
-            let (queue, halt) = (&queue, &halt);
-            // The planner's own thread is a worker too, and the only one that asks `poll`
-            // (the termination need not be `Sync`); it tells the others through `halt`.
-            let work = move |sim: &mut S, poll: &mut dyn FnMut() -> bool| {
-                while !halt.load(Ordering::Relaxed) {
-                    // A poisoned queue means another worker panicked; its panic is re-raised
-                    // when the scope joins, so this worker just stops.
-                    let next = match queue.lock() {
-                        Ok(mut q) => q.next(),
-                        Err(_) => None,
-                    };
-                    let Some(((((ids, actions), seeds), obs), out)) = next else { break };
-                    expand_chunk(sim, tree, ids, actions, seeds, obs, out, d, a, halt);
-                    if poll() {
-                        halt.store(true, Ordering::Relaxed);
-                    }
-                }
-            };
-            std::thread::scope(|scope| {
-                let (first, rest) = self.sims.split_first_mut().expect("at least one simulator");
-                for sim in rest {
-                    scope.spawn(move || work(sim, &mut || false));
-                }
-                work(first, &mut || {
+        match workers {
+            Some(w) if n > CHUNK => {
+                // The planner's thread works too, and is the only one that asks `poll` (the
+                // termination need not be `Sync`); the pool tells the others to stop.
+                let mut poll = || {
                     stop = poll();
                     stop.is_some()
-                });
-            });
+                };
+                if !w.pool.run_batch(&mut self.tree, &mut r.rows, n, &mut self.sim, &mut w.local, &mut poll) {
+                    // A helper panicked; the scope re-raises its panic once `solve` unwinds.
+                    for e in &mut r.rows.results[..n] {
+                        *e = None;
+                    }
+                    return BatchEnd::Interrupted(StopReason::External);
+                }
+            }
+            _ => {
+                let (tree, rows) = (&self.tree, &mut r.rows);
+                let chunks = rows.ids[..n]
+                    .chunks(CHUNK)
+                    .zip(rows.actions[..n * a].chunks(CHUNK * a))
+                    .zip(rows.seeds[..n].chunks(CHUNK))
+                    .zip(rows.child_obs[..n * d].chunks_mut(CHUNK * d))
+                    .zip(rows.results[..n].chunks_mut(CHUNK));
+                for (k, ((((ids, actions), seeds), obs), out)) in chunks.enumerate() {
+                    if k > 0 {
+                        stop = poll();
+                        if stop.is_some() {
+                            break;
+                        }
+                    }
+                    for (i, id) in ids.iter().enumerate() {
+                        let raw = &actions[i * a..(i + 1) * a];
+                        out[i] = Some(expand_one(&mut self.sim, tree.state_at(*id), raw, seeds[i], &mut obs[i * d..(i + 1) * d]));
+                    }
+                }
+            }
         }
         // Rows expanded past the first unexpanded one are the scheduler's accident, not the
         // batch's: only the prefix is kept, so an interrupted batch keeps what a single thread
         // would have.
-        let kept = r.results[..n].iter().position(Option::is_none).unwrap_or(n);
+        let kept = r.rows.results[..n].iter().position(Option::is_none).unwrap_or(n);
         r.infeasible = InfeasibleCounts::default();
         let mut goal = None;
         for i in 0..kept {
-            let e = r.results[i].as_ref().expect("rows before `kept` are expanded");
+            let e = r.rows.results[i].as_ref().expect("rows before `kept` are expanded");
             r.feasible[i] = e.infeasible.is_none();
             if goal.is_some() {
                 // Rows after the goal are expanded and the policy hears of them, but the
@@ -693,7 +720,7 @@ where
                     r.infeasible.add(why);
                 }
             }
-            observer.sample_expanded(r.ids[i], outcome);
+            observer.sample_expanded(r.rows.ids[i], outcome);
             if e.goal {
                 goal = Some(i);
             }
@@ -702,7 +729,7 @@ where
             return BatchEnd::Goal { row, expanded: kept };
         }
         if kept < n {
-            for e in &mut r.results[..n] {
+            for e in &mut r.rows.results[..n] {
                 *e = None;
             }
             // `kept < n` only happens when a worker stopped early, which only `poll` causes.
@@ -722,14 +749,14 @@ where
                 obs_dim: d,
                 action_dim: a,
                 parent_obs: &r.obs[..n * d],
-                actions: &r.actions[..n * a],
-                child_obs: &r.child_obs[..n * d],
+                actions: &r.rows.actions[..n * a],
+                child_obs: &r.rows.child_obs[..n * d],
                 feasible: &r.feasible[..n],
             };
             self.curiosity.score(samples, &mut r.novelty[..n], &mut self.curiosity_rng);
         }
         for i in 0..n {
-            let goal = r.results[i].as_ref().is_some_and(|e| e.goal);
+            let goal = r.rows.results[i].as_ref().is_some_and(|e| e.goal);
             r.rewards[i] = match self.config.reward {
                 RewardKind::Novelty => {
                     let v = r.novelty[i];
@@ -740,7 +767,7 @@ where
             };
         }
         self.policy.feedback(
-            Feedback { obs_dim: d, rewards: &r.rewards[..n], next_obs: &r.child_obs[..n * d], feasible: &r.feasible[..n] },
+            Feedback { obs_dim: d, rewards: &r.rewards[..n], next_obs: &r.rows.child_obs[..n * d], feasible: &r.feasible[..n] },
             &mut self.policy_rng,
         );
     }
@@ -753,16 +780,16 @@ where
         let r = &mut self.round;
         let mut feasible_in_batch = 0usize;
         for i in 0..n {
-            let e = r.results[i].take().expect("every row was expanded");
+            let e = r.rows.results[i].take().expect("every row was expanded");
             let feasible = e.infeasible.is_none();
             feasible_in_batch += feasible as usize;
             let b = &mut self.buffer;
-            b.parent.push(r.ids[i]);
-            b.seed.push(r.seeds[i]);
+            b.parent.push(r.rows.ids[i]);
+            b.seed.push(r.rows.seeds[i]);
             b.state.push(e.child);
             b.parent_obs.extend_from_slice(&r.obs[i * d..(i + 1) * d]);
-            b.actions.extend_from_slice(&r.actions[i * a..(i + 1) * a]);
-            b.child_obs.extend_from_slice(&r.child_obs[i * d..(i + 1) * d]);
+            b.actions.extend_from_slice(&r.rows.actions[i * a..(i + 1) * a]);
+            b.child_obs.extend_from_slice(&r.rows.child_obs[i * d..(i + 1) * d]);
             b.feasible.push(feasible);
         }
         let len = self.buffer.len();
@@ -937,7 +964,7 @@ where
     fn extract_plan(&mut self, row: usize) -> Result<Plan<S>, Error> {
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let r = &mut self.round;
-        let parent = r.ids[row];
+        let parent = r.rows.ids[row];
         let mut path = Vec::new();
         self.tree.path_into(parent, &mut path)?;
         // (node reached, raw action, seed, recorded observation) per edge, root first.
@@ -946,13 +973,18 @@ where
             .iter()
             .map(|&id| (Some(id), self.tree.action_at(id).to_vec(), self.tree.seed_at(id), self.tree.obs_at(id).to_vec()))
             .collect();
-        edges.push((None, r.actions[row * a..(row + 1) * a].to_vec(), r.seeds[row], r.child_obs[row * d..(row + 1) * d].to_vec()));
-        for e in r.results.iter_mut() {
+        edges.push((
+            None,
+            r.rows.actions[row * a..(row + 1) * a].to_vec(),
+            r.rows.seeds[row],
+            r.rows.child_obs[row * d..(row + 1) * d].to_vec(),
+        ));
+        for e in r.rows.results.iter_mut() {
             *e = None;
         }
         let recorded = edges.iter().map(|(_, raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: Some(obs) });
         let root = self.tree.root_state().clone();
-        let replayed = replay(&mut self.sims[0], root, recorded, |_, _| ()).map_err(|e| Error::ReplayDiverged { step: e.step() })?;
+        let replayed = replay(&mut self.sim, root, recorded, |_, _| ()).map_err(|e| Error::ReplayDiverged { step: e.step() })?;
         if !replayed.goal_reached {
             return Err(Error::ReplayDiverged { step: edges.len() - 1 });
         }
@@ -974,7 +1006,7 @@ where
 
 /// Decodes, expands, observes and goal-checks one sample. Non-finite raw actions and non-finite
 /// child observations are infeasible outcomes, never panics.
-fn expand_one<S: Simulator>(sim: &mut S, state: &S::State, raw: &[f32], seed: u64, obs: &mut [f32]) -> Expanded<S::State> {
+pub(crate) fn expand_one<S: Simulator>(sim: &mut S, state: &S::State, raw: &[f32], seed: u64, obs: &mut [f32]) -> Expanded<S::State> {
     let outcome = if raw.iter().all(|v| v.is_finite()) {
         match sim.decode(raw) {
             Some(m) => sim.expand(state, &m, seed),
@@ -997,28 +1029,5 @@ fn expand_one<S: Simulator>(sim: &mut S, state: &S::State, raw: &[f32], seed: u6
             sim.observe(state, obs);
             Expanded { child: None, infeasible: Some(why), goal: false }
         }
-    }
-}
-
-/// Expands the rows of one chunk in order, stopping before the next row once `halt` is raised
-/// (the unexpanded rows stay `None`).
-#[allow(clippy::too_many_arguments)]
-fn expand_chunk<S: Simulator>(
-    sim: &mut S,
-    tree: &Tree<S::State>,
-    ids: &[NodeId],
-    actions: &[f32],
-    seeds: &[u64],
-    obs: &mut [f32],
-    out: &mut [Option<Expanded<S::State>>],
-    d: usize,
-    a: usize,
-    halt: &AtomicBool,
-) {
-    for (i, id) in ids.iter().enumerate() {
-        if halt.load(Ordering::Relaxed) {
-            return;
-        }
-        out[i] = Some(expand_one(sim, tree.state_at(*id), &actions[i * a..(i + 1) * a], seeds[i], &mut obs[i * d..(i + 1) * d]));
     }
 }

@@ -48,6 +48,11 @@ impl NoveltySampler {
         Self { selection, sums: vec![0.0; 2 * cap], cap, len: 0, mean: 0.0, inv_std: 0.0, z_ref: 0.0 }
     }
 
+    /// A sampler with no room, allocating nothing (see `Tree::vacant`).
+    pub(crate) fn vacant(selection: Selection) -> Self {
+        Self { selection, sums: Vec::new(), cap: 0, len: 0, mean: 0.0, inv_std: 0.0, z_ref: 0.0 }
+    }
+
     pub(crate) fn selection(&self) -> Selection {
         self.selection
     }

@@ -87,6 +87,26 @@ impl<St> Tree<St> {
         Ok(t)
     }
 
+    /// A tree with no node and no room, allocating nothing: a stand-in while the real tree is
+    /// lent to the expansion workers.
+    pub(crate) fn vacant(obs_dim: usize, action_dim: usize, selection: Selection) -> Self {
+        Self {
+            obs_dim,
+            action_dim,
+            parent: Vec::new(),
+            depth: Vec::new(),
+            novelty: Vec::new(),
+            seed: Vec::new(),
+            batch: Vec::new(),
+            live: Vec::new(),
+            obs: Vec::new(),
+            actions: Vec::new(),
+            states: Vec::new(),
+            sampler: NoveltySampler::vacant(selection),
+            capacity: 0,
+        }
+    }
+
     /// Number of nodes (live or pruned).
     #[inline]
     pub fn len(&self) -> usize {

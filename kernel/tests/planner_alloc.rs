@@ -63,3 +63,26 @@ fn planner_iterations_with_rnd_and_ppo_allocate_nothing() {
         assert_eq!(allocs, 0, "{:?}: heap allocations during 30 planner iterations with RND and PPO", config.profile);
     }
 }
+
+#[test]
+fn expansion_threads_allocate_per_solve_not_per_batch() {
+    // Worker threads were spawned for every batch, so a search on several threads allocated on
+    // every batch; they now live for one `solve` call. What starting them costs is the same for
+    // a call of one batch and a call of thirty.
+    let config = PlannerConfig::paper().with_threads(2);
+    let spec = Box4.spec();
+    let mut world = WorldConfig::paper(RND_THRESHOLD);
+    world.epochs = 2;
+    let rnd = WorldModel::rnd(&spec, world, 3).unwrap();
+    let ppo = policy_by_name("ppo", &spec, false, 4).unwrap();
+    let mut p = Planner::new(Box4, rnd, ppo, [0.0; 4], config, 9).unwrap();
+    p.solve(&MaxSamples(12 * 128), &mut ()).unwrap();
+    let mut per_call = Vec::new();
+    for batches in [1, 30, 1] {
+        let until = p.progress().samples + batches * 128;
+        per_call.push(allocations_during(|| drop(p.solve(&MaxSamples(until), &mut ()))));
+        assert_eq!(p.progress().samples, until);
+    }
+    assert_eq!(per_call[0], per_call[1], "allocations of a 1-batch and a 30-batch solve call: {per_call:?}");
+    assert_eq!(per_call[1], per_call[2], "{per_call:?}");
+}
