@@ -39,7 +39,6 @@ pub mod nn;
 pub mod observer;
 pub mod planner;
 pub mod policy;
-mod pool;
 pub mod replay;
 pub mod rng;
 pub mod sampler;
