@@ -81,7 +81,7 @@ pub struct PlannerConfig {
     pub threads: usize,
     /// Tree nodes reserved up front, and the most the tree ever holds: it never reallocates on
     /// the search path, so a search that fills it stops with
-    /// [`StopReason::TreeFull`] (the children of the batch that filled it are inserted while
+    /// [`StopReason::TreeFull`](crate::StopReason::TreeFull) (the children of the batch that filled it are inserted while
     /// they fit). Reserved address space is about `node_capacity` × (state size + 4 × (obs +
     /// action dims) + 45) bytes, touched only as nodes arrive.
     pub node_capacity: usize,
