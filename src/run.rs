@@ -11,6 +11,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+/// Default `--max-nodes`: 2^20 nodes, a few hundred MB of reserved address space on the
+/// largest tasks, far more than any run within the paper's 10^7-sample cap has needed here.
+pub const DEFAULT_MAX_NODES: usize = 1 << 20;
+
 /// Arguments of `curio plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
@@ -54,6 +58,10 @@ pub struct PlanArgs {
     /// with the arm's IK and motion planning (the reference profile never uses the arm).
     #[arg(long)]
     pub no_arm: bool,
+    /// Tree size limit: the tree's memory is reserved for this many nodes up front, and a run
+    /// that fills it stops with status `budget:tree-full`.
+    #[arg(long, default_value_t = DEFAULT_MAX_NODES, value_parser = positive_usize)]
+    pub max_nodes: usize,
     /// A serial arm from a URDF file in place of the KUKA iiwa 14 (base = the link no joint
     /// moves, tip = the chain's last link, home = the zero configuration).
     #[arg(long, conflicts_with = "no_arm")]
@@ -136,7 +144,7 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
             plan_with(args, out, progress, sim, root, &no_motions)
         }
         Task::Physical(name) => {
-            let options = crate::tasks::options(args.profile);
+            let options = curio_sims::TaskOptions::profile(args.profile);
             if args.arm() {
                 let mut sim = build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
                 let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
@@ -151,7 +159,7 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
 }
 
 fn config_for(args: &PlanArgs) -> PlannerConfig {
-    let mut c = PlannerConfig::for_profile(args.profile).with_threads(args.threads());
+    let mut c = PlannerConfig::for_profile(args.profile).with_threads(args.threads()).with_node_capacity(args.max_nodes);
     if let Some(b) = args.batch_size {
         c = c.with_batch_size(b);
         c.buffer_cap = c.buffer_cap.max(b);
@@ -163,9 +171,8 @@ fn config_for(args: &PlanArgs) -> PlannerConfig {
 type RunNets = (Box<dyn CuriosityNets>, Box<dyn PolicyNets>);
 
 fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets, CliError> {
-    let reference = args.profile == Profile::Reference;
-    let mut curiosity = curio::nn::curiosity_by_name(&args.curiosity, spec, reference, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
-    let mut policy = curio::nn::policy_by_name(&args.policy, spec, reference, curio::derive_seed(args.seed, POLICY_STREAM))?;
+    let mut curiosity = curio::nn::curiosity_by_name(&args.curiosity, spec, args.profile, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
+    let mut policy = curio::nn::policy_by_name(&args.policy, spec, args.profile, curio::derive_seed(args.seed, POLICY_STREAM))?;
     if let Some(dir) = &args.load_nets {
         let load = |nets: &mut dyn Nets, file: &str| -> Result<(), CliError> {
             if nets.has_nets() {
@@ -241,7 +248,7 @@ where
     let mut steps = steps;
     if !steps.is_empty() {
         let mut sim = planner.simulator().clone();
-        let found = motions(&mut sim, planner.tree().state(curio::NodeId::ROOT), &steps)
+        let found = motions(&mut sim, planner.tree().root_state(), &steps)
             .map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
         for (step, m) in steps.iter_mut().zip(found) {
             step.motion = m;
@@ -265,7 +272,7 @@ where
         arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
         robot: args.robot.clone(),
         config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
-        start_state: planner.tree().obs(curio::NodeId::ROOT).to_vec(),
+        start_state: planner.tree().root_obs().to_vec(),
         plan: steps,
     };
     if let Some(dir) = &args.save_nets {
@@ -286,6 +293,8 @@ fn reason_name(r: curio::StopReason) -> &'static str {
         curio::StopReason::WallTime => "wall-time",
         curio::StopReason::Nodes => "nodes",
         curio::StopReason::External => "external",
+        curio::StopReason::Condition => "condition",
+        curio::StopReason::TreeFull => "tree-full",
     }
 }
 

@@ -323,6 +323,7 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
         save_nets: None,
         load_nets: None,
         no_arm: a.no_arm,
+        max_nodes: crate::run::DEFAULT_MAX_NODES,
         robot: None,
     };
     let run = execute(&plan, None, false)?;

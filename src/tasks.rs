@@ -3,18 +3,12 @@
 use curio::{Profile, Simulator};
 use curio_rapier::run::{ANALYTIC, Task};
 use curio_sims::analytic::Simple2d;
-use curio_sims::{TaskOptions, TaskProfile};
-
-/// Task options for a planner profile.
-pub fn options(profile: Profile) -> TaskOptions {
-    TaskOptions::profile(TaskProfile::from(profile))
-}
 
 /// Prints the catalogue: name, state and action dimensions (paper profile), summary.
 pub fn print_tasks() {
     println!("{:<24} {:>5} {:>6}  summary", "task", "state", "action");
     for t in curio_sims::tasks() {
-        let (s, a) = t.dims(TaskProfile::Paper);
+        let (s, a) = t.dims(Profile::Paper);
         println!("{:<24} {:>5} {:>6}  {}", t.name, s, a, t.summary);
     }
     for (name, summary) in ANALYTIC {

@@ -60,8 +60,8 @@ fn compare(k: usize, seeds: u64, budget: u64) -> (f64, f64) {
     let mut rnd = Vec::new();
     let mut none = Vec::new();
     for seed in 0..seeds {
-        let (n_rnd, g) = solve(k, curiosity_by_name("rnd", &spec, false, seed).unwrap(), seed, budget);
-        let (n_none, _) = solve(k, curiosity_by_name("none", &spec, false, seed).unwrap(), seed, budget);
+        let (n_rnd, g) = solve(k, curiosity_by_name("rnd", &spec, curio::Profile::Paper, seed).unwrap(), seed, budget);
+        let (n_none, _) = solve(k, curiosity_by_name("none", &spec, curio::Profile::Paper, seed).unwrap(), seed, budget);
         println!(
             "blocks-{k} seed {seed}: rnd {n_rnd} samples (gate passed {} / forced {} of {} batches, min novelty {:.2e}), none {n_none}",
             g.passed, g.forced, g.batches, g.min_novelty

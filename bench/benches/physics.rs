@@ -16,14 +16,14 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use curio::{MaxNodes, MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, SimSpec, Simulator, Status, TerminationExt};
 use curio_rapier::{RapierSim, build};
-use curio_sims::{MacroAction, ManipState, Physics, TaskOptions, TaskProfile};
+use curio_sims::{MacroAction, ManipState, Physics, Profile, TaskOptions};
 use std::hint::black_box;
 use std::time::Duration;
 
 type State = ManipState<curio_rapier::Snapshot>;
 
 /// Parents: the start state and a few feasible children, so samples see realistic worlds.
-fn workload(task: &str, profile: TaskProfile) -> (RapierSim, Vec<State>, Vec<MacroAction>) {
+fn workload(task: &str, profile: Profile) -> (RapierSim, Vec<State>, Vec<MacroAction>) {
     let mut sim = build(task, &TaskOptions::profile(profile)).expect("catalogue task");
     let root = sim.start_state(1).expect("start state");
     let mut rng = curio::rng::stream(42, 0);
@@ -53,7 +53,7 @@ fn samples(c: &mut Criterion) {
     let mut g = c.benchmark_group("physics/sample");
     g.throughput(Throughput::Elements(1));
     for task in ["three-stack", "five-stack"] {
-        for (label, profile) in [("reference", TaskProfile::Reference), ("paper", TaskProfile::Paper)] {
+        for (label, profile) in [("reference", Profile::Reference), ("paper", Profile::Paper)] {
             let (mut sim, parents, actions) = workload(task, profile);
             let steps: u64 = (0..256).map(|i| sample(&mut sim, &parents, &actions, i) as u64).sum();
             eprintln!("{task}/{label}: mean settle steps per sample {:.1}", steps as f64 / 256.0);
@@ -101,7 +101,7 @@ fn planner(c: &mut Criterion) {
     g.throughput(Throughput::Elements(SAMPLES));
     for task in ["three-stack", "five-stack"] {
         for (label, profile, config) in
-            [("reference", TaskProfile::Reference, PlannerConfig::reference()), ("paper", TaskProfile::Paper, PlannerConfig::paper())]
+            [("reference", Profile::Reference, PlannerConfig::reference()), ("paper", Profile::Paper, PlannerConfig::paper())]
         {
             let mut sim = build(task, &TaskOptions::profile(profile)).expect("catalogue task");
             let root = sim.start_state(1).expect("start state");
@@ -145,7 +145,7 @@ fn report_node_bytes(task: &str, label: &str, sim: &RapierSim, root: &State, con
 fn snapshots(c: &mut Criterion) {
     let mut g = c.benchmark_group("physics/snapshot");
     for task in ["three-stack", "five-stack"] {
-        let (mut sim, parents, _) = workload(task, TaskProfile::Paper);
+        let (mut sim, parents, _) = workload(task, Profile::Paper);
         sim.load(parents.last().expect("parent"));
         let mut world = sim.world().clone();
         let snap = world.snapshot();

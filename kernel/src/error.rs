@@ -21,7 +21,8 @@ pub enum Error {
     /// A value that must be finite is NaN or infinite.
     #[error("non-finite value in {0}")]
     NonFinite(&'static str),
-    /// The start state is already a goal or cannot be observed.
+    /// The start state cannot be observed (its observation is not finite). A start that is
+    /// already a goal is not an error: [`crate::Planner::solve`] returns the empty plan.
     #[error("invalid start state: {0}")]
     InvalidStart(String),
     /// Re-simulating a found plan from the root did not reproduce it: the simulator's expansion
@@ -30,6 +31,21 @@ pub enum Error {
     ReplayDiverged {
         /// Index of the first plan step that came out differently.
         step: usize,
+    },
+    /// A tree has no room for another node: it never grows by itself (growing would allocate on
+    /// the search path); [`crate::Tree::reserve`] makes room.
+    #[error("the tree is full ({capacity} nodes)")]
+    TreeFull {
+        /// The nodes it has room for.
+        capacity: usize,
+    },
+    /// A node id that is not in the tree it was used on (from another tree, or made up).
+    #[error("node {id} is not in this tree of {nodes} nodes")]
+    NoSuchNode {
+        /// The id.
+        id: u32,
+        /// The tree's size.
+        nodes: usize,
     },
     /// A tree or plan file is malformed.
     #[error("malformed {what}: {detail}")]

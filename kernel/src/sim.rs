@@ -50,6 +50,85 @@ pub enum Infeasible {
     NotApplicable,
 }
 
+impl Infeasible {
+    /// Every reason, in the order [`InfeasibleCounts`] keeps them.
+    pub const ALL: [Infeasible; 7] = [
+        Infeasible::BadAction,
+        Infeasible::Unreachable,
+        Infeasible::NoPath,
+        Infeasible::NotTouching,
+        Infeasible::OutOfWorld,
+        Infeasible::PhysicsBlowUp,
+        Infeasible::NotApplicable,
+    ];
+
+    /// Snake-case name for logs and run files (`bad_action`, `unreachable`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Infeasible::BadAction => "bad_action",
+            Infeasible::Unreachable => "unreachable",
+            Infeasible::NoPath => "no_path",
+            Infeasible::NotTouching => "not_touching",
+            Infeasible::OutOfWorld => "out_of_world",
+            Infeasible::PhysicsBlowUp => "physics_blow_up",
+            Infeasible::NotApplicable => "not_applicable",
+        }
+    }
+
+    fn slot(self) -> usize {
+        match self {
+            Infeasible::BadAction => 0,
+            Infeasible::Unreachable => 1,
+            Infeasible::NoPath => 2,
+            Infeasible::NotTouching => 3,
+            Infeasible::OutOfWorld => 4,
+            Infeasible::PhysicsBlowUp => 5,
+            Infeasible::NotApplicable => 6,
+        }
+    }
+}
+
+/// Infeasible samples counted per [`Infeasible`] reason: where a search spends its failed
+/// samples (IK, motion planning, physics) is what tells a task's tuning apart from its luck.
+/// A fixed array, so counting never allocates.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct InfeasibleCounts([u64; Infeasible::ALL.len()]);
+
+impl InfeasibleCounts {
+    /// Counts one more sample infeasible for `why`.
+    #[inline]
+    pub fn add(&mut self, why: Infeasible) {
+        self.0[why.slot()] += 1;
+    }
+
+    /// Samples infeasible for `why`.
+    #[inline]
+    pub fn get(&self, why: Infeasible) -> u64 {
+        self.0[why.slot()]
+    }
+
+    /// Infeasible samples over every reason.
+    pub fn total(&self) -> u64 {
+        self.0.iter().sum()
+    }
+
+    /// `(reason, count)` for every reason, zeros included, in [`Infeasible::ALL`]'s order.
+    pub fn iter(&self) -> impl Iterator<Item = (Infeasible, u64)> + '_ {
+        Infeasible::ALL.iter().map(|&r| (r, self.get(r)))
+    }
+}
+
+impl Serialize for InfeasibleCounts {
+    fn serialize<Se: serde::Serializer>(&self, serializer: Se) -> Result<Se::Ok, Se::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = serializer.serialize_map(Some(Infeasible::ALL.len()))?;
+        for (r, n) in self.iter() {
+            m.serialize_entry(r.name(), &n)?;
+        }
+        m.end()
+    }
+}
+
 /// The result of expanding a macro-action from a state.
 #[derive(Debug, Clone)]
 pub enum Outcome<S> {
@@ -63,12 +142,19 @@ pub enum Outcome<S> {
 ///
 /// Contract: [`Simulator::expand`] is a pure function of `(state, action, seed)`. Whatever ran
 /// before, expanding the same triple gives the same child bit for bit; the planner re-simulates
-/// every plan from the root and reports [`crate::Error::ReplayDiverged`] if it does not. Worker
-/// threads each own a clone, so `Clone` must give an independent world.
-pub trait Simulator: Send {
+/// every plan from the root and reports [`crate::Error::ReplayDiverged`] if it does not.
+///
+/// The bounds are what the planner uses, on the trait so that generic code over any simulator
+/// need not repeat them: `Clone` because each expansion thread owns a clone (which must be an
+/// independent world); `Send` because those clones run on the worker threads.
+pub trait Simulator: Clone + Send {
     /// A node's state snapshot (poses, velocities, links: whatever restoring the world needs).
+    /// `Sync` because workers read the tree's states concurrently, `Send` because the children
+    /// they expand come back to the planner's thread, `Clone` for plans and re-simulation.
     type State: Clone + Send + Sync;
-    /// A decoded macro-action with its parameters, as written into plans.
+    /// A decoded macro-action with its parameters, as written into plans. `Debug` and
+    /// `Serialize` for plans and tree exports; `Send + Sync` so a plan or status can cross
+    /// threads (an embedder's worker returning its result).
     type MacroAction: Clone + fmt::Debug + Serialize + Send + Sync;
 
     /// Dimensions and curiosity targets. Called once when a planner is built.

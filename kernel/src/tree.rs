@@ -42,10 +42,14 @@ pub struct Tree<St> {
     actions: Vec<f32>,
     states: Vec<St>,
     sampler: NoveltySampler,
+    /// Nodes the columns and the sampler have room for; [`Tree::push`] never goes past it.
+    capacity: usize,
 }
 
 impl<St> Tree<St> {
-    /// A tree holding only the root, with room for `capacity` nodes before it reallocates.
+    /// A tree holding only the root, with room for `capacity` nodes (at least 1, at most
+    /// 2^32 − 1). The tree never grows by itself: [`Tree::push`] on a full tree is
+    /// [`Error::TreeFull`], and [`Tree::reserve`] is the one call that makes room (and allocates).
     pub fn new(root: St, root_obs: &[f32], action_dim: usize, selection: Selection, capacity: usize) -> Result<Self, Error> {
         if !(selection.temperature > 0.0 && selection.temperature.is_finite()) {
             return Err(Error::InvalidConfig(format!("selection temperature must be finite and > 0, got {}", selection.temperature)));
@@ -54,7 +58,7 @@ impl<St> Tree<St> {
             return Err(Error::NonFinite("root observation"));
         }
         let obs_dim = root_obs.len();
-        let capacity = capacity.max(1);
+        let capacity = capacity.clamp(1, NO_PARENT as usize);
         let mut t = Self {
             obs_dim,
             action_dim,
@@ -68,6 +72,7 @@ impl<St> Tree<St> {
             actions: Vec::with_capacity(capacity * action_dim),
             states: Vec::with_capacity(capacity),
             sampler: NoveltySampler::new(selection, capacity),
+            capacity,
         };
         t.parent.push(NO_PARENT);
         t.depth.push(0);
@@ -82,6 +87,26 @@ impl<St> Tree<St> {
         Ok(t)
     }
 
+    /// A tree with no node and no room, allocating nothing: a stand-in while the real tree is
+    /// lent to the expansion workers.
+    pub(crate) fn vacant(obs_dim: usize, action_dim: usize, selection: Selection) -> Self {
+        Self {
+            obs_dim,
+            action_dim,
+            parent: Vec::new(),
+            depth: Vec::new(),
+            novelty: Vec::new(),
+            seed: Vec::new(),
+            batch: Vec::new(),
+            live: Vec::new(),
+            obs: Vec::new(),
+            actions: Vec::new(),
+            states: Vec::new(),
+            sampler: NoveltySampler::vacant(selection),
+            capacity: 0,
+        }
+    }
+
     /// Number of nodes (live or pruned).
     #[inline]
     pub fn len(&self) -> usize {
@@ -92,6 +117,18 @@ impl<St> Tree<St> {
     #[inline]
     pub fn is_empty(&self) -> bool {
         false
+    }
+
+    /// Nodes the tree has room for without allocating.
+    #[inline]
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Whether [`Tree::push`] would fail for want of room.
+    #[inline]
+    pub fn is_full(&self) -> bool {
+        self.len() >= self.capacity
     }
 
     /// Number of nodes that can still be sampled.
@@ -121,14 +158,11 @@ impl<St> Tree<St> {
 
     fn check(&self, id: NodeId) -> Result<usize, Error> {
         let i = id.index();
-        if i < self.len() {
-            Ok(i)
-        } else {
-            Err(Error::Malformed { what: "node id", detail: format!("{} not in a tree of {} nodes", id.0, self.len()) })
-        }
+        if i < self.len() { Ok(i) } else { Err(Error::NoSuchNode { id: id.0, nodes: self.len() }) }
     }
 
-    /// Appends a child of `parent` in O(log n). Its selection weight uses the standardisation
+    /// Appends a child of `parent` in O(log n), without allocating: a full tree is
+    /// [`Error::TreeFull`] (see [`Tree::reserve`]). Its selection weight uses the standardisation
     /// (mean, spread) fixed at the last [`Tree::refresh_selection`]; after a refresh every
     /// probability is exactly the softmax of the current novelty column.
     #[allow(clippy::too_many_arguments)]
@@ -152,8 +186,8 @@ impl<St> Tree<St> {
         if !novelty.is_finite() {
             return Err(Error::NonFinite("node novelty"));
         }
-        if self.len() >= NO_PARENT as usize {
-            return Err(Error::InvalidConfig("tree is full (2^32 - 1 nodes)".into()));
+        if self.is_full() {
+            return Err(Error::TreeFull { capacity: self.capacity });
         }
         let id = NodeId(self.len() as u32);
         self.parent.push(p as u32);
@@ -171,48 +205,54 @@ impl<St> Tree<St> {
         Ok(id)
     }
 
-    /// Parent of `id` (`None` for the root).
+    /// Whether `id` names a node of this tree. Ids are plain indices: one from another tree (or
+    /// made up) is answered with `None` or an error by every accessor, never a panic.
+    #[inline]
+    pub fn contains(&self, id: NodeId) -> bool {
+        id.index() < self.len()
+    }
+
+    /// Parent of `id`: `None` for the root, and for an id not in this tree.
     #[inline]
     pub fn parent(&self, id: NodeId) -> Option<NodeId> {
-        let p = self.parent[id.index()];
+        let p = *self.parent.get(id.index())?;
         (p != NO_PARENT).then_some(NodeId(p))
     }
 
-    /// Number of edges from the root.
+    /// Number of edges from the root (`None` for an id not in this tree).
     #[inline]
-    pub fn depth(&self, id: NodeId) -> u32 {
-        self.depth[id.index()]
+    pub fn depth(&self, id: NodeId) -> Option<u32> {
+        self.depth.get(id.index()).copied()
     }
 
     /// Novelty last assigned to `id`.
     #[inline]
-    pub fn novelty(&self, id: NodeId) -> f32 {
-        self.novelty[id.index()]
+    pub fn novelty(&self, id: NodeId) -> Option<f32> {
+        self.novelty.get(id.index()).copied()
     }
 
     /// The expansion seed of the edge into `id` (0 for the root).
     #[inline]
-    pub fn seed(&self, id: NodeId) -> u64 {
-        self.seed[id.index()]
+    pub fn seed(&self, id: NodeId) -> Option<u64> {
+        self.seed.get(id.index()).copied()
     }
 
     /// The batch step that inserted `id` (0 for the root).
     #[inline]
-    pub fn batch(&self, id: NodeId) -> u32 {
-        self.batch[id.index()]
+    pub fn batch(&self, id: NodeId) -> Option<u32> {
+        self.batch.get(id.index()).copied()
     }
 
-    /// Whether `id` can still be sampled.
+    /// Whether `id` can still be sampled (`false` for an id not in this tree).
     #[inline]
     pub fn is_live(&self, id: NodeId) -> bool {
-        self.live[id.index()]
+        self.live.get(id.index()).copied().unwrap_or(false)
     }
 
     /// Observation row of `id`.
     #[inline]
-    pub fn obs(&self, id: NodeId) -> &[f32] {
-        let i = id.index();
-        &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    pub fn obs(&self, id: NodeId) -> Option<&[f32]> {
+        self.contains(id).then(|| self.obs_at(id))
     }
 
     /// Every observation row, node-major.
@@ -225,21 +265,56 @@ impl<St> Tree<St> {
         &self.actions
     }
 
-    /// Raw action on the edge into `id`.
+    /// Raw action on the edge into `id` (zeros for the root).
     #[inline]
-    pub fn action(&self, id: NodeId) -> &[f32] {
-        let i = id.index();
-        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    pub fn action(&self, id: NodeId) -> Option<&[f32]> {
+        self.contains(id).then(|| self.action_at(id))
     }
 
     /// State payload of `id`.
     #[inline]
-    pub fn state(&self, id: NodeId) -> &St {
+    pub fn state(&self, id: NodeId) -> Option<&St> {
+        self.states.get(id.index())
+    }
+
+    /// The start state: every tree has its root.
+    #[inline]
+    pub fn root_state(&self) -> &St {
+        &self.states[0]
+    }
+
+    /// The start state's observation.
+    #[inline]
+    pub fn root_obs(&self) -> &[f32] {
+        self.obs_at(NodeId::ROOT)
+    }
+
+    // The kernel's own accessors for ids it took from this tree (`sample`, `push`, `ids`).
+    #[inline]
+    pub(crate) fn obs_at(&self, id: NodeId) -> &[f32] {
+        let i = id.index();
+        &self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
+    #[inline]
+    pub(crate) fn action_at(&self, id: NodeId) -> &[f32] {
+        let i = id.index();
+        &self.actions[i * self.action_dim..(i + 1) * self.action_dim]
+    }
+
+    #[inline]
+    pub(crate) fn state_at(&self, id: NodeId) -> &St {
         &self.states[id.index()]
     }
 
+    #[inline]
+    pub(crate) fn seed_at(&self, id: NodeId) -> u64 {
+        self.seed[id.index()]
+    }
+
     /// Ids from the root to `id`, root first, written into `out` (cleared first).
-    pub fn path_into(&self, id: NodeId, out: &mut Vec<NodeId>) {
+    pub fn path_into(&self, id: NodeId, out: &mut Vec<NodeId>) -> Result<(), Error> {
+        self.check(id)?;
         out.clear();
         let mut k = id.0;
         while k != NO_PARENT {
@@ -247,13 +322,14 @@ impl<St> Tree<St> {
             k = self.parent[k as usize];
         }
         out.reverse();
+        Ok(())
     }
 
-    /// Ids from the root to `id`, root first.
-    pub fn path(&self, id: NodeId) -> Vec<NodeId> {
-        let mut v = Vec::with_capacity(self.depth(id) as usize + 1);
-        self.path_into(id, &mut v);
-        v
+    /// Ids from the root to `id`, root first (`None` for an id not in this tree).
+    pub fn path(&self, id: NodeId) -> Option<Vec<NodeId>> {
+        let mut v = Vec::with_capacity(self.depth(id)? as usize + 1);
+        self.path_into(id, &mut v).ok()?;
+        Some(v)
     }
 
     /// Sets the novelty of every node at once (one batched rescoring pass) and recomputes the
@@ -267,13 +343,14 @@ impl<St> Tree<St> {
 
     /// Sets the novelty of one node and its selection weight in O(log n) (a full recomputation
     /// only when the new value would overflow the current reference point).
-    pub fn set_novelty(&mut self, id: NodeId, novelty: f32) {
-        let i = id.index();
+    pub fn set_novelty(&mut self, id: NodeId, novelty: f32) -> Result<(), Error> {
+        let i = self.check(id)?;
         let v = if novelty.is_finite() { novelty } else { 0.0 };
         self.novelty[i] = v;
         if self.live[i] && self.sampler.set(i, v) {
             self.sampler.rebuild(&self.novelty, &self.live);
         }
+        Ok(())
     }
 
     /// Mutable access to the novelty column for in-place rescoring; call
@@ -327,10 +404,10 @@ impl<St> Tree<St> {
         pruned
     }
 
-    /// Probability that [`Tree::sample`] returns `id`.
+    /// Probability that [`Tree::sample`] returns `id` (0 for an id not in this tree).
     pub fn probability(&self, id: NodeId) -> f64 {
         let t = self.sampler.total();
-        if t > 0.0 { self.sampler.weight(id.index()) / t } else { 0.0 }
+        if t > 0.0 && self.contains(id) { self.sampler.weight(id.index()) / t } else { 0.0 }
     }
 
     /// Draws a node from P(V). O(log n); never a pruned node.
@@ -355,8 +432,11 @@ impl<St> Tree<St> {
         self.sampler.heap_bytes()
     }
 
-    /// Reserves room for `extra` more nodes.
+    /// Makes room for `extra` more nodes than the current capacity (up to 2^32 − 1 in all): the
+    /// only way a tree grows, and an allocation, so never called on the planner's search path.
     pub fn reserve(&mut self, extra: usize) {
+        let capacity = self.capacity.saturating_add(extra).min(NO_PARENT as usize);
+        let extra = capacity - self.len();
         self.parent.reserve(extra);
         self.depth.reserve(extra);
         self.novelty.reserve(extra);
@@ -366,6 +446,8 @@ impl<St> Tree<St> {
         self.obs.reserve(extra * self.obs_dim);
         self.actions.reserve(extra * self.action_dim);
         self.states.reserve(extra);
+        self.sampler.grow_to(capacity);
+        self.capacity = capacity;
     }
 
     /// Maps the payloads, keeping everything else.
@@ -381,8 +463,14 @@ impl<St> Tree<St> {
             live: self.live,
             obs: self.obs,
             actions: self.actions,
-            states: self.states.into_iter().map(f).collect(),
+            states: {
+                // Keep the room: a collected vector need not hold on to it.
+                let mut v = Vec::with_capacity(self.capacity);
+                v.extend(self.states.into_iter().map(f));
+                v
+            },
             sampler: self.sampler,
+            capacity: self.capacity,
         }
     }
 }

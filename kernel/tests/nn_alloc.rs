@@ -44,12 +44,12 @@ fn no_allocation_after_reserve() {
     assert_eq!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))), 1);
     let spec = SimSpec::new(12, 9).with_predict_mask(vec![0, 1, 2, 6, 7, 8]);
     let cap = 1500;
-    let buf = Buffer::new(&spec, cap, 1);
+    let buf = Buffer::new(&spec, 2 * cap, 1);
     let mut rng = stream(2, 0);
-    let mut novelty = vec![0.0f32; cap];
-    for reference in [false, true] {
+    let mut novelty = vec![0.0f32; 2 * cap];
+    for profile in [curio::Profile::Paper, curio::Profile::Reference] {
         for name in ["rnd", "rnd-mlp", "fd"] {
-            let mut c = curiosity_by_name(name, &spec, reference, 3).unwrap();
+            let mut c = curiosity_by_name(name, &spec, profile, 3).unwrap();
             c.reserve(&spec, cap);
             // Warm-up, then growing buffers as in the adaptive gate, up to the reserved cap.
             c.train(buf.samples(&spec, 128), &mut rng);
@@ -61,10 +61,18 @@ fn no_allocation_after_reserve() {
                     c.rescore(s, &mut novelty[..len], &mut rng);
                 }
             });
-            assert_eq!(n, 0, "{name} (reference {reference}) allocated {n} times");
+            assert_eq!(n, 0, "{name} ({profile:?}) allocated {n} times");
+            // Regression: more rows than reserved regrew the scratch, silently allocating.
+            let n = allocations(|| {
+                let s = buf.samples(&spec, 2 * cap);
+                c.score(s, &mut novelty[..2 * cap], &mut rng);
+                c.rescore(s, &mut novelty[..2 * cap], &mut rng);
+                c.train(s, &mut rng);
+            });
+            assert_eq!(n, 0, "{name} ({profile:?}) allocated {n} times past its reservation");
         }
         for name in ["ppo", "a2c"] {
-            let mut p = policy_by_name(name, &spec, reference, 4).unwrap();
+            let mut p = policy_by_name(name, &spec, profile, 4).unwrap();
             let batch = 128;
             p.reserve(&spec, batch);
             let mut actions = vec![0.0f32; batch * spec.action_dim];
@@ -90,7 +98,7 @@ fn no_allocation_after_reserve() {
                     round(&mut p, rows, &mut rng);
                 }
             });
-            assert_eq!(n, 0, "{name} (reference {reference}) allocated {n} times");
+            assert_eq!(n, 0, "{name} ({profile:?}) allocated {n} times");
         }
     }
 }

@@ -33,7 +33,7 @@ fn curiosity_round_trip_and_mismatch() {
     let f = vec![true; n];
     for name in ["rnd", "rnd-mlp", "fd"] {
         let mut rng = stream(7, 9);
-        let mut trained = curiosity_by_name(name, &s, false, 11).unwrap();
+        let mut trained = curiosity_by_name(name, &s, curio::Profile::Paper, 11).unwrap();
         trained.reserve(&s, n);
         trained.train(samples(&s, &p, &a, &c, &f), &mut rng);
         let mut want = vec![0.0; n];
@@ -42,7 +42,7 @@ fn curiosity_round_trip_and_mismatch() {
         trained.save(&path).unwrap();
 
         // A fresh module from another seed (other weights and permutation) loads them.
-        let mut fresh = curiosity_by_name(name, &s, false, 99).unwrap();
+        let mut fresh = curiosity_by_name(name, &s, curio::Profile::Paper, 99).unwrap();
         fresh.reserve(&s, n);
         let mut before = vec![0.0; n];
         fresh.score(samples(&s, &p, &a, &c, &f), &mut before, &mut rng);
@@ -54,17 +54,17 @@ fn curiosity_round_trip_and_mismatch() {
 
         // Wrong shapes (another observation size) fail with a clear error and change nothing.
         let other = SimSpec::new(9, 5).with_predict_mask(vec![0, 1, 2, 5]);
-        let mut wrong = curiosity_by_name(name, &other, false, 5).unwrap();
+        let mut wrong = curiosity_by_name(name, &other, curio::Profile::Paper, 5).unwrap();
         match wrong.load(&path) {
             Err(Error::Weights(msg)) => assert!(msg.contains("sizes") || msg.contains("shape"), "{name}: {msg}"),
             other => panic!("{name}: expected a weights error, got {other:?}"),
         }
         // Another architecture (reference profile) is refused too.
-        let mut arch = curiosity_by_name(name, &s, true, 5).unwrap();
+        let mut arch = curiosity_by_name(name, &s, curio::Profile::Reference, 5).unwrap();
         assert!(matches!(arch.load(&path), Err(Error::Weights(_))));
     }
     // Kind mismatch: RND weights into FD.
-    let mut fd = curiosity_by_name("fd", &s, false, 1).unwrap();
+    let mut fd = curiosity_by_name("fd", &s, curio::Profile::Paper, 1).unwrap();
     match fd.load(&tmp("rnd.safetensors")) {
         Err(Error::Weights(msg)) => assert!(msg.contains("rnd"), "{msg}"),
         other => panic!("expected a kind error, got {other:?}"),
@@ -77,7 +77,7 @@ fn policy_round_trip_and_mismatch() {
     let rows = 64;
     let obs = data(rows * 8, 4);
     for name in ["ppo", "a2c"] {
-        let mut pol = policy_by_name(name, &s, false, 3).unwrap();
+        let mut pol = policy_by_name(name, &s, curio::Profile::Paper, 3).unwrap();
         pol.reserve(&s, rows);
         // Train once so the weights are not the initial ones.
         let mut rng = stream(1, 9);
@@ -93,14 +93,14 @@ fn policy_round_trip_and_mismatch() {
         let mut want = vec![0.0; rows * 5];
         pol.act(&obs, &mut want, &mut stream(5, 9));
 
-        let mut fresh = policy_by_name(name, &s, false, 77).unwrap();
+        let mut fresh = policy_by_name(name, &s, curio::Profile::Paper, 77).unwrap();
         fresh.reserve(&s, rows);
         fresh.load(&path).unwrap();
         let mut got = vec![0.0; rows * 5];
         fresh.act(&obs, &mut got, &mut stream(5, 9));
         assert_eq!(got, want, "{name}: actions after load");
 
-        let mut wrong = policy_by_name(name, &SimSpec::new(8, 6), false, 1).unwrap();
+        let mut wrong = policy_by_name(name, &SimSpec::new(8, 6), curio::Profile::Paper, 1).unwrap();
         assert!(matches!(wrong.load(&path), Err(Error::Weights(_))));
     }
 }
@@ -108,7 +108,7 @@ fn policy_round_trip_and_mismatch() {
 #[test]
 fn corrupt_and_missing_files_are_errors() {
     let s = spec();
-    let mut rnd = curiosity_by_name("rnd", &s, false, 1).unwrap();
+    let mut rnd = curiosity_by_name("rnd", &s, curio::Profile::Paper, 1).unwrap();
     let path = tmp("good.safetensors");
     rnd.save(&path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
@@ -137,18 +137,18 @@ fn corrupt_and_missing_files_are_errors() {
 fn factory_names() {
     let s = spec();
     for n in ["rnd", "rnd-mlp", "fd", "none"] {
-        assert_eq!(curiosity_by_name(n, &s, false, 0).unwrap().name(), n);
+        assert_eq!(curiosity_by_name(n, &s, curio::Profile::Paper, 0).unwrap().name(), n);
     }
     for n in ["ppo", "a2c", "random"] {
-        assert_eq!(policy_by_name(n, &s, true, 0).unwrap().name(), n);
+        assert_eq!(policy_by_name(n, &s, curio::Profile::Reference, 0).unwrap().name(), n);
     }
-    match curiosity_by_name("se", &s, false, 0) {
+    match curiosity_by_name("se", &s, curio::Profile::Paper, 0) {
         Err(Error::InvalidConfig(m)) => assert!(m.contains("rnd, rnd-mlp, fd, none"), "{m}"),
         _ => panic!("unknown curiosity accepted"),
     }
-    match policy_by_name("ddpg", &s, false, 0) {
+    match policy_by_name("ddpg", &s, curio::Profile::Paper, 0) {
         Err(Error::InvalidConfig(m)) => assert!(m.contains("ppo, a2c, random"), "{m}"),
         _ => panic!("unknown policy accepted"),
     }
-    assert!(curiosity_by_name("rnd", &SimSpec::new(4, 2).with_predict_mask(vec![7]), false, 0).is_err());
+    assert!(curiosity_by_name("rnd", &SimSpec::new(4, 2).with_predict_mask(vec![7]), curio::Profile::Paper, 0).is_err());
 }

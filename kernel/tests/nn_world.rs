@@ -82,9 +82,11 @@ fn training_lowers_seen_error_and_unseen_stays_novel() {
 }
 
 #[test]
-fn infeasible_samples_score_zero_but_their_state_is_learned() {
+fn infeasible_samples_are_scored_and_their_state_is_learned() {
     // An infeasible sample's child row is its parent: a state the search visited. Training on
-    // it makes a node whose expansions keep failing familiar, so selection moves off it.
+    // it makes a node whose expansions keep failing familiar, so selection moves off it. The
+    // module scores every sample by its error; whether an infeasible one counts as 0 (the
+    // paper's L(A = ∅) = 0) is the planner's `zero_infeasible`, in one place.
     let spec = SimSpec::new(6, 3);
     let mut d = data(&spec, 256, 0.0, 4);
     d.child = d.parent.clone();
@@ -92,23 +94,21 @@ fn infeasible_samples_score_zero_but_their_state_is_learned() {
     let mut rng = stream(3, 0);
     let mut c = WorldModel::rnd(&spec, WorldConfig::paper(RND_THRESHOLD), 1).unwrap();
     c.reserve(&spec, 256);
-    let mut nov = vec![1.0; 256];
+    let mut nov = vec![0.0; 256];
     c.score(d.samples(&spec), &mut nov, &mut rng);
-    assert!(nov.iter().all(|&v| v == 0.0), "the paper profile scores infeasible samples 0");
+    assert!(nov.iter().all(|&v| v > 0.0), "an infeasible sample is scored by its prediction error");
     let as_feasible =
         |d: &Data| Data { feasible: vec![true; 256], parent: d.parent.clone(), action: d.action.clone(), child: d.child.clone() };
     let probe = as_feasible(&d);
-    c.score(probe.samples(&spec), &mut nov, &mut rng);
+    let mut probed = vec![0.0; 256];
+    c.score(probe.samples(&spec), &mut probed, &mut rng);
+    assert_eq!(probed, nov, "feasibility does not change the module's score");
     let before = mean(&nov);
     for _ in 0..5 {
         assert!(c.train(d.samples(&spec), &mut rng) > 0.0);
     }
     c.score(probe.samples(&spec), &mut nov, &mut rng);
     assert!(mean(&nov) < 0.5 * before, "visited states stay novel: {before} -> {}", mean(&nov));
-    // The reference profile scores them like any other.
-    let mut r = WorldModel::rnd(&spec, WorldConfig::reference(RND_THRESHOLD), 1).unwrap();
-    r.score(d.samples(&spec), &mut nov, &mut rng);
-    assert!(nov.iter().all(|&v| v > 0.0));
 }
 
 #[test]

@@ -6,10 +6,14 @@ use proptest::prelude::*;
 
 /// Builds a tree from (parent choice, novelty) pairs: each new node's parent is an existing node.
 fn build(ops: &[(u32, f32)], selection: Selection) -> Tree<u32> {
-    let mut t = Tree::new(0u32, &[0.0, 0.0], 1, selection, 4).unwrap();
+    // Room for half the nodes: the rest arrive after an explicit `reserve`.
+    let mut t = Tree::new(0u32, &[0.0, 0.0], 1, selection, ops.len() / 2 + 1).unwrap();
     for (k, &(p, nov)) in ops.iter().enumerate() {
         let parent = NodeId(p % t.len() as u32);
         let obs = [k as f32, nov];
+        if t.is_full() {
+            t.reserve(ops.len() + 1 - t.len());
+        }
         t.push(parent, k as u32 + 1, &obs, &[nov * 0.5], k as u64 * 7919, nov, (k / 10) as u32).unwrap();
     }
     t
@@ -27,14 +31,14 @@ proptest! {
         for id in t.ids() {
             if let Some(p) = t.parent(id) {
                 prop_assert!(p < id);
-                prop_assert_eq!(t.depth(p) + 1, t.depth(id));
+                prop_assert_eq!(t.depth(p).unwrap() + 1, t.depth(id).unwrap());
             } else {
                 prop_assert_eq!(id, NodeId::ROOT);
             }
-            let path = t.path(id);
+            let path = t.path(id).unwrap();
             prop_assert_eq!(path[0], NodeId::ROOT);
             prop_assert_eq!(*path.last().unwrap(), id);
-            prop_assert_eq!(path.len() as u32, t.depth(id) + 1);
+            prop_assert_eq!(path.len() as u32, t.depth(id).unwrap() + 1);
             for w in path.windows(2) {
                 prop_assert_eq!(t.parent(w[1]), Some(w[0]));
             }
@@ -103,7 +107,7 @@ fn sampler_frequencies_match_softmax_weights() {
         let mut t = build(&ops, sel);
         t.refresh_selection();
         // Expected softmax probabilities computed independently of the sum-tree.
-        let all: Vec<f64> = t.ids().map(|id| t.novelty(id) as f64).collect();
+        let all: Vec<f64> = t.ids().map(|id| t.novelty(id).unwrap() as f64).collect();
         let (mean, std) = {
             let m = all.iter().sum::<f64>() / all.len() as f64;
             (m, (all.iter().map(|v| (v - m).powi(2)).sum::<f64>() / all.len() as f64).sqrt())
@@ -145,8 +149,8 @@ fn low_probability_pruning_keeps_the_likely_nodes() {
     assert!(pruned > 0);
     let removed: f64 = t.ids().filter(|&id| !t.is_live(id)).map(|id| before[id.index()]).sum();
     assert!(removed <= 0.05 + 1e-12);
-    let max_pruned = t.ids().filter(|&id| !t.is_live(id)).map(|id| t.novelty(id)).fold(f32::MIN, f32::max);
-    let min_live = t.ids().filter(|&id| t.is_live(id) && id != NodeId::ROOT).map(|id| t.novelty(id)).fold(f32::MAX, f32::min);
+    let max_pruned = t.ids().filter(|&id| !t.is_live(id)).filter_map(|id| t.novelty(id)).fold(f32::MIN, f32::max);
+    let min_live = t.ids().filter(|&id| t.is_live(id) && id != NodeId::ROOT).filter_map(|id| t.novelty(id)).fold(f32::MAX, f32::min);
     assert!(max_pruned <= min_live);
 }
 
@@ -185,4 +189,21 @@ fn malformed_tree_data_is_rejected() {
     bad.nodes.clear();
     assert!(tree_error(&bad).contains("no nodes"));
     assert!(matches!(TreeData::from_json("{not json"), Err(curio::Error::Malformed { what: "tree JSON", .. })));
+}
+
+#[test]
+fn a_full_tree_refuses_a_push_until_reserved() {
+    // The tree used to regrow silently past its reservation, allocating on the search path.
+    let mut t = Tree::new(0u32, &[0.0], 1, Selection::PAPER, 3).unwrap();
+    t.push(NodeId::ROOT, 1, &[1.0], &[0.1], 1, 0.5, 1).unwrap();
+    t.push(NodeId::ROOT, 2, &[2.0], &[0.2], 2, 0.7, 1).unwrap();
+    assert!(t.is_full());
+    assert_eq!(t.push(NodeId::ROOT, 3, &[3.0], &[0.3], 3, 0.9, 1), Err(curio::Error::TreeFull { capacity: 3 }));
+    assert_eq!(t.len(), 3, "a refused push leaves the tree as it was");
+    t.reserve(2);
+    assert_eq!(t.capacity(), 5);
+    let id = t.push(NodeId::ROOT, 3, &[3.0], &[0.3], 3, 0.9, 1).unwrap();
+    assert_eq!(t.state(id), Some(&3));
+    let sum: f64 = t.ids().map(|id| t.probability(id)).sum();
+    assert!((sum - 1.0).abs() < 1e-12);
 }

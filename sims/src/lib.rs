@@ -12,8 +12,7 @@ pub mod scene;
 pub mod tasks;
 
 pub use manip::{
-    Evidence, Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, Orientation, Settle, SettleRule, TaskProfile, TaskSpec,
-    Teleport,
+    Evidence, Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, Orientation, Profile, Settle, SettleRule, TaskSpec, Teleport,
 };
 pub use physics::{Physics, PhysicsError, StepParams, Velocity};
 pub use scene::{BodyId, JointId, Pose, Scene};

@@ -7,7 +7,7 @@
 
 use curio::{Outcome, Simulator};
 use curio_rapier::RapierSim;
-use curio_sims::{MacroAction, Pose, TaskOptions, TaskProfile};
+use curio_sims::{MacroAction, Pose, Profile, TaskOptions};
 use glam::Vec3;
 
 /// Random raw actions expanded from `state`; the fraction whose child satisfies `hit`.
@@ -26,7 +26,7 @@ fn odds(sim: &mut RapierSim, state: &<RapierSim as Simulator>::State, n: usize, 
 }
 
 fn main() {
-    for profile in [TaskProfile::Reference, TaskProfile::Paper] {
+    for profile in [Profile::Reference, Profile::Paper] {
         let mut sim = curio_rapier::build("three-stack", &TaskOptions::profile(profile)).expect("three-stack builds");
         let w = sim.task().row_len();
         let z = move |o: &[f32], i: usize| o[w * i + 2];

@@ -7,7 +7,7 @@ use crate::RapierWorld;
 use curio::{ReplayError, Simulator, StepRecord};
 use curio_sims::analytic::{Blocks, Simple2d};
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
-use curio_sims::{ManipSim, TaskOptions, TaskProfile};
+use curio_sims::{ManipSim, TaskOptions};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -170,11 +170,7 @@ pub struct RunReplay {
 
 /// Parses a profile name (`paper` or `reference`).
 pub fn parse_profile(s: &str) -> Result<curio::Profile, String> {
-    match s {
-        "paper" => Ok(curio::Profile::Paper),
-        "reference" => Ok(curio::Profile::Reference),
-        other => Err(format!("unknown profile '{other}' (paper or reference)")),
-    }
+    curio::Profile::by_name(s).ok_or_else(|| format!("unknown profile '{s}' (paper or reference)"))
 }
 
 /// Re-simulates `run`'s plan on a fresh world built as the run was (task, profile, arm or
@@ -193,7 +189,7 @@ pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
             replay_on(sim, root, run)?
         }
         Task::Physical(name) => {
-            let options = TaskOptions::profile(TaskProfile::from(parse_profile(&run.profile).map_err(RunError::Task)?));
+            let options = TaskOptions::profile(parse_profile(&run.profile).map_err(RunError::Task)?);
             let task_error = |e: curio_sims::TaskError| RunError::Task(e.to_string());
             if run.arm {
                 let mut sim = build_with_arm(name, &options, run.robot.as_deref()).map_err(RunError::Task)?;

@@ -8,14 +8,14 @@
 use curio::{MaxSamples, NoCuriosity, Outcome, Planner, PlannerConfig, RandomPolicy, ReplayError, Simulator, Status, StepRecord};
 use curio_rapier::RapierWorld;
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig, StepMotion, plan_trajectories};
-use curio_sims::{MacroAction, ManipSim, TaskOptions, TaskProfile, TaskSpec, task_spec};
+use curio_sims::{MacroAction, ManipSim, Profile, TaskOptions, TaskSpec, task_spec};
 
 type ArmSim = ManipSim<RapierWorld, ArmExpander>;
 mod common;
 use common::{at, pp, run};
 
 /// The arm as the CLI builds it: iiwa 14 at the released per-task scale, default budgets.
-fn arm_sim(task: &str, profile: TaskProfile) -> ArmSim {
+fn arm_sim(task: &str, profile: Profile) -> ArmSim {
     let spec = task_spec(task, &TaskOptions::profile(profile)).unwrap();
     let planner = ArmPlanner::new(Arm::iiwa14_mounted(&spec.robot).unwrap(), FeasibilityConfig::default()).unwrap();
     let expander = ArmExpander::new(planner, &spec).unwrap();
@@ -64,7 +64,7 @@ fn raw_pick_place(spec: &TaskSpec, object: usize, r: f32, theta: f32, h: f32, ya
 
 #[test]
 fn trajectories_of_a_scripted_two_stack_plan() {
-    let mut sim = arm_sim("two-stack", TaskProfile::Paper);
+    let mut sim = arm_sim("two-stack", Profile::Paper);
     let root = sim.start_state(7).unwrap();
     let o = root.obs();
     let w = sim.task().row_len();
@@ -117,7 +117,7 @@ fn trajectories_of_a_scripted_two_stack_plan() {
 
 #[test]
 fn link_steps_record_the_reach_configuration_and_unlinks_none() {
-    let mut sim = arm_sim("bookshelf", TaskProfile::Paper);
+    let mut sim = arm_sim("bookshelf", Profile::Paper);
     let root = sim.start_state(3).unwrap();
     let spec = sim.task().clone();
     let k = spec.k();
@@ -156,8 +156,8 @@ fn link_steps_record_the_reach_configuration_and_unlinks_none() {
 
 #[test]
 fn a_tower_leaning_on_the_arm_at_home_is_not_a_goal() {
-    let mut sim = arm_sim("three-stack", TaskProfile::Paper);
-    let mut teleport = curio_rapier::build("three-stack", &TaskOptions::profile(TaskProfile::Paper)).unwrap();
+    let mut sim = arm_sim("three-stack", Profile::Paper);
+    let mut teleport = curio_rapier::build("three-stack", &TaskOptions::profile(Profile::Paper)).unwrap();
     let tower = |x: f32| [at(x, 0.0, 0.05), at(x, 0.0, 0.15), at(x, 0.0, 0.25)];
     // Out on the annulus the tower stands clear of the arm and counts.
     let clear = sim.state_from_poses(&tower(0.5)).unwrap();
@@ -175,7 +175,7 @@ fn a_tower_leaning_on_the_arm_at_home_is_not_a_goal() {
     assert!(!no_arm.evidence().touches_robot);
     assert!(teleport.is_goal(&no_arm));
     // The reference profile's band test has no robot clause.
-    let mut reference = arm_sim("three-stack", TaskProfile::Reference);
+    let mut reference = arm_sim("three-stack", Profile::Reference);
     let leaning = reference.state_from_poses(&tower(0.13)).unwrap();
     assert!(reference.is_goal(&leaning));
 }
@@ -196,7 +196,7 @@ fn solve<E: curio_sims::Expander + 'static>(sim: ManipSim<RapierWorld, E>, curio
     let config = PlannerConfig::paper();
     let curiosity: Box<dyn curio::Curiosity + Send> = match curiosity {
         "none" => Box::new(NoCuriosity),
-        name => Box::new(curio::nn::curiosity_by_name(name, &sim.spec(), false, seed).unwrap()),
+        name => Box::new(curio::nn::curiosity_by_name(name, &sim.spec(), curio::Profile::Paper, seed).unwrap()),
     };
     let mut planner = Planner::new(sim, curiosity, RandomPolicy::new(), root, config, seed).unwrap();
     match planner.solve(&MaxSamples(budget), &mut ()).unwrap() {
@@ -226,7 +226,7 @@ fn arm_bookshelf_script() -> Vec<MacroAction> {
 
 #[test]
 fn scripted_tool_solves_bookshelf_with_the_arm() {
-    let mut sim = arm_sim("bookshelf", TaskProfile::Paper);
+    let mut sim = arm_sim("bookshelf", Profile::Paper);
     let start = sim.start_state(3).unwrap();
     let script = arm_bookshelf_script();
     let linked = run(&mut sim, &start, &script[..7]);
@@ -248,7 +248,7 @@ fn scripted_tool_solves_bookshelf_with_the_arm() {
 /// The paper-profile planner with the arm solves Two-Stack within a small budget (seed 0).
 #[test]
 fn planner_solves_two_stack_with_the_arm() {
-    let run = solve(arm_sim("two-stack", TaskProfile::Paper), "none", 0, 5_000);
+    let run = solve(arm_sim("two-stack", Profile::Paper), "none", 0, 5_000);
     assert!(run.solved.is_some() && run.steps >= 1, "{run:?}");
 }
 
@@ -259,7 +259,7 @@ fn planner_solves_two_stack_with_the_arm() {
 #[test]
 fn planner_solves_three_stack_with_the_arm() {
     let solve_once = || {
-        let sim = arm_sim("three-stack", TaskProfile::Paper);
+        let sim = arm_sim("three-stack", Profile::Paper);
         let root = sim.clone().start_state(1).unwrap();
         let mut planner = Planner::new(sim.clone(), NoCuriosity, RandomPolicy::new(), root.clone(), PlannerConfig::paper(), 1).unwrap();
         let Status::Solved(plan) = planner.solve(&MaxSamples(5_000), &mut ()).unwrap() else { panic!("three-stack unsolved with the arm") };
@@ -289,9 +289,9 @@ fn planner_solves_three_stack_with_the_arm() {
 #[test]
 #[ignore = "about 30 s in release, far longer in debug"]
 fn planner_solves_bookshelf_with_the_arm() {
-    let sim = arm_sim("bookshelf", TaskProfile::Paper);
+    let sim = arm_sim("bookshelf", Profile::Paper);
     let root = sim.clone().start_state(0).unwrap();
-    let curiosity = curio::nn::curiosity_by_name("rnd", &sim.spec(), false, 0).unwrap();
+    let curiosity = curio::nn::curiosity_by_name("rnd", &sim.spec(), curio::Profile::Paper, 0).unwrap();
     let mut planner = Planner::new(sim.clone(), curiosity, RandomPolicy::new(), root.clone(), PlannerConfig::paper(), 0).unwrap();
     let Status::Solved(plan) = planner.solve(&MaxSamples(100_000), &mut ()).unwrap() else { panic!("bookshelf unsolved with the arm") };
     let p = planner.progress();
@@ -315,7 +315,7 @@ fn planner_solves_bookshelf_with_the_arm() {
 /// feasible for the arm step by step.
 #[test]
 fn regression_launch_block_bucket_is_reachable_by_the_arm() {
-    let mut sim = arm_sim("launch-block", TaskProfile::Paper);
+    let mut sim = arm_sim("launch-block", Profile::Paper);
     let start = sim.start_state(1).unwrap();
     let spots = [(0.47, -0.08), (0.47, 0.0), (0.47, 0.08), (0.6, -0.05), (0.6, 0.05)];
     let mut script: Vec<_> = spots.iter().enumerate().map(|(i, &(x, y))| pp(i, x, y, 0.9, 0.0)).collect();

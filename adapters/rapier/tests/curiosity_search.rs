@@ -7,12 +7,12 @@
 use curio::nn::{RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::{BatchReport, Curiosity, MaxSamples, NodeId, Observer, Planner, PlannerConfig, RandomPolicy, Samples, Simulator, Tree};
 use curio_rapier::RapierSim;
-use curio_sims::{Pose, TaskOptions, TaskProfile};
+use curio_sims::{Pose, Profile, TaskOptions};
 use glam::Vec3;
 use std::sync::{Arc, Mutex};
 
 fn three_stack() -> RapierSim {
-    curio_rapier::build("three-stack", &TaskOptions::profile(TaskProfile::Paper)).unwrap()
+    curio_rapier::build("three-stack", &TaskOptions::profile(Profile::Paper)).unwrap()
 }
 
 /// The real RND module, recording the novelty it gave the last candidate buffer.
@@ -53,7 +53,7 @@ struct Watch {
 
 impl<S: Simulator> Observer<S> for Watch {
     fn node_added(&mut self, tree: &Tree<S::State>, id: NodeId) {
-        self.added.push(tree.novelty(id));
+        self.added.push(tree.novelty(id).unwrap_or(f32::NAN));
     }
     fn batch_trained(&mut self, r: &BatchReport) {
         let buffer = self.last.lock().unwrap().clone();

@@ -8,7 +8,7 @@ use curio::{
     replay_records,
 };
 use curio_rapier::{RapierSim, build};
-use curio_sims::{MacroAction, ManipState, Physics, TaskError, TaskOptions, TaskProfile};
+use curio_sims::{MacroAction, ManipState, Physics, Profile, TaskError, TaskOptions};
 
 type State = ManipState<curio_rapier::Snapshot>;
 
@@ -49,10 +49,10 @@ fn random_actions(sim: &RapierSim, n: usize, seed: u64) -> Vec<MacroAction> {
 #[test]
 fn restored_expansions_are_bit_identical_after_interleaving() {
     for (task, profile) in [
-        ("three-stack", TaskProfile::Paper),
-        ("five-stack", TaskProfile::Reference),
-        ("bookshelf", TaskProfile::Paper),
-        ("launch-block", TaskProfile::Paper),
+        ("three-stack", Profile::Paper),
+        ("five-stack", Profile::Reference),
+        ("bookshelf", Profile::Paper),
+        ("launch-block", Profile::Paper),
     ] {
         let mut sim = build(task, &TaskOptions::profile(profile)).unwrap();
         let root = sim.start_state(5).unwrap();
@@ -206,7 +206,7 @@ fn sim_decode(raw: &[f32]) -> MacroAction {
 #[test]
 fn bad_actions_are_infeasible_never_panics() {
     for task in ["three-stack", "bookshelf", "launch-block", "launch-block-reference"] {
-        for profile in [TaskProfile::Paper, TaskProfile::Reference] {
+        for profile in [Profile::Paper, Profile::Reference] {
             let mut sim = build(task, &TaskOptions::profile(profile)).unwrap();
             let root = sim.start_state(0).unwrap();
             let dim = sim.spec().action_dim;
@@ -280,7 +280,7 @@ fn touching_rods(sim: &mut RapierSim, offset: f32) -> State {
 /// `regression_reused_world_expands_like_a_fresh_one_across_link_branches`.
 #[test]
 fn link_restores_are_bit_identical_across_branches() {
-    let opts = TaskOptions::profile(TaskProfile::Paper);
+    let opts = TaskOptions::profile(Profile::Paper);
     let mut sim = build("bookshelf", &opts).unwrap();
     let link = MacroAction::Link { a: 0, b: 1 };
     let place = |object, position, yaw| MacroAction::PickPlace { object, position, yaw };
@@ -334,7 +334,7 @@ fn link_restores_are_bit_identical_across_branches() {
 /// at expansion 38 (a PickPlace of a linked rod).
 #[test]
 fn regression_reused_world_expands_like_a_fresh_one_across_link_branches() {
-    let opts = TaskOptions::profile(TaskProfile::Paper);
+    let opts = TaskOptions::profile(Profile::Paper);
     let mut sim = build("bookshelf", &opts).unwrap();
     let link = MacroAction::Link { a: 0, b: 1 };
     let mut states = vec![sim.start_state(1).unwrap()];

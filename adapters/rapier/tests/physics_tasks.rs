@@ -4,15 +4,15 @@
 use curio::{Outcome, Simulator};
 use curio_rapier::{RapierSim, build};
 use curio_sims::tasks::launch::{LaunchParams, launch_block_with};
-use curio_sims::{MacroAction, Physics, Pose, TaskError, TaskOptions, TaskProfile, tasks};
+use curio_sims::{MacroAction, Physics, Pose, Profile, TaskError, TaskOptions, tasks};
 use glam::{Quat, Vec3};
 
 mod common;
 use common::{State, at, pp, run};
 
-const PROFILES: [TaskProfile; 2] = [TaskProfile::Paper, TaskProfile::Reference];
+const PROFILES: [Profile; 2] = [Profile::Paper, Profile::Reference];
 
-fn options(p: TaskProfile) -> TaskOptions {
+fn options(p: Profile) -> TaskOptions {
     TaskOptions::profile(p)
 }
 
@@ -42,7 +42,7 @@ fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
         for p in PROFILES {
             let sim = build(info.name, &options(p)).unwrap_or_else(|e| panic!("{}: {e}", info.name));
             assert_eq!(sim.task().k(), info.objects);
-            if p == TaskProfile::Paper {
+            if p == Profile::Paper {
                 assert_eq!((sim.spec().obs_dim, sim.spec().action_dim), dims, "{}", info.name);
             }
         }
@@ -57,25 +57,25 @@ fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
         ("bookshelf", (22, 10)),
         ("launch-block-reference", (48, 9)),
     ] {
-        let s = build(name, &options(TaskProfile::Reference)).unwrap().spec();
+        let s = build(name, &options(Profile::Reference)).unwrap().spec();
         assert_eq!((s.obs_dim, s.action_dim), dims, "{name}");
     }
-    let bookshelf = build("bookshelf", &options(TaskProfile::Reference)).unwrap().spec();
+    let bookshelf = build("bookshelf", &options(Profile::Reference)).unwrap().spec();
     assert_eq!(bookshelf.predict_mask, vec![0, 1, 2, 6, 7, 8, 18, 19, 20, 21]);
     // The paper profile leaves orientations out where every body is a cube (3 values per body)
     // and encodes them as two rotation-matrix columns where one is not (9 values per body).
-    let three = build("three-stack", &options(TaskProfile::Paper)).unwrap();
+    let three = build("three-stack", &options(Profile::Paper)).unwrap();
     assert_eq!((three.spec().obs_dim, three.spec().action_dim), (9, 7));
     assert_eq!(three.task().orientation, curio_sims::Orientation::Omitted);
     for name in ["push-away", "bookshelf", "launch-block-reference"] {
-        let sim = build(name, &options(TaskProfile::Paper)).unwrap();
+        let sim = build(name, &options(Profile::Paper)).unwrap();
         assert_eq!(sim.task().orientation, curio_sims::Orientation::Matrix, "{name} has a body that is not a cube");
     }
     for name in ["push-away", "three-stack"] {
-        assert_eq!(build(name, &options(TaskProfile::Reference)).unwrap().task().orientation, curio_sims::Orientation::Euler);
+        assert_eq!(build(name, &options(Profile::Reference)).unwrap().task().orientation, curio_sims::Orientation::Euler);
     }
     // Paper launch-block: 5 cubes + red block, seesaw angle, knot bit; macro logits + objects + pose.
-    let launch = build("launch-block", &options(TaskProfile::Paper)).unwrap().spec();
+    let launch = build("launch-block", &options(Profile::Paper)).unwrap().spec();
     assert_eq!((launch.obs_dim, launch.action_dim), (20, 11));
 }
 
@@ -93,7 +93,7 @@ fn unknown_task_lists_the_valid_names() {
 
 #[test]
 fn start_states_are_seeded_collision_free_and_on_the_annulus() {
-    let mut sim = build("five-stack", &options(TaskProfile::Reference)).unwrap();
+    let mut sim = build("five-stack", &options(Profile::Reference)).unwrap();
     let a = sim.start_state(11).unwrap();
     let b = sim.start_state(11).unwrap();
     let c = sim.start_state(12).unwrap();
@@ -123,7 +123,7 @@ fn stack_goals_judge_hand_built_towers() {
     }
     // The paper's 2-second hold: a top block hanging 70 % over the edge is above 0.2 m at first
     // but topples, so it fails; the same block centred passes.
-    let mut sim = build("three-stack", &options(TaskProfile::Paper)).unwrap();
+    let mut sim = build("three-stack", &options(Profile::Paper)).unwrap();
     let toppling = sim.state_from_poses(&[at(0.5, 0.0, 0.05), at(0.5, 0.0, 0.15), at(0.57, 0.0, 0.25)]).unwrap();
     assert!(!toppling.evidence().held);
     assert!(!sim.is_goal(&toppling));
@@ -131,26 +131,26 @@ fn stack_goals_judge_hand_built_towers() {
     assert!(tower.evidence().held);
     // The released band test has no hold: the same toppling tower passes it at the instant it is
     // built (the released code judges only settled states, which such a tower never is).
-    let mut reference = build("three-stack", &options(TaskProfile::Reference)).unwrap();
+    let mut reference = build("three-stack", &options(Profile::Reference)).unwrap();
     let toppling = reference.state_from_poses(&[at(0.5, 0.0, 0.05), at(0.5, 0.0, 0.15), at(0.57, 0.0, 0.25)]).unwrap();
     assert!(reference.is_goal(&toppling));
 }
 
 #[test]
 fn other_goals_judge_hand_built_states() {
-    let mut push = build("push-away", &options(TaskProfile::Paper)).unwrap();
+    let mut push = build("push-away", &options(Profile::Paper)).unwrap();
     let near = push.state_from_poses(&[at(0.6, 0.0, 0.025), at(0.0, 0.5, 0.05), at(0.0, -0.5, 0.05), at(-0.5, 0.0, 0.01)]).unwrap();
     assert!(!push.is_goal(&near));
     let far = push.state_from_poses(&[at(0.0, 1.2, 0.025), at(0.0, 0.5, 0.05), at(0.0, -0.5, 0.05), at(-0.5, 0.0, 0.01)]).unwrap();
     assert!(push.is_goal(&far));
 
-    let mut shelf = build("bookshelf", &options(TaskProfile::Paper)).unwrap();
+    let mut shelf = build("bookshelf", &options(Profile::Paper)).unwrap();
     let start = shelf.start_state(0).unwrap();
     assert!(!shelf.is_goal(&start), "the book starts on the shelf");
     let w = shelf.task().row_len();
     assert!((start.obs()[2 * w + 2] - 0.488).abs() < 0.01, "book z");
 
-    let mut cup = build("launch-block-reference", &options(TaskProfile::Reference)).unwrap();
+    let mut cup = build("launch-block-reference", &options(Profile::Reference)).unwrap();
     let in_cup: Vec<Pose> = (0..5).map(|i| at(0.6 + 0.05 * i as f32, 0.1, 0.95)).collect();
     let full = cup.state_from_poses(&in_cup).unwrap();
     assert!(cup.is_goal(&full));
@@ -202,7 +202,7 @@ fn scripted_ramps_solve_push_away_and_its_variants() {
         }
     }
     // Dropping the target on the floor next to the robot does not solve it.
-    let mut sim = build("push-away", &options(TaskProfile::Paper)).unwrap();
+    let mut sim = build("push-away", &options(Profile::Paper)).unwrap();
     let start = sim.start_state(3).unwrap();
     let end = run(&mut sim, &start, &[pp(0, 0.6, 0.0, 0.3, 0.0)]);
     assert!(!sim.is_goal(&end));
@@ -256,7 +256,7 @@ fn scripted_tool_solves_bookshelf() {
 
 #[test]
 fn linking_needs_touching_objects() {
-    let mut sim = build("bookshelf", &options(TaskProfile::Paper)).unwrap();
+    let mut sim = build("bookshelf", &options(Profile::Paper)).unwrap();
     let start = sim.start_state(3).unwrap();
     let apart = run(&mut sim, &start, &[pp(0, 0.0, -0.45, 0.1, 0.0), pp(1, 0.3, 0.5, 0.1, 0.0)]);
     assert!(matches!(sim.expand(&apart, &MacroAction::Link { a: 0, b: 1 }, 0), Outcome::Infeasible(curio::Infeasible::NotTouching)));
@@ -294,7 +294,7 @@ fn launch_block_needs_all_five_cubes_and_the_untie() {
         }
     }
     // Untying the empty bucket does nothing either.
-    let mut sim = build("launch-block", &options(TaskProfile::Paper)).unwrap();
+    let mut sim = build("launch-block", &options(Profile::Paper)).unwrap();
     let start = sim.start_state(1).unwrap();
     let empty = run(&mut sim, &start, &[MacroAction::Untie { knot: 0 }]);
     assert!(!sim.is_goal(&empty));
@@ -305,7 +305,7 @@ fn launch_block_tuning_is_what_makes_four_cubes_fail() {
     // Without the pivot friction four cubes launch the block too: the threshold is the tuning,
     // not an accident of the scene.
     let params = LaunchParams { pivot_friction: 0.0, ..LaunchParams::default() };
-    let mut sim = RapierSim::new(launch_block_with("launch-block", &options(TaskProfile::Paper), &params)).unwrap();
+    let mut sim = RapierSim::new(launch_block_with("launch-block", &options(Profile::Paper), &params)).unwrap();
     let start = sim.start_state(1).unwrap();
     let four = fill_bucket(&mut sim, &start, &SPOTS[0][..4]);
     let four = run(&mut sim, &four, &[MacroAction::Untie { knot: 0 }]);
@@ -329,7 +329,7 @@ fn scripted_cup_fill_solves_launch_block_reference() {
 
 #[test]
 fn pick_place_keeps_roll_and_pitch_and_carries_links() {
-    let mut sim = build("bookshelf", &options(TaskProfile::Paper)).unwrap();
+    let mut sim = build("bookshelf", &options(Profile::Paper)).unwrap();
     let start = sim.start_state(3).unwrap();
     let linked = run(&mut sim, &start, &bookshelf_script()[..3]);
     let before = linked.obs().to_vec();
@@ -341,7 +341,7 @@ fn pick_place_keeps_roll_and_pitch_and_carries_links() {
     let d_after = Vec3::new(after[w] - after[0], after[w + 1] - after[1], 0.0);
     assert!((d_before - d_after).length() < 2e-3, "{d_before} vs {d_after}");
     // A tipped object stays tipped when moved (the released teleport keeps roll and pitch).
-    let mut cubes = build("three-stack", &options(TaskProfile::Paper)).unwrap();
+    let mut cubes = build("three-stack", &options(Profile::Paper)).unwrap();
     let tipped = Pose::from_parts(Vec3::new(0.5, 0.0, 0.05), Quat::from_rotation_x(std::f32::consts::FRAC_PI_2));
     let s = cubes.state_from_poses(&[tipped, at(0.0, 0.5, 0.05), at(-0.5, 0.0, 0.05)]).unwrap();
     let s = run(&mut cubes, &s, &[pp(0, 0.0, -0.5, 0.1, 1.0)]);

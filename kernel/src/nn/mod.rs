@@ -81,6 +81,7 @@ pub use world::{FD_THRESHOLD, Inputs, PAPER_EPOCHS, RND_THRESHOLD, Target, World
 
 use crate::curiosity::{Curiosity, NoCuriosity};
 use crate::error::Error;
+use crate::planner::Profile;
 use crate::policy::{Policy, RandomPolicy};
 use crate::sim::SimSpec;
 use std::path::Path;
@@ -141,10 +142,13 @@ pub const CURIOSITY_NAMES: [&str; 4] = ["rnd", "rnd-mlp", "fd", "none"];
 /// Valid `--policy` names.
 pub const POLICY_NAMES: [&str; 3] = ["ppo", "a2c", "random"];
 
-/// The curiosity module called `name` for `spec`, in the paper profile (`reference = false`) or
-/// the released code's (`reference = true`), with initial weights drawn from `seed`.
-pub fn curiosity_by_name(name: &str, spec: &SimSpec, reference: bool, seed: u64) -> Result<Box<dyn CuriosityNets>, Error> {
-    let cfg = |t: f32| if reference { WorldConfig::reference(t) } else { WorldConfig::paper(t) };
+/// The curiosity module called `name` for `spec`, as `profile` configures it, with initial
+/// weights drawn from `seed`.
+pub fn curiosity_by_name(name: &str, spec: &SimSpec, profile: Profile, seed: u64) -> Result<Box<dyn CuriosityNets>, Error> {
+    let cfg = |t: f32| match profile {
+        Profile::Paper => WorldConfig::paper(t),
+        Profile::Reference => WorldConfig::reference(t),
+    };
     Ok(match name {
         "rnd" => Box::new(WorldModel::rnd(spec, cfg(RND_THRESHOLD), seed)?),
         "rnd-mlp" => Box::new(WorldModel::rnd_mlp(spec, cfg(RND_THRESHOLD), seed)?),
@@ -157,8 +161,11 @@ pub fn curiosity_by_name(name: &str, spec: &SimSpec, reference: bool, seed: u64)
 }
 
 /// The policy called `name` for `spec` (see [`curiosity_by_name`] for the arguments).
-pub fn policy_by_name(name: &str, spec: &SimSpec, reference: bool, seed: u64) -> Result<Box<dyn PolicyNets>, Error> {
-    let cfg = |a: Algo| if reference { PolicyConfig::reference(a) } else { PolicyConfig::paper(a) };
+pub fn policy_by_name(name: &str, spec: &SimSpec, profile: Profile, seed: u64) -> Result<Box<dyn PolicyNets>, Error> {
+    let cfg = |a: Algo| match profile {
+        Profile::Paper => PolicyConfig::paper(a),
+        Profile::Reference => PolicyConfig::reference(a),
+    };
     Ok(match name {
         "ppo" => Box::new(ActorCriticPolicy::new(spec, cfg(Algo::Ppo), seed)?),
         "a2c" => Box::new(ActorCriticPolicy::new(spec, cfg(Algo::A2c), seed)?),

@@ -62,8 +62,6 @@ pub struct WorldConfig {
     pub loss_threshold: f32,
     /// Raw or standardised inputs.
     pub inputs: Inputs,
-    /// Score infeasible samples 0 (the paper's L(A = ∅) = 0) instead of their prediction error.
-    pub zero_infeasible: bool,
 }
 
 impl WorldConfig {
@@ -83,12 +81,11 @@ impl WorldConfig {
             window: Some(1024),
             loss_threshold,
             inputs: Inputs::Standardized { clip: 5.0 },
-            zero_infeasible: true,
         }
     }
 
     /// The released code: 128-128-128 ReLU, lr 3e-4, 30 epochs over the whole buffer in shuffled
-    /// minibatches of 128; infeasible samples are scored like any other.
+    /// minibatches of 128.
     pub fn reference(loss_threshold: f32) -> Self {
         Self {
             arch: MlpConfig::new(&[128, 128, 128], Activation::Relu),
@@ -98,7 +95,6 @@ impl WorldConfig {
             window: None,
             loss_threshold,
             inputs: Inputs::Raw,
-            zero_infeasible: false,
         }
     }
 }
@@ -246,6 +242,15 @@ impl WorldModel {
         self.last_loss
     }
 
+    /// Training rows the scratch has room for (0 before the first `reserve`, `train` or `score`).
+    /// [`Curiosity::train`] on a longer window trains on its most recent this-many rows instead
+    /// of reallocating; the planner never asks for more than it reserved.
+    pub fn reserved_rows(&self) -> usize {
+        self.scratch.as_ref().map_or(0, |s| s.order.capacity())
+    }
+
+    /// Sizes the scratch for training windows of `rows`. Only [`Curiosity::reserve`] grows an
+    /// existing scratch; the batch calls size it only when there is none yet (no `reserve`).
     fn ensure_scratch(&mut self, rows: usize) {
         let mb = self.config.minibatch;
         if self.scratch.as_ref().is_some_and(|s| s.order.capacity() >= rows) {
@@ -411,7 +416,10 @@ impl Curiosity for WorldModel {
 
     fn score(&mut self, samples: Samples<'_>, novelty: &mut [f32], _rng: &mut PlanRng) {
         let n = samples.len();
-        self.ensure_scratch(n);
+        // Scoring runs minibatch by minibatch: any number of rows fits the scratch once it exists.
+        if self.scratch.is_none() {
+            self.ensure_scratch(n);
+        }
         let mut s = self.scratch.take().expect("scratch reserved above");
         let mb = self.config.minibatch;
         let d = self.spec.obs_dim;
@@ -423,21 +431,18 @@ impl Curiosity for WorldModel {
             masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, Some(&mut novelty[start..start + rows]), None);
             start += rows;
         }
-        if self.config.zero_infeasible {
-            for (v, &f) in novelty.iter_mut().zip(samples.feasible) {
-                if !f {
-                    *v = 0.0;
-                }
-            }
-        }
         self.scratch = Some(s);
     }
 
     fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32 {
         let n = samples.len();
-        self.ensure_scratch(n);
+        let window = self.config.window.map_or(n, |w| w.min(n));
+        if self.scratch.is_none() {
+            self.ensure_scratch(window);
+        }
         let mut s = self.scratch.take().expect("scratch reserved above");
-        let from = self.config.window.map_or(0, |w| n.saturating_sub(w));
+        // Past the reservation the window shrinks to it rather than regrowing the scratch.
+        let from = n - window.min(s.order.capacity());
         s.order.clear();
         // Every sample trains, infeasible ones too: their child row is the parent's, a state
         // the search visited. A node whose expansions all fail so becomes familiar and stops

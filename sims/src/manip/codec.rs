@@ -137,7 +137,7 @@ impl TaskSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::manip::TaskProfile;
+    use crate::manip::Profile;
     use crate::tasks::{TaskOptions, task_spec};
 
     #[test]
@@ -154,7 +154,7 @@ mod tests {
 
     #[test]
     fn released_codec_overlaps_pair_logits_with_the_pose() {
-        let spec = task_spec("bookshelf", &TaskOptions::profile(TaskProfile::Reference)).unwrap();
+        let spec = task_spec("bookshelf", &TaskOptions::profile(Profile::Reference)).unwrap();
         assert_eq!(spec.action_dim(), 10);
         // Object logits win: PickPlace of rod 1 with the pose read at offset k = 2.
         let a = spec.decode(&[0.0, 0.9, 0.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0, 5.0]).unwrap();
@@ -173,7 +173,7 @@ mod tests {
 
     #[test]
     fn paper_codec_has_separate_macro_object_pose_and_pair_blocks() {
-        let spec = task_spec("bookshelf", &TaskOptions::profile(TaskProfile::Paper)).unwrap();
+        let spec = task_spec("bookshelf", &TaskOptions::profile(Profile::Paper)).unwrap();
         assert_eq!(spec.action_dim(), 2 + 2 + 4 + 4);
         let mut raw = [0.0f32; 12];
         raw[1] = 1.0; // link macro
@@ -181,7 +181,7 @@ mod tests {
         assert_eq!(spec.decode(&raw).unwrap(), MacroAction::Link { a: 1, b: 0 });
         raw[0] = 2.0; // pick-place macro, object argmax = 0
         assert!(matches!(spec.decode(&raw).unwrap(), MacroAction::PickPlace { object: 0, .. }));
-        let launch = task_spec("launch-block", &TaskOptions::profile(TaskProfile::Paper)).unwrap();
+        let launch = task_spec("launch-block", &TaskOptions::profile(Profile::Paper)).unwrap();
         let mut raw = [0.0f32; 11];
         raw[1] = 1.0;
         assert_eq!(launch.decode(&raw).unwrap(), MacroAction::Untie { knot: 0 });
@@ -189,7 +189,7 @@ mod tests {
 
     #[test]
     fn heights_above_the_clip_are_clipped() {
-        let spec = task_spec("launch-block-reference", &TaskOptions::profile(TaskProfile::Reference)).unwrap();
+        let spec = task_spec("launch-block-reference", &TaskOptions::profile(Profile::Reference)).unwrap();
         // h = reparameterize(0.9, 0.1, 1.2) = 1.145 > 1.0.
         let mut raw = [0.0f32; 9];
         raw[0] = 1.0;

@@ -9,16 +9,15 @@
 mod codec;
 mod expander;
 mod goal;
-mod profile;
 mod settle;
 mod sim;
 mod spec;
 mod state;
 
 pub use codec::{Codec, MacroAction, Reach, reparameterize};
+pub use curio::Profile;
 pub use expander::{Expander, FeasibilityQuery, Teleport};
 pub use goal::{Evidence, Goal};
-pub use profile::TaskProfile;
 pub use settle::{Settle, SettleRule};
 pub use sim::{ManipSim, WORLD_LIMIT};
 pub use spec::{Carry, HingeObs, MAX_KNOTS, MAX_LINKED_OBJECTS, Orientation, RobotMount, TaskSpec};

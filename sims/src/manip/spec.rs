@@ -1,7 +1,7 @@
 //! The task description: scene, objects, state layout, goal, settling and codec — everything
 //! that defines a task independently of the physics engine.
 
-use super::{Codec, Goal, Reach, Settle, TaskProfile};
+use super::{Codec, Goal, Profile, Reach, Settle};
 use crate::scene::{BodyId, JointId, Pose, Scene};
 use crate::tasks::TaskError;
 use curio::SimSpec;
@@ -95,7 +95,7 @@ pub struct TaskSpec {
     /// Catalogue name.
     pub name: &'static str,
     /// Which description it follows.
-    pub profile: TaskProfile,
+    pub profile: Profile,
     /// The world.
     pub scene: Scene,
     /// Bodies PickPlace can move, in state order.
@@ -212,14 +212,14 @@ impl TaskSpec {
     pub fn predict_mask(&self) -> Vec<usize> {
         let (k, w) = (self.k(), self.row_len());
         let mut m: Vec<usize> = (0..k).flat_map(|i| [w * i, w * i + 1, w * i + 2]).collect();
-        if self.profile == TaskProfile::Paper {
+        if self.profile == Profile::Paper {
             m.extend((k..k + self.observed.len()).flat_map(|i| [w * i, w * i + 1, w * i + 2]));
         }
         let lo = self.link_offset();
         if self.linking {
             m.extend(lo..lo + k * k);
         }
-        if self.profile == TaskProfile::Paper {
+        if self.profile == Profile::Paper {
             m.extend(lo + if self.linking { k * k } else { 0 }..self.obs_dim());
         }
         m

@@ -2,7 +2,7 @@
 //! 0.04 × 0.8 × 0.04 m rods can be linked into a longer tool.
 
 use super::{TaskOptions, apply_profile};
-use crate::manip::{Goal, Reach, TaskProfile, TaskSpec};
+use crate::manip::{Goal, Profile, Reach, TaskSpec};
 use crate::scene::{BodyDesc, Part, Pose, Scene, Shape};
 use glam::Vec3;
 
@@ -72,7 +72,7 @@ pub fn bookshelf(name: &'static str, options: &TaskOptions) -> TaskSpec {
         settle: crate::manip::Settle::FAST,
         carry: crate::manip::Carry::Component,
         codec: crate::manip::Codec::Paper,
-        reset_each_expand: if options.profile == TaskProfile::Reference { vec![book] } else { vec![] },
+        reset_each_expand: if options.profile == Profile::Reference { vec![book] } else { vec![] },
     };
     apply_profile(spec, options)
 }

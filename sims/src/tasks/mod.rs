@@ -7,7 +7,7 @@ pub mod launch;
 pub mod push;
 pub mod stack;
 
-use crate::manip::{Carry, Codec, Orientation, Settle, TaskProfile, TaskSpec};
+use crate::manip::{Carry, Codec, Orientation, Profile, Settle, TaskSpec};
 use crate::physics::PhysicsError;
 use crate::scene::{BodyDesc, Pose, Shape};
 use serde::{Deserialize, Serialize};
@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TaskOptions {
     /// Paper (default) or released-code behaviour.
-    pub profile: TaskProfile,
+    pub profile: Profile,
     /// Overrides the profile's settle rule (the paper profile settles with
     /// [`Settle::FAST`], the reference profile with [`Settle::REFERENCE`]).
     #[serde(skip)]
@@ -25,7 +25,7 @@ pub struct TaskOptions {
 
 impl TaskOptions {
     /// Options for a profile with its own settle rule.
-    pub fn profile(profile: TaskProfile) -> Self {
+    pub fn profile(profile: Profile) -> Self {
         Self { profile, settle: None }
     }
 }
@@ -110,7 +110,7 @@ pub struct TaskInfo {
 
 impl TaskInfo {
     /// `(state dim, action dim)` under `profile`.
-    pub fn dims(&self, profile: TaskProfile) -> (usize, usize) {
+    pub fn dims(&self, profile: Profile) -> (usize, usize) {
         let spec = task_spec(self.name, &TaskOptions::profile(profile)).expect("catalogue names are valid");
         (spec.obs_dim(), spec.action_dim())
     }
@@ -194,14 +194,14 @@ pub fn paper_orientation(spec: &TaskSpec) -> Orientation {
 /// The profile's settle rule, start settling, carrying, codec and orientation encoding.
 pub(crate) fn apply_profile(mut spec: TaskSpec, options: &TaskOptions) -> TaskSpec {
     match options.profile {
-        TaskProfile::Paper => {
+        Profile::Paper => {
             spec.settle = Settle::FAST;
             spec.settle_start = true;
             spec.carry = Carry::Component;
             spec.codec = Codec::Paper;
             spec.orientation = paper_orientation(&spec);
         }
-        TaskProfile::Reference => {
+        Profile::Reference => {
             spec.settle = Settle::REFERENCE;
             spec.settle_start = false;
             spec.carry = Carry::OneHop;

@@ -2,7 +2,7 @@
 //! the 0.65 m placement radius + 0.3 m), with two large cubes and a plank to build a ramp from.
 
 use super::{TaskOptions, apply_profile, cube};
-use crate::manip::{Goal, Reach, TaskProfile, TaskSpec};
+use crate::manip::{Goal, Profile, Reach, TaskSpec};
 use crate::scene::{BodyDesc, Material, Pose, Scene, Shape};
 
 /// Which target object.
@@ -54,7 +54,7 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
         ids.push(scene.add_body(cube(["yellow", "blue"][i % 2], 0.1, 0.1, Pose::IDENTITY)));
         z.push(0.05);
     }
-    if options.profile == TaskProfile::Reference {
+    if options.profile == Profile::Reference {
         // Released: every object starts at the green cube's stable z.
         z.iter_mut().for_each(|v| *v = 0.05);
     }

@@ -2,7 +2,7 @@
 //! and 0.1 kg; build a tower whose top block is above (K−1)·h.
 
 use super::{TaskOptions, apply_profile, cube};
-use crate::manip::{Goal, Reach, TaskProfile, TaskSpec};
+use crate::manip::{Goal, Profile, Reach, TaskSpec};
 use crate::scene::{Pose, Scene};
 
 /// Cube side (the released `box_*.urdf`).
@@ -33,8 +33,8 @@ pub fn stack(name: &'static str, tower: usize, cubes: usize, options: &TaskOptio
     scene.add_floor();
     let objects = (0..cubes).map(|i| scene.add_body(cube(NAMES[i % 5], BLOCK, BLOCK_MASS, Pose::IDENTITY))).collect();
     let goal = match options.profile {
-        TaskProfile::Reference => Goal::SortedBands { bands: released_bands(tower) },
-        TaskProfile::Paper => Goal::Tower { height: (tower - 1) as f32 * BLOCK, hold: 2.0 },
+        Profile::Reference => Goal::SortedBands { bands: released_bands(tower) },
+        Profile::Paper => Goal::Tower { height: (tower - 1) as f32 * BLOCK, hold: 2.0 },
     };
     let spec = TaskSpec {
         name,
