@@ -35,6 +35,7 @@ pub mod curiosity;
 pub mod error;
 pub mod export;
 pub mod motion;
+#[cfg(feature = "nn")]
 pub mod nn;
 pub mod observer;
 pub mod planner;

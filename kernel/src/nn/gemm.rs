@@ -165,7 +165,7 @@ fn transpose<T: Real>(src: &[T], k: usize, n: usize, dst: &mut [T]) {
     if simd::detected() >= Level::Avx2
         && let (Some(s), Some(d)) = (T::as_f32(src), T::as_f32_mut(dst))
     {
-        // SAFETY: AVX2 is present (AVX-512F implies it) and both slices hold k·n elements.
+        // SAFETY: AVX2 is present (`simd::detected` picks AVX-512 only with AVX2 and FMA) and both slices hold k·n elements.
         unsafe { super::micro::transpose_avx2(s.as_ptr(), k, n, d.as_mut_ptr()) };
         return;
     }

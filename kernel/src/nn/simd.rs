@@ -31,10 +31,13 @@ pub enum Level {
 pub fn detected() -> Level {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        // Every AVX-512 path also runs AVX2 + FMA code (transposes, tails), so AVX-512 is only
+        // chosen with both present: a hypervisor may expose one without the other.
+        let avx2 = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+        if avx2 && std::arch::is_x86_feature_detected!("avx512f") {
             return Level::Avx512;
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if avx2 {
             return Level::Avx2;
         }
     }
@@ -47,13 +50,12 @@ pub fn detected() -> Level {
 pub fn run<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            return unsafe { avx512(f) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { avx2(f) };
+        match detected() {
+            // SAFETY: `detected` found AVX-512F on this CPU.
+            Level::Avx512 => return unsafe { avx512(f) },
+            // SAFETY: `detected` found AVX2 on this CPU.
+            Level::Avx2 => return unsafe { avx2(f) },
+            Level::Portable => {}
         }
     }
     f()
