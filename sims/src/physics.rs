@@ -108,9 +108,4 @@ pub trait Physics: Clone + Send + Sized {
 
     /// The smallest distance between two bodies' shapes (0 when touching or overlapping).
     fn distance(&self, a: BodyId, b: BodyId) -> f32;
-
-    /// Whether two bodies touch (distance ≤ [`crate::scene::TOUCH_DISTANCE`]).
-    fn touching(&self, a: BodyId, b: BodyId) -> bool {
-        self.distance(a, b) <= crate::scene::TOUCH_DISTANCE
-    }
 }

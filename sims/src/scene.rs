@@ -354,6 +354,12 @@ impl Scene {
         self.bodies.get(id.index())
     }
 
+    /// Every body's collision parts ([`body_shapes`]), indexed by [`BodyId`]; the first body
+    /// with a degenerate part is the error.
+    pub fn shapes(&self) -> Result<Vec<BodyParts>, BodyId> {
+        self.body_ids().map(|id| body_shapes(&self.bodies[id.index()]).ok_or(id)).collect()
+    }
+
     /// Every body's handle, in order.
     pub fn body_ids(&self) -> impl Iterator<Item = BodyId> + use<> {
         BodyId::all(self.bodies.len())
@@ -443,6 +449,35 @@ pub fn parts_distance(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedShap
     }
     best
 }
+
+/// Where two shapes touch: the distance (≤ [`TOUCH_DISTANCE`]; negative when they overlap) and
+/// the midpoint of their closest points, or `None` when they are farther apart or parry cannot
+/// measure the pair. The one touching test of the crate: AddLink needs the objects to touch,
+/// and the arm reaches for the point.
+pub fn touch(pose_a: &Pose, a: &dyn parry3d::shape::Shape, pose_b: &Pose, b: &dyn parry3d::shape::Shape) -> Option<(f32, Vec3)> {
+    match parry3d::query::contact(pose_a, a, pose_b, b, TOUCH_DISTANCE) {
+        Ok(Some(c)) if c.dist <= TOUCH_DISTANCE => Some((c.dist, (c.point1 + c.point2) * 0.5)),
+        _ => None,
+    }
+}
+
+/// Where two bodies touch ([`touch`] over their closest pair of parts).
+pub fn contact_point(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedShape, Pose)], pose_b: &Pose) -> Option<Vec3> {
+    let mut best: Option<(f32, Vec3)> = None;
+    for (sa, la) in a {
+        for (sb, lb) in b {
+            if let Some((d, p)) = touch(&(*pose_a * *la), sa.as_ref(), &(*pose_b * *lb), sb.as_ref())
+                && best.is_none_or(|(bd, _)| d < bd)
+            {
+                best = Some((d, p));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// A body's collision parts as parry shapes with their poses in the body frame.
+pub type BodyParts = Vec<(SharedShape, Pose)>;
 
 /// The parry shapes of a body with their engine-local poses (`None` if a part is degenerate).
 pub fn body_shapes(body: &BodyDesc) -> Option<Vec<(SharedShape, Pose)>> {

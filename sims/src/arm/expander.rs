@@ -1,7 +1,9 @@
 //! The arm as a [`crate::Expander`]: plugs [`ArmPlanner`]'s PickPlace and link feasibility into
 //! [`crate::ManipSim`] (`ManipSim::with_expander(task, ArmExpander::new(planner, &task)?)`).
 //!
-//! Every scene body becomes obstacle shapes (its parts through [`crate::scene::body_shapes`]).
+//! Every scene body is an obstacle through the collision parts the simulator built once
+//! ([`crate::FeasibilityQuery::shapes`]); AddLink reaches for the contact point the simulator
+//! found ([`crate::scene::contact_point`]).
 //! A picked body is held as one [`HeldShape`]: exactly, when it is a single box, ball or
 //! cylinder part; otherwise as the box bounding its parts in the body frame (an approximation
 //! for grasping only — compound objects are rare in the tasks). Bodies carried along with the
@@ -17,12 +19,12 @@ use super::grasp::HeldShape;
 use super::kinematics::Fk;
 use crate::manip::{Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, TaskSpec};
 use crate::physics::Physics;
-use crate::scene::{BodyId, Shape, TOUCH_DISTANCE, body_shapes};
+use crate::scene::{BodyId, BodyParts, Shape, TOUCH_DISTANCE, body_shapes};
 use curio::Infeasible;
 use curio::{ReplayError, StepRecord};
 use glam::{Quat, Vec3};
 use parry3d::math::Pose;
-use parry3d::shape::{Capsule, SharedShape};
+use parry3d::shape::Capsule;
 use serde::{Deserialize, Serialize};
 
 /// A movable object as the gripper sees it: its shape and where that shape sits in the body.
@@ -36,8 +38,6 @@ struct Graspable {
 #[derive(Debug, Clone)]
 pub struct ArmExpander {
     planner: ArmPlanner,
-    /// Per body: its parry parts and their body-frame poses.
-    parts: Vec<Vec<(SharedShape, Pose)>>,
     /// Per body: how it is held (`None` for bodies the arm never picks).
     held: Vec<Option<Graspable>>,
     world: ArmWorld,
@@ -94,11 +94,7 @@ impl ArmExpander {
     /// An expander for `task` that checks feasibility with `planner`.
     pub fn new(planner: ArmPlanner, task: &TaskSpec) -> Result<Self, ExpanderError> {
         let bodies = &task.scene.bodies;
-        let mut parts = Vec::with_capacity(bodies.len());
         let mut held = vec![None; bodies.len()];
-        for (i, b) in bodies.iter().enumerate() {
-            parts.push(body_shapes(b).ok_or(ExpanderError::BadShape(BodyId(i as u32)))?);
-        }
         for &o in &task.objects {
             let body = &bodies[o.index()];
             let g = match body.parts.as_slice() {
@@ -119,7 +115,7 @@ impl ArmExpander {
                 None => {
                     // Box bounding every part, in the body frame.
                     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-                    for (s, local) in &parts[o.index()] {
+                    for (s, local) in &body_shapes(body).ok_or(ExpanderError::BadShape(o))? {
                         let bb = s.compute_aabb(local);
                         lo = lo.min(bb.mins);
                         hi = hi.max(bb.maxs);
@@ -138,7 +134,7 @@ impl ArmExpander {
         arm.chain().forward(arm.home(), &mut fk);
         let mut home_capsules = Vec::with_capacity(arm.collision().capsules().len());
         arm.collision().place_all(&fk, &mut home_capsules);
-        Ok(Self { planner, parts, held, world: ArmWorld::new(), home_capsules, record: false, last: None })
+        Ok(Self { planner, held, world: ArmWorld::new(), home_capsules, record: false, last: None })
     }
 
     /// The planner (for its arm, budgets, and the last plan).
@@ -146,10 +142,10 @@ impl ArmExpander {
         &mut self.planner
     }
 
-    /// Fills `self.world` with every body except those in `skip`, at `poses`.
-    fn fill_world(&mut self, poses: &[Pose], skip: &[BodyId]) {
+    /// Fills `self.world` with every body's parts except those in `skip`, at `poses`.
+    fn fill_world(&mut self, shapes: &[BodyParts], poses: &[Pose], skip: &[BodyId]) {
         self.world.clear();
-        for ((b, parts), pose) in self.parts.iter().enumerate().zip(poses) {
+        for ((b, parts), pose) in shapes.iter().enumerate().zip(poses) {
             if skip.contains(&BodyId(b as u32)) {
                 continue;
             }
@@ -170,7 +166,7 @@ impl Expander for ArmExpander {
                 let (Some(g), Some(&from)) = (self.held.get(body.index()).copied().flatten(), query.poses.get(body.index())) else {
                     return Err(Infeasible::BadAction);
                 };
-                self.fill_world(query.poses, query.moved);
+                self.fill_world(query.shapes, query.poses, query.moved);
                 let world = std::mem::take(&mut self.world);
                 let record = self.record;
                 let r = match self.planner.plan_pick_place(&world, &g.shape, from * g.local, goal * g.local, seed) {
@@ -189,24 +185,8 @@ impl Expander for ArmExpander {
                 let (Some(&ba), Some(&bb)) = (query.task.objects.get(a), query.task.objects.get(b)) else {
                     return Err(Infeasible::BadAction);
                 };
-                let (Some(&pa), Some(&pb)) = (query.poses.get(ba.index()), query.poses.get(bb.index())) else {
-                    return Err(Infeasible::BadAction);
-                };
-                // The closest pair of parts gives the contact point the arm must reach.
-                let tol = self.planner.config().touch_tolerance;
-                let mut best: Option<(f32, Vec3)> = None;
-                for (sa, la) in &self.parts[ba.index()] {
-                    for (sb, lb) in &self.parts[bb.index()] {
-                        let (wa, wb) = (pa * *la, pb * *lb);
-                        if let Ok(Some(c)) = parry3d::query::contact(&wa, &**sa, &wb, &**sb, tol)
-                            && best.is_none_or(|(d, _)| c.dist < d)
-                        {
-                            best = Some((c.dist, (c.point1 + c.point2) * 0.5));
-                        }
-                    }
-                }
-                let Some((_, contact)) = best else { return Err(Infeasible::NotTouching) };
-                self.fill_world(query.poses, &[ba, bb]);
+                let Some(contact) = query.contact else { return Err(Infeasible::NotTouching) };
+                self.fill_world(query.shapes, query.poses, &[ba, bb]);
                 let world = std::mem::take(&mut self.world);
                 let record = self.record;
                 let r = match self.planner.can_reach(&world, contact, seed) {
@@ -227,8 +207,8 @@ impl Expander for ArmExpander {
     }
 
     /// Whether any of the arm's capsules at home is within [`TOUCH_DISTANCE`] of `body`.
-    fn touches_robot(&mut self, poses: &[Pose], body: BodyId) -> bool {
-        let (Some(parts), Some(&pose)) = (self.parts.get(body.index()), poses.get(body.index())) else { return false };
+    fn touches_robot(&mut self, shapes: &[BodyParts], poses: &[Pose], body: BodyId) -> bool {
+        let (Some(parts), Some(&pose)) = (shapes.get(body.index()), poses.get(body.index())) else { return false };
         self.home_capsules.iter().any(|c| {
             let cap = Capsule::new(c.a, c.b, c.radius);
             parts.iter().any(|(s, local)| {

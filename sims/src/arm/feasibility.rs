@@ -115,8 +115,6 @@ pub struct FeasibilityConfig {
     pub grasp_tilt: f32,
     /// RRT-Connect budgets (configurations in radians).
     pub rrt: RrtConfig,
-    /// Largest gap at which two objects count as touching for a link (m).
-    pub touch_tolerance: f32,
 }
 
 impl Default for FeasibilityConfig {
@@ -130,7 +128,6 @@ impl Default for FeasibilityConfig {
             max_grasps: 24,
             grasp_tilt: 0.4,
             rrt: RrtConfig { step: 0.4, resolution: 0.05, max_iterations: 300, max_nodes: 1024, shortcut_iterations: 24 },
-            touch_tolerance: 0.001,
         }
     }
 }
@@ -607,17 +604,14 @@ impl ArmPlanner {
     }
 
     /// Feasibility of AddLink/RemoveLink between objects `a` and `b` (shapes at poses): they
-    /// must touch (gap ≤ [`FeasibilityConfig::touch_tolerance`]) and the arm must reach their
+    /// must touch ([`crate::scene::touch`]) and the arm must reach their
     /// contact point ([`ArmPlanner::can_reach`]; `world` = the other obstacles).
     pub fn plan_link(&mut self, world: &ArmWorld, a: Placed<'_>, b: Placed<'_>, seed: u64) -> Result<LinkPlan, ArmInfeasible> {
         if !finite_pose(&a.pose) || !finite_pose(&b.pose) {
             return Err(ArmInfeasible::InvalidInput("non-finite object pose"));
         }
-        let tol = self.cfg.touch_tolerance;
-        let contact = match parry3d::query::contact(&a.pose, a.shape, &b.pose, b.shape, tol) {
-            Ok(Some(c)) if c.dist <= tol => (c.point1 + c.point2) * 0.5,
-            Ok(_) => return Err(ArmInfeasible::NotTouching),
-            Err(_) => return Err(ArmInfeasible::InvalidInput("unsupported shape pair")),
+        let Some((_, contact)) = crate::scene::touch(&a.pose, a.shape, &b.pose, b.shape) else {
+            return Err(ArmInfeasible::NotTouching);
         };
         let q = self.can_reach(world, contact, seed)?.to_vec();
         Ok(LinkPlan { contact, q })

@@ -2,8 +2,9 @@
 //! [`Teleport`]) may veto a macro-action without changing anything else.
 
 use super::{MacroAction, TaskSpec};
-use crate::scene::{BodyId, Pose};
+use crate::scene::{BodyId, BodyParts, Pose};
 use curio::Infeasible;
+use glam::Vec3;
 
 /// What a feasibility check sees: the world before the macro-action executes.
 #[derive(Debug)]
@@ -18,6 +19,11 @@ pub struct FeasibilityQuery<'a> {
     pub target: Option<(BodyId, Pose)>,
     /// For PickPlace: every body that moves (the picked one and what is carried with it).
     pub moved: &'a [BodyId],
+    /// For AddLink: where the two objects touch ([`crate::scene::contact_point`]).
+    pub contact: Option<Vec3>,
+    /// Every body's collision parts in its frame, indexed by [`BodyId`] (computed once per
+    /// simulator, shared with the expander so no shape is built twice).
+    pub shapes: &'a [BodyParts],
 }
 
 /// Turns a macro-action into motion or rejects it — the slot an arm (IK, RRT-Connect) fills.
@@ -26,11 +32,11 @@ pub trait Expander: Clone + Send {
     /// `Ok` if the macro-action can be executed; `seed` feeds any randomness (IK restarts).
     fn check(&mut self, query: &FeasibilityQuery<'_>, seed: u64) -> Result<(), Infeasible>;
 
-    /// Whether body `body` at `poses[body]` (every body's pose, indexed by [`BodyId`]) touches
-    /// the robot where it rests between macro-actions (an arm at its home configuration). The
-    /// paper's Block-Stack goal does not count a tower whose top block leans on the robot.
-    /// Without a robot nothing touches it.
-    fn touches_robot(&mut self, _poses: &[Pose], _body: BodyId) -> bool {
+    /// Whether body `body` (collision parts `shapes[body]`, at `poses[body]`; both indexed by
+    /// [`BodyId`]) touches the robot where it rests between macro-actions (an arm at its home
+    /// configuration). The paper's Block-Stack goal does not count a tower whose top block leans
+    /// on the robot. Without a robot nothing touches it.
+    fn touches_robot(&mut self, _shapes: &[BodyParts], _poses: &[Pose], _body: BodyId) -> bool {
         false
     }
 }

@@ -92,7 +92,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         for b in BodyId::all(self.world.body_count()) {
             self.poses.push(self.world.pose(b));
         }
-        self.expander.touches_robot(&self.poses, top)
+        self.expander.touches_robot(&self.shapes, &self.poses, top)
     }
 
     /// Runs the tower hold test if the goal needs it and the tower is up.

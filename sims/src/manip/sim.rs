@@ -3,7 +3,7 @@
 
 use super::{Carry, Evidence, Expander, FeasibilityQuery, Goal, MacroAction, ManipState, TaskSpec, Teleport, reparameterize};
 use crate::physics::{Physics, PhysicsError, Velocity};
-use crate::scene::{BodyId, Pose, body_shapes, parts_distance};
+use crate::scene::{BodyId, BodyParts, Pose, contact_point, parts_distance};
 use crate::tasks::TaskError;
 use curio::{Infeasible, Outcome, SimSpec, Simulator};
 use glam::{EulerRot, Quat, Vec3};
@@ -24,7 +24,7 @@ pub struct ManipSim<P: Physics, E: Expander = Teleport> {
     pub(super) pristine: Arc<P::Snapshot>,
     pub(super) expander: E,
     pub(super) dynamic: Arc<[BodyId]>,
-    pub(super) shapes: Arc<[Vec<(parry3d::shape::SharedShape, Pose)>]>,
+    pub(super) shapes: Arc<[BodyParts]>,
     pub(super) initial: Arc<[Pose]>,
     pub(super) obs: Vec<f32>,
     pub(super) prev: Vec<f32>,
@@ -65,12 +65,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
     pub fn with_expander(task: TaskSpec, expander: E) -> Result<Self, TaskError> {
         task.validate()?;
         let world = P::build(&task.scene, task.settle.params).map_err(TaskError::Physics)?;
-        let shapes: Vec<_> = task
-            .scene
-            .bodies
-            .iter()
-            .map(|b| body_shapes(b).ok_or(TaskError::Physics(PhysicsError::BadParams("degenerate shape"))))
-            .collect::<Result<_, _>>()?;
+        let shapes = task.scene.shapes().map_err(|_| TaskError::Physics(PhysicsError::BadParams("degenerate shape")))?;
         let dynamic: Vec<BodyId> = BodyId::all(world.body_count()).filter(|&b| world.is_dynamic(b)).collect();
         let initial: Vec<Pose> = task.scene.bodies.iter().map(|b| b.pose).collect();
         let n = world.body_count();
@@ -247,7 +242,15 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 }
                 self.moved.clear();
                 self.moved.extend(self.carried.iter().map(|&o| task.objects[o]));
-                let query = FeasibilityQuery { task: &task, poses: &self.poses, action, target: Some((body, goal)), moved: &self.moved };
+                let query = FeasibilityQuery {
+                    task: &task,
+                    poses: &self.poses,
+                    action,
+                    target: Some((body, goal)),
+                    moved: &self.moved,
+                    contact: None,
+                    shapes: &self.shapes,
+                };
                 self.expander.check(&query, seed)?;
                 let delta = goal * current.inverse();
                 for idx in 0..self.moved.len() {
@@ -269,10 +272,19 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                     self.world.remove_link(task.objects[a], task.objects[b]);
                     links &= !bits;
                 } else {
-                    if !self.world.touching(task.objects[a], task.objects[b]) {
-                        return Err(Infeasible::NotTouching);
-                    }
-                    let query = FeasibilityQuery { task: &task, poses: &self.poses, action, target: None, moved: &[] };
+                    let (ba, bb) = (task.objects[a], task.objects[b]);
+                    let contact =
+                        contact_point(&self.shapes[ba.index()], &self.poses[ba.index()], &self.shapes[bb.index()], &self.poses[bb.index()]);
+                    let Some(contact) = contact else { return Err(Infeasible::NotTouching) };
+                    let query = FeasibilityQuery {
+                        task: &task,
+                        poses: &self.poses,
+                        action,
+                        target: None,
+                        moved: &[],
+                        contact: Some(contact),
+                        shapes: &self.shapes,
+                    };
                     self.expander.check(&query, seed)?;
                     self.world.add_link(task.objects[a], task.objects[b]).map_err(|_| Infeasible::NotApplicable)?;
                     links |= bits;
