@@ -252,28 +252,18 @@ fn product<T: Real>(backend: Backend, v: View<'_, T>, dst: &mut [T], start: Star
     if level >= Level::Avx2
         && let (Some(c), Some(a), Some(b)) = (T::as_f32_mut(dst), T::as_f32(v.a), T::as_f32(v.b))
     {
-        let p = super::micro::Product {
-            m,
-            n,
-            inner,
-            a: a.as_ptr(),
-            a_rs: v.a_rs,
-            a_cs: v.a_cs,
-            b: b.as_ptr(),
-            b_rs: v.b_rs,
-            c: c.as_mut_ptr(),
-            c_rs: n,
-            start: match start {
-                Start::Zero => super::micro::Start::Zero,
-                Start::Dst => super::micro::Start::Dst,
-                Start::Bias(b) => super::micro::Start::Bias(T::as_f32(b).expect("f32 like the rest").as_ptr()),
-            },
-            epilogue: match epi {
-                Epi::None => super::micro::Epilogue::None,
-                Epi::Act(f) => super::micro::Epilogue::Act(f),
-                Epi::Deriv(f, y) => super::micro::Epilogue::Deriv(f, T::as_f32(y).expect("f32 like the rest").as_ptr()),
-            },
+        let dims = super::micro::Dims { m, n, inner, a_rs: v.a_rs, a_cs: v.a_cs, b_rs: v.b_rs, c_rs: n };
+        let start = match start {
+            Start::Zero => super::micro::Start::Zero,
+            Start::Dst => super::micro::Start::Dst,
+            Start::Bias(b) => super::micro::Start::Bias(T::as_f32(b).expect("f32 like the rest")),
         };
+        let epilogue = match epi {
+            Epi::None => super::micro::Epilogue::None,
+            Epi::Act(f) => super::micro::Epilogue::Act(f),
+            Epi::Deriv(f, y) => super::micro::Epilogue::Deriv(f, T::as_f32(y).expect("f32 like the rest")),
+        };
+        let p = super::micro::Product::new(dims, a, b, c, start, epilogue);
         // SAFETY: the CPU supports the level (`Backend::level` caps it at `simd::detected`),
         // and the asserts above check that A, B, C, the bias and `y` cover every element the
         // product reads or writes at these strides.

@@ -18,32 +18,33 @@ use std::arch::x86_64::*;
 
 /// Where a tile's accumulators start.
 #[derive(Debug, Clone, Copy)]
-pub(crate) enum Start {
+pub(crate) enum Start<'a> {
     /// Zero.
     Zero,
     /// The destination's current values.
     Dst,
     /// A bias row (`n` values, broadcast over the rows).
-    Bias(*const f32),
+    Bias(&'a [f32]),
 }
 
 /// What happens to the accumulators before they are stored.
 #[derive(Debug, Clone, Copy)]
-pub(crate) enum Epilogue {
+pub(crate) enum Epilogue<'a> {
     /// Nothing.
     None,
     /// `c = f(c)`.
     Act(Activation),
     /// `c = c · f'(y)` given the activation outputs `y` (same shape and row stride as the
     /// destination): the backward pass through a layer's non-linearity.
-    Deriv(Activation, *const f32),
+    Deriv(Activation, &'a [f32]),
 }
 
 /// One product `C (m×n) = start + A (m×inner) · B (inner×n)` over raw row-major views: element
 /// `(i, p)` of A is at `a[i·a_rs + p·a_cs]` (so a transposed A is just other strides), B and C are
-/// row-major with row strides `b_rs`, `c_rs`.
+/// row-major with row strides `b_rs`, `c_rs`. The pointers come from slices borrowed for `'a`
+/// ([`Product::new`]), C mutably, so a product cannot outlive or alias what it reads and writes.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Product {
+pub(crate) struct Product<'a> {
     pub m: usize,
     pub n: usize,
     pub inner: usize,
@@ -54,8 +55,43 @@ pub(crate) struct Product {
     pub b_rs: usize,
     pub c: *mut f32,
     pub c_rs: usize,
-    pub start: Start,
-    pub epilogue: Epilogue,
+    pub start: Start<'a>,
+    pub epilogue: Epilogue<'a>,
+    _borrow: std::marker::PhantomData<(&'a [f32], &'a mut [f32])>,
+}
+
+/// The shape and strides of a [`Product`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Dims {
+    pub m: usize,
+    pub n: usize,
+    pub inner: usize,
+    pub a_rs: usize,
+    pub a_cs: usize,
+    pub b_rs: usize,
+    pub c_rs: usize,
+}
+
+impl<'a> Product<'a> {
+    /// A product over `a`, `b` and `c`, borrowed for as long as the product lives. The caller
+    /// still checks that the slices cover every element the dimensions reach.
+    pub(crate) fn new(d: Dims, a: &'a [f32], b: &'a [f32], c: &'a mut [f32], start: Start<'a>, epilogue: Epilogue<'a>) -> Self {
+        Self {
+            m: d.m,
+            n: d.n,
+            inner: d.inner,
+            a: a.as_ptr(),
+            a_rs: d.a_rs,
+            a_cs: d.a_cs,
+            b: b.as_ptr(),
+            b_rs: d.b_rs,
+            c: c.as_mut_ptr(),
+            c_rs: d.c_rs,
+            start,
+            epilogue,
+            _borrow: std::marker::PhantomData,
+        }
+    }
 }
 
 /// The vector operations the kernels need. Implementations are `#[inline(always)]` wrappers of
@@ -314,7 +350,7 @@ unsafe fn deriv_v<S: Simd>(act: Activation, g: S::V, y: S::V) -> S::V {
 
 /// One `M × NV·W` tile (the last vector masked by `last`) at row `i0`, column `j0` of `p`.
 #[inline(always)]
-unsafe fn tile<S: Simd, const M: usize, const NV: usize>(p: &Product, i0: usize, j0: usize, last: S::M) {
+unsafe fn tile<S: Simd, const M: usize, const NV: usize>(p: &Product<'_>, i0: usize, j0: usize, last: S::M) {
     // SAFETY: the caller guarantees rows `i0..i0 + M` and columns `j0..j0 + width` (width =
     // the lanes selected by `last` in the last vector) lie inside `p`'s views, whose memory is
     // valid; only those lanes are loaded from B, the bias and `y`, and stored to C.
@@ -333,7 +369,7 @@ unsafe fn tile<S: Simd, const M: usize, const NV: usize>(p: &Product, i0: usize,
                 }
             }
             Start::Bias(bias) => {
-                let b0 = bias.add(j0);
+                let b0 = bias.as_ptr().add(j0);
                 let mut bv = [S::zero(); NV];
                 for (v, x) in bv.iter_mut().enumerate() {
                     *x = if v + 1 == NV { S::load_m(b0.add(v * w), last) } else { S::load(b0.add(v * w)) };
@@ -385,7 +421,7 @@ unsafe fn tile<S: Simd, const M: usize, const NV: usize>(p: &Product, i0: usize,
                     Epilogue::None => {}
                     Epilogue::Act(f) => x = act_v::<S>(f, x),
                     Epilogue::Deriv(f, y) => {
-                        let yi = y.add((i0 + i) * p.c_rs + j0 + v * w);
+                        let yi = y.as_ptr().add((i0 + i) * p.c_rs + j0 + v * w);
                         let yv = if full { S::load(yi) } else { S::load_m(yi, last) };
                         x = deriv_v::<S>(f, x, yv);
                     }
@@ -402,7 +438,7 @@ unsafe fn tile<S: Simd, const M: usize, const NV: usize>(p: &Product, i0: usize,
 
 /// All rows of one column panel: full `MR`-row tiles, then one shorter tile.
 #[inline(always)]
-unsafe fn panel<S: Simd, const MR: usize, const NV: usize>(p: &Product, j0: usize, last: S::M) {
+unsafe fn panel<S: Simd, const MR: usize, const NV: usize>(p: &Product<'_>, j0: usize, last: S::M) {
     // SAFETY: every tile stays inside rows 0..m (and the caller's columns).
     unsafe {
         let mut i = 0;
@@ -430,7 +466,7 @@ unsafe fn panel<S: Simd, const MR: usize, const NV: usize>(p: &Product, j0: usiz
 /// The CPU must support AVX-512F, and `p`'s views must be valid: A for `m × inner`, B for
 /// `inner × n`, C (and the bias, `y`) for `m × n` at their strides.
 #[target_feature(enable = "avx512f")]
-pub(crate) unsafe fn product_avx512(p: &Product) {
+pub(crate) unsafe fn product_avx512(p: &Product<'_>) {
     let w = Avx512::W;
     let mut j = 0;
     while j < p.n {
@@ -458,7 +494,7 @@ pub(crate) unsafe fn product_avx512(p: &Product) {
 /// # Safety
 /// As [`product_avx512`], with AVX2 and FMA instead of AVX-512F.
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn product_avx2(p: &Product) {
+pub(crate) unsafe fn product_avx2(p: &Product<'_>) {
     let w = Avx2::W;
     let mut j = 0;
     while j < p.n {
