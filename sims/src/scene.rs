@@ -349,11 +349,6 @@ impl Scene {
         JointId(u32::try_from(self.joints.len() - 1).unwrap_or(u32::MAX))
     }
 
-    /// The body `id`, if the scene has it.
-    pub fn body(&self, id: BodyId) -> Option<&BodyDesc> {
-        self.bodies.get(id.index())
-    }
-
     /// Every body's collision parts ([`body_shapes`]), indexed by [`BodyId`]; the first body
     /// with a degenerate part is the error.
     pub fn shapes(&self) -> Result<Vec<BodyParts>, BodyId> {

@@ -171,13 +171,12 @@ fn three_stack(start_seed: u64) -> (RapierSim, State) {
 #[test]
 fn replay_rejects_mismatched_plans_with_typed_errors() {
     let (mut sim, root) = three_stack(0);
-    let mut replay = |steps: &[StepRecord]| replay_records(&mut sim, root.clone(), steps, |_, _| ());
     let raw = vec![0.5; 7];
-    let Outcome::Child(child) = build("three-stack", &TaskOptions::default()).unwrap().expand(&root, &sim_decode(&raw), 0) else {
-        panic!("the probe step is feasible")
-    };
+    let probe = sim.decode(&raw).unwrap();
+    let Outcome::Child(child) = sim.expand(&root, &probe, 0) else { panic!("the probe step is feasible") };
+    let mut replay = |steps: &[StepRecord]| replay_records(&mut sim, root.clone(), steps, |_, _| ());
     let good = StepRecord {
-        macro_action: serde_json::to_value(sim_decode(&raw)).unwrap(),
+        macro_action: serde_json::to_value(probe).unwrap(),
         raw_action: raw,
         seed: 0,
         state: child.obs().to_vec(),
@@ -197,10 +196,6 @@ fn replay_rejects_mismatched_plans_with_typed_errors() {
     assert!(matches!(replay(&[elsewhere]), Err(ReplayError::Diverged { step: 0 })));
     let unchecked = StepRecord { macro_action: serde_json::Value::Null, ..good };
     assert!(replay(&[unchecked]).is_ok(), "a null macro-action is not checked");
-}
-
-fn sim_decode(raw: &[f32]) -> MacroAction {
-    build("three-stack", &TaskOptions::default()).unwrap().decode(raw).unwrap()
 }
 
 #[test]
