@@ -2,7 +2,7 @@
 //! GraphML and DOT, and back from JSON, so users can see and keep what the search explored.
 
 use crate::error::Error;
-use crate::sampler::Selection;
+use crate::sampler::{Expansions, Selection};
 use crate::tree::{NodeId, Tree};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -26,6 +26,10 @@ pub struct NodeData {
     pub seed: u64,
     /// Whether it can still be sampled.
     pub live: bool,
+    /// How often it was expanded, and how many expansions were feasible (absent in trees
+    /// written before curio counted them: zero).
+    #[serde(default)]
+    pub expansions: Expansions,
     /// Observation row.
     pub obs: Vec<f32>,
     /// Raw action of the incoming edge.
@@ -62,6 +66,7 @@ impl TreeData {
                 batch: tree.batch(id).unwrap_or_default(),
                 seed: tree.seed(id).unwrap_or_default(),
                 live: tree.is_live(id),
+                expansions: tree.expansions(id).unwrap_or_default(),
                 obs: tree.obs_at(id).to_vec(),
                 action: tree.action_at(id).to_vec(),
                 macro_action: macro_action(id),
@@ -78,6 +83,9 @@ impl TreeData {
         for n in &self.nodes[1..] {
             let p = n.parent.expect("validated");
             t.push(NodeId(p), (), &n.obs, &n.action, n.seed, n.novelty, n.batch)?;
+        }
+        for n in &self.nodes {
+            t.set_expansions(NodeId(n.id), n.expansions)?;
         }
         t.set_all_novelty(self.nodes.iter().map(|n| n.novelty));
         for n in &self.nodes {
@@ -123,6 +131,9 @@ impl TreeData {
             }
             if i == 0 && !n.live {
                 return bad("the root is pruned".into());
+            }
+            if n.expansions.feasible > n.expansions.tried {
+                return bad(format!("node {i} has {} feasible of {} expansions", n.expansions.feasible, n.expansions.tried));
             }
         }
         Ok(())

@@ -1,7 +1,7 @@
 //! Watching a search as it runs: the [`Observer`] hook (sample expanded, node added, batch
 //! trained, solution found), with a no-op `()` implementation.
 
-use crate::planner::Plan;
+use crate::plan::Plan;
 use crate::sim::{Infeasible, InfeasibleCounts, Simulator};
 use crate::tree::{NodeId, Tree};
 

@@ -6,17 +6,18 @@ use crate::curiosity::Curiosity;
 use crate::error::Error;
 use crate::export::TreeData;
 use crate::observer::Observer;
+use crate::plan::{Plan, Status};
 use crate::policy::Policy;
+use crate::progress::Progress;
 use crate::rng::{PlanRng, stream};
-use crate::sim::{InfeasibleCounts, SimSpec, Simulator};
+use crate::sim::{SimSpec, Simulator};
 use crate::termination::{StopReason, Termination};
 use crate::tree::{NodeId, Tree};
-use serde::Serialize;
-use std::fmt;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 mod batch;
 mod config;
+mod expand;
 mod pool;
 mod scratch;
 
@@ -24,110 +25,6 @@ use batch::{BatchEnd, StopPool, Workers};
 pub use config::{Insertion, PlannerConfig, Profile, RewardKind};
 use pool::Pool;
 use scratch::{Buffer, Round};
-
-/// Counters of a search so far. Every "sample" is one macro-action attempt.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct Progress {
-    /// Macro-action attempts, feasible or not, inserted or not.
-    pub samples: u64,
-    /// Feasible attempts.
-    pub feasible: u64,
-    /// Infeasible attempts per reason (they add up to `samples - feasible`).
-    pub infeasible: InfeasibleCounts,
-    /// Tree size.
-    pub nodes: usize,
-    /// Batch steps run.
-    pub batches: u64,
-    /// Planning time over all `solve` calls.
-    pub elapsed: Duration,
-    /// The curiosity module's last mean training loss.
-    pub train_loss: f32,
-    /// The candidate buffer's last mean novelty after training.
-    pub mean_novelty: f32,
-    /// Feasible fraction of the last batch.
-    pub feasible_fraction: f32,
-}
-
-/// One macro-action of a plan.
-pub struct PlanStep<S: Simulator> {
-    /// The tree node this step reaches (`None` for the goal child, which is not inserted).
-    pub node: Option<NodeId>,
-    /// The policy's raw action.
-    pub raw_action: Vec<f32>,
-    /// The decoded macro-action.
-    pub macro_action: S::MacroAction,
-    /// The expansion seed.
-    pub seed: u64,
-    /// The state reached.
-    pub state: S::State,
-    /// Its observation.
-    pub obs: Vec<f32>,
-}
-
-impl<S: Simulator> Clone for PlanStep<S> {
-    fn clone(&self) -> Self {
-        Self {
-            node: self.node,
-            raw_action: self.raw_action.clone(),
-            macro_action: self.macro_action.clone(),
-            seed: self.seed,
-            state: self.state.clone(),
-            obs: self.obs.clone(),
-        }
-    }
-}
-
-/// A root-to-goal sequence of macro-actions, re-simulated from the root before it is reported.
-pub struct Plan<S: Simulator> {
-    /// Observation of the start state.
-    pub start_obs: Vec<f32>,
-    /// The macro-actions in order; the last reaches the goal.
-    pub steps: Vec<PlanStep<S>>,
-    /// Samples spent when the goal was reached (the paper's samples-to-goal).
-    pub samples: u64,
-}
-
-impl<S: Simulator> Clone for Plan<S> {
-    fn clone(&self) -> Self {
-        Self { start_obs: self.start_obs.clone(), steps: self.steps.clone(), samples: self.samples }
-    }
-}
-
-impl<S: Simulator> fmt::Debug for Plan<S> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Plan")
-            .field("samples", &self.samples)
-            .field("macro_actions", &self.steps.iter().map(|s| &s.macro_action).collect::<Vec<_>>())
-            .finish()
-    }
-}
-
-/// How a `solve` call ended. Running out of budget is a status, not an error.
-pub enum Status<S: Simulator> {
-    /// A goal was reached; the plan has been re-simulated from the root.
-    Solved(Plan<S>),
-    /// A budget ran out (samples, wall time, nodes).
-    Exhausted(StopReason),
-    /// The external stop flag was raised.
-    Aborted,
-}
-
-impl<S: Simulator> Status<S> {
-    /// Whether a plan was found.
-    pub fn is_solved(&self) -> bool {
-        matches!(self, Status::Solved(_))
-    }
-}
-
-impl<S: Simulator> fmt::Debug for Status<S> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Status::Solved(p) => f.debug_tuple("Solved").field(p).finish(),
-            Status::Exhausted(r) => f.debug_tuple("Exhausted").field(r).finish(),
-            Status::Aborted => f.write_str("Aborted"),
-        }
-    }
-}
 
 /// The Curious Sample Planner over a simulator `S`, a curiosity module `C` and a policy `P`.
 ///

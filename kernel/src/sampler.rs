@@ -13,22 +13,56 @@ pub struct Selection {
     /// Z-score novelty over the live nodes before the softmax, so the temperature is in units of
     /// standard deviations whatever the curiosity module's loss scale.
     pub standardize: bool,
+    /// Multiply each node's softmax term by the feasible fraction of its expansions so far
+    /// ([`Expansions::feasible_fraction`]): 1 for a node never expanded or whose expansions all
+    /// succeeded, so where every macro-action is feasible selection is the plain softmax. A
+    /// novel node from which the arm can do nothing fades from the selection without the
+    /// curiosity module having to learn it (a curio departure from the paper; see
+    /// `WorldConfig::train_infeasible`). Absent from trees exported before it existed: off.
+    #[serde(default)]
+    pub by_feasibility: bool,
 }
 
 impl Selection {
     /// The paper's softmax on z-scored novelty at temperature 1: a node 3 standard deviations
     /// above the mean is e^3 ≈ 20 times likelier than an average one.
-    pub const PAPER: Selection = Selection { temperature: 1.0, standardize: true };
+    pub const PAPER: Selection = Selection { temperature: 1.0, standardize: true, by_feasibility: true };
     /// The released code: softmax(1e-4 · z-score), which is uniform to within 3e-4.
-    pub const REFERENCE: Selection = Selection { temperature: 1e4, standardize: true };
+    pub const REFERENCE: Selection = Selection { temperature: 1e4, standardize: true, by_feasibility: false };
+}
+
+/// How often a node has been expanded and how many of those expansions were feasible.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Expansions {
+    /// Samples drawn from the node.
+    pub tried: u32,
+    /// Of those, the feasible ones.
+    pub feasible: u32,
+}
+
+impl Expansions {
+    /// `(feasible + 1) / (tried + 1)`: optimistic before the first expansion, 1 while every
+    /// expansion succeeds, and 1/(k + 1) after k failures in a row from the start.
+    pub fn feasible_fraction(self) -> f64 {
+        (self.feasible as f64 + 1.0) / (self.tried as f64 + 1.0)
+    }
+
+    /// Counts one more expansion (saturating: a node drawn 2^32 times keeps its fraction).
+    pub fn record(&mut self, feasible: bool) {
+        if self.tried < u32::MAX {
+            self.tried += 1;
+            self.feasible += feasible as u32;
+        }
+    }
 }
 
 /// Largest exponent kept before the reference point is moved; e^600 leaves f64 room for 10^47
 /// such weights before the sum overflows.
 const MAX_EXPONENT: f64 = 600.0;
 
-/// A sum-tree over per-node weights `exp((z(novelty) − z_ref) / T)`, where `z_ref` is the
-/// largest z seen at the last rebuild. Weights are f64 and always finite; pruned nodes weigh 0.
+/// A sum-tree over per-node weights `exp((z(novelty) − z_ref) / T)` (times the feasible
+/// fraction where [`Selection::by_feasibility`]), where `z_ref` is the largest z seen at the
+/// last rebuild. Weights are f64 and always finite; pruned nodes weigh 0.
 #[derive(Debug, Clone)]
 pub(crate) struct NoveltySampler {
     selection: Selection,
@@ -65,10 +99,14 @@ impl NoveltySampler {
         (self.z(novelty) - self.z_ref) / self.selection.temperature
     }
 
-    /// Recomputes every weight from `novelty` (live nodes only), fixing a new standardisation and
-    /// reference point so that the most novel node weighs exactly 1. `novelty` holds at most the
-    /// capacity's nodes (the tree's room is the sampler's).
-    pub(crate) fn rebuild(&mut self, novelty: &[f32], live: &[bool]) {
+    fn factor(&self, expansions: Expansions) -> f64 {
+        if self.selection.by_feasibility { expansions.feasible_fraction() } else { 1.0 }
+    }
+
+    /// Recomputes every weight from `novelty` and `expansions` (live nodes only), fixing a new
+    /// standardisation and reference point so that the most novel node's exponential is exactly
+    /// 1. `novelty` holds at most the capacity's nodes (the tree's room is the sampler's).
+    pub(crate) fn rebuild(&mut self, novelty: &[f32], live: &[bool], expansions: &[Expansions]) {
         debug_assert!(novelty.len() <= self.cap, "the tree never outgrows its sampler");
         self.len = novelty.len().min(self.cap);
         // Two passes so equal novelties give exactly zero spread (uniform selection).
@@ -92,7 +130,7 @@ impl NoveltySampler {
         let z_max = novelty.iter().zip(live).filter(|(_, l)| **l).map(|(&v, _)| self.z(v)).fold(f64::NEG_INFINITY, f64::max);
         self.z_ref = if z_max.is_finite() { z_max } else { 0.0 };
         for i in 0..self.len {
-            let w = if live[i] { self.exponent(novelty[i]).exp() } else { 0.0 };
+            let w = if live[i] { self.exponent(novelty[i]).exp() * self.factor(expansions[i]) } else { 0.0 };
             self.sums[self.cap + i] = w;
         }
         // Leaves from `len` on are 0 and so is every sum over them alone, whatever the capacity:
@@ -122,8 +160,9 @@ impl NoveltySampler {
         }
     }
 
-    /// Adds node `len` (the next id) with `novelty`. Returns `true` when its weight would have
-    /// exceeded the overflow guard; the caller must then [`NoveltySampler::rebuild`].
+    /// Adds node `len` (the next id, not yet expanded) with `novelty`. Returns `true` when its
+    /// weight would have exceeded the overflow guard; the caller must then
+    /// [`NoveltySampler::rebuild`].
     pub(crate) fn push(&mut self, novelty: f32) -> bool {
         debug_assert!(self.len < self.cap, "the tree checks its room before pushing");
         let i = self.len;
@@ -132,18 +171,19 @@ impl NoveltySampler {
         if e > MAX_EXPONENT {
             return true;
         }
-        self.set_leaf(i, e.exp());
+        self.set_leaf(i, e.exp() * self.factor(Expansions::default()));
         false
     }
 
-    /// Re-weights existing node `i` for `novelty` under the current standardisation. Returns
-    /// `true` (and leaves the weight alone) when a rebuild is needed to avoid overflow.
-    pub(crate) fn set(&mut self, i: usize, novelty: f32) -> bool {
+    /// Re-weights existing node `i` for `novelty` and `expansions` under the current
+    /// standardisation. Returns `true` (and leaves the weight alone) when a rebuild is needed to
+    /// avoid overflow.
+    pub(crate) fn set(&mut self, i: usize, novelty: f32, expansions: Expansions) -> bool {
         let e = self.exponent(novelty);
         if e > MAX_EXPONENT {
             return true;
         }
-        self.set_leaf(i, e.exp());
+        self.set_leaf(i, e.exp() * self.factor(expansions));
         false
     }
 
@@ -205,10 +245,10 @@ mod tests {
 
     #[test]
     fn extreme_novelty_never_overflows() {
-        for sel in [Selection { temperature: 1e-30, standardize: false }, Selection::PAPER, Selection::REFERENCE] {
+        for sel in [Selection { temperature: 1e-30, standardize: false, by_feasibility: false }, Selection::PAPER, Selection::REFERENCE] {
             let mut s = NoveltySampler::new(sel, 5);
             let nov = [f32::MAX, -f32::MAX, 0.0, 1e-30, 3.0];
-            s.rebuild(&nov, &[true; 5]);
+            s.rebuild(&nov, &[true; 5], &[Expansions::default(); 5]);
             assert!(s.total().is_finite() && s.total() > 0.0);
             for i in 0..5 {
                 assert!(s.weight(i).is_finite());
@@ -218,8 +258,8 @@ mod tests {
                 assert!(s.sample(&mut rng).unwrap() < 5);
             }
             // A much larger novelty arriving later asks for a rebuild instead of overflowing.
-            let mut s = NoveltySampler::new(Selection { temperature: 1e-3, standardize: false }, 2);
-            s.rebuild(&[0.0], &[true]);
+            let mut s = NoveltySampler::new(Selection { temperature: 1e-3, standardize: false, by_feasibility: false }, 2);
+            s.rebuild(&[0.0], &[true], &[Expansions::default()]);
             assert!(s.push(1.0));
         }
     }
@@ -231,8 +271,9 @@ mod tests {
         let live: Vec<bool> = (0..37).map(|i| i % 5 != 2).collect();
         for cap in [37, 64, 1 << 12] {
             let mut s = NoveltySampler::new(Selection::PAPER, cap);
-            s.rebuild(&nov[..10], &live[..10]);
-            s.rebuild(&nov, &live);
+            let ex: Vec<Expansions> = (0..37).map(|i| Expansions { tried: i % 4, feasible: i % 3 % (i % 4 + 1) }).collect();
+            s.rebuild(&nov[..10], &live[..10], &ex[..10]);
+            s.rebuild(&nov, &live, &ex);
             let mut full = s.clone();
             for i in (1..full.cap).rev() {
                 full.sums[i] = full.sums[2 * i] + full.sums[2 * i + 1];
@@ -244,11 +285,38 @@ mod tests {
     #[test]
     fn zero_weights_are_never_drawn() {
         let mut s = NoveltySampler::new(Selection::PAPER, 8);
-        s.rebuild(&[1.0, 2.0, 3.0, 4.0], &[true, false, true, false]);
+        s.rebuild(&[1.0, 2.0, 3.0, 4.0], &[true, false, true, false], &[Expansions::default(); 4]);
         let mut rng = stream(2, 2);
         for _ in 0..10_000 {
             let i = s.sample(&mut rng).unwrap();
             assert!(i == 0 || i == 2);
         }
+    }
+
+    #[test]
+    fn a_node_weighs_its_feasible_fraction_where_selection_is_by_feasibility() {
+        // Equal novelty: a node with 1 of 3 expansions feasible weighs (1+1)/(3+1) of a fresh
+        // one, and a node whose expansions all succeeded weighs as much as a fresh one.
+        let ex = [Expansions::default(), Expansions { tried: 3, feasible: 1 }, Expansions { tried: 5, feasible: 5 }];
+        let mut s = NoveltySampler::new(Selection::PAPER, 4);
+        s.rebuild(&[0.5; 3], &[true; 3], &ex);
+        assert_eq!(s.weight(0), 1.0);
+        assert_eq!(s.weight(1), 0.5);
+        assert_eq!(s.weight(2), 1.0);
+        let mut s = NoveltySampler::new(Selection { by_feasibility: false, ..Selection::PAPER }, 4);
+        s.rebuild(&[0.5; 3], &[true; 3], &ex);
+        assert_eq!((s.weight(0), s.weight(1), s.weight(2)), (1.0, 1.0, 1.0));
+    }
+
+    #[test]
+    fn expansion_counts_saturate_instead_of_wrapping() {
+        let mut e = Expansions { tried: u32::MAX, feasible: 7 };
+        e.record(true);
+        assert_eq!(e, Expansions { tried: u32::MAX, feasible: 7 });
+        let mut e = Expansions::default();
+        e.record(false);
+        e.record(true);
+        assert_eq!(e, Expansions { tried: 2, feasible: 1 });
+        assert!((e.feasible_fraction() - 2.0 / 3.0).abs() < 1e-12);
     }
 }

@@ -7,7 +7,7 @@
 //! slow arm samples instead of waiting for it. What happens to the interrupted batch is
 //! described on [`crate::Planner::solve`].
 
-use crate::planner::Progress;
+use crate::progress::Progress;
 use std::cell::RefCell;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -3,7 +3,7 @@
 
 use crate::error::Error;
 use crate::rng::PlanRng;
-use crate::sampler::{NoveltySampler, Selection};
+use crate::sampler::{Expansions, NoveltySampler, Selection};
 use serde::{Deserialize, Serialize};
 
 /// Index of a node in its [`Tree`]. Ids are dense and never reused: node `k` was the `k`-th
@@ -38,6 +38,7 @@ pub struct Tree<St> {
     seed: Vec<u64>,
     batch: Vec<u32>,
     live: Vec<bool>,
+    expansions: Vec<Expansions>,
     obs: Vec<f32>,
     actions: Vec<f32>,
     states: Vec<St>,
@@ -68,6 +69,7 @@ impl<St> Tree<St> {
             seed: Vec::with_capacity(capacity),
             batch: Vec::with_capacity(capacity),
             live: Vec::with_capacity(capacity),
+            expansions: Vec::with_capacity(capacity),
             obs: Vec::with_capacity(capacity * obs_dim),
             actions: Vec::with_capacity(capacity * action_dim),
             states: Vec::with_capacity(capacity),
@@ -80,10 +82,11 @@ impl<St> Tree<St> {
         t.seed.push(0);
         t.batch.push(0);
         t.live.push(true);
+        t.expansions.push(Expansions::default());
         t.obs.extend_from_slice(root_obs);
         t.actions.resize(action_dim, 0.0);
         t.states.push(root);
-        t.sampler.rebuild(&t.novelty, &t.live);
+        t.sampler.rebuild(&t.novelty, &t.live, &t.expansions);
         Ok(t)
     }
 
@@ -99,6 +102,7 @@ impl<St> Tree<St> {
             seed: Vec::new(),
             batch: Vec::new(),
             live: Vec::new(),
+            expansions: Vec::new(),
             obs: Vec::new(),
             actions: Vec::new(),
             states: Vec::new(),
@@ -196,11 +200,12 @@ impl<St> Tree<St> {
         self.seed.push(seed);
         self.batch.push(batch);
         self.live.push(true);
+        self.expansions.push(Expansions::default());
         self.obs.extend_from_slice(obs);
         self.actions.extend_from_slice(action);
         self.states.push(state);
         if self.sampler.push(novelty) {
-            self.sampler.rebuild(&self.novelty, &self.live);
+            self.sampler.rebuild(&self.novelty, &self.live, &self.expansions);
         }
         Ok(id)
     }
@@ -338,7 +343,7 @@ impl<St> Tree<St> {
         for (dst, v) in self.novelty.iter_mut().zip(novelty) {
             *dst = if v.is_finite() { v } else { 0.0 };
         }
-        self.sampler.rebuild(&self.novelty, &self.live);
+        self.sampler.rebuild(&self.novelty, &self.live, &self.expansions);
     }
 
     /// Sets the novelty of one node and its selection weight in O(log n) (a full recomputation
@@ -347,9 +352,30 @@ impl<St> Tree<St> {
         let i = self.check(id)?;
         let v = if novelty.is_finite() { novelty } else { 0.0 };
         self.novelty[i] = v;
-        if self.live[i] && self.sampler.set(i, v) {
-            self.sampler.rebuild(&self.novelty, &self.live);
+        if self.live[i] && self.sampler.set(i, v, self.expansions[i]) {
+            self.sampler.rebuild(&self.novelty, &self.live, &self.expansions);
         }
+        Ok(())
+    }
+
+    /// How often `id` has been expanded, and how many of those expansions were feasible.
+    pub fn expansions(&self, id: NodeId) -> Option<Expansions> {
+        self.expansions.get(id.index()).copied()
+    }
+
+    /// Counts one expansion of `id`. Its selection weight follows at the next
+    /// [`Tree::refresh_selection`], as a new novelty does.
+    pub fn record_expansion(&mut self, id: NodeId, feasible: bool) -> Result<(), Error> {
+        let i = self.check(id)?;
+        self.expansions[i].record(feasible);
+        Ok(())
+    }
+
+    /// Sets `id`'s expansion counts (restoring an exported tree); the weight follows at the next
+    /// [`Tree::refresh_selection`].
+    pub fn set_expansions(&mut self, id: NodeId, expansions: Expansions) -> Result<(), Error> {
+        let i = self.check(id)?;
+        self.expansions[i] = expansions;
         Ok(())
     }
 
@@ -366,7 +392,7 @@ impl<St> Tree<St> {
                 *v = 0.0;
             }
         }
-        self.sampler.rebuild(&self.novelty, &self.live);
+        self.sampler.rebuild(&self.novelty, &self.live, &self.expansions);
     }
 
     /// Prunes `id`: it stays in the tree (its descendants' paths run through it) but is never
@@ -421,7 +447,7 @@ impl<St> Tree<St> {
     /// Bytes of heap this tree holds per node beyond the state payloads' own heap data.
     pub fn bytes_per_node(&self) -> f64 {
         let cap = self.parent.capacity();
-        let bytes = cap * (4 + 4 + 4 + 8 + 4 + 1 + std::mem::size_of::<St>())
+        let bytes = cap * (4 + 4 + 4 + 8 + 4 + 1 + std::mem::size_of::<Expansions>() + std::mem::size_of::<St>())
             + self.obs.capacity() * 4
             + self.actions.capacity() * 4
             + self.sampler_bytes();
@@ -443,6 +469,7 @@ impl<St> Tree<St> {
         self.seed.reserve(extra);
         self.batch.reserve(extra);
         self.live.reserve(extra);
+        self.expansions.reserve(extra);
         self.obs.reserve(extra * self.obs_dim);
         self.actions.reserve(extra * self.action_dim);
         self.states.reserve(extra);
@@ -461,6 +488,7 @@ impl<St> Tree<St> {
             seed: self.seed,
             batch: self.batch,
             live: self.live,
+            expansions: self.expansions,
             obs: self.obs,
             actions: self.actions,
             states: {

@@ -1,6 +1,6 @@
 //! Curiosity modules behave as curiosity should: training lowers the error on what was seen,
-//! unseen states stay novel, infeasible samples score 0 (paper profile) while the state they
-//! visited is learned, and the same seed gives the same scores bit for bit.
+//! unseen states stay novel, infeasible samples are scored but train only the released
+//! profile's module, and the same seed gives the same scores bit for bit.
 
 use curio::nn::{FD_THRESHOLD, RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::rng::{stream, uniform_f32};
@@ -82,33 +82,70 @@ fn training_lowers_seen_error_and_unseen_stays_novel() {
 }
 
 #[test]
-fn infeasible_samples_are_scored_and_their_state_is_learned() {
-    // An infeasible sample's child row is its parent: a state the search visited. Training on
-    // it makes a node whose expansions keep failing familiar, so selection moves off it. The
-    // module scores every sample by its error; whether an infeasible one counts as 0 (the
-    // paper's L(A = ∅) = 0) is the planner's `zero_infeasible`, in one place.
+fn infeasible_samples_are_scored_and_learned_only_where_the_profile_says() {
+    // An infeasible sample's child row is its parent: a state the search visited. The module
+    // scores every sample by its error (whether an infeasible one counts as 0, the paper's
+    // L(A = ∅) = 0, is the planner's `zero_infeasible`, in one place). The released code trains
+    // on it too; the paper profile does not, so a tower whose picks fail stays novel.
     let spec = SimSpec::new(6, 3);
     let mut d = data(&spec, 256, 0.0, 4);
     d.child = d.parent.clone();
     d.feasible.iter_mut().for_each(|f| *f = false);
-    let mut rng = stream(3, 0);
-    let mut c = WorldModel::rnd(&spec, WorldConfig::paper(RND_THRESHOLD), 1).unwrap();
-    c.reserve(&spec, 256);
-    let mut nov = vec![0.0; 256];
-    c.score(d.samples(&spec), &mut nov, &mut rng);
-    assert!(nov.iter().all(|&v| v > 0.0), "an infeasible sample is scored by its prediction error");
     let as_feasible =
         |d: &Data| Data { feasible: vec![true; 256], parent: d.parent.clone(), action: d.action.clone(), child: d.child.clone() };
     let probe = as_feasible(&d);
-    let mut probed = vec![0.0; 256];
-    c.score(probe.samples(&spec), &mut probed, &mut rng);
-    assert_eq!(probed, nov, "feasibility does not change the module's score");
-    let before = mean(&nov);
-    for _ in 0..5 {
-        assert!(c.train(d.samples(&spec), &mut rng) > 0.0);
+    for config in [WorldConfig::reference(RND_THRESHOLD), WorldConfig::paper(RND_THRESHOLD)] {
+        let learns = config.train_infeasible;
+        let mut rng = stream(3, 0);
+        let mut c = WorldModel::rnd(&spec, config, 1).unwrap();
+        c.reserve(&spec, 256);
+        let mut nov = vec![0.0; 256];
+        c.score(d.samples(&spec), &mut nov, &mut rng);
+        assert!(nov.iter().all(|&v| v > 0.0), "an infeasible sample is scored by its prediction error");
+        let mut probed = vec![0.0; 256];
+        c.score(probe.samples(&spec), &mut probed, &mut rng);
+        assert_eq!(probed, nov, "feasibility does not change the module's score");
+        let before = nov.clone();
+        for _ in 0..5 {
+            let loss = c.train(d.samples(&spec), &mut rng);
+            assert_eq!(loss > 0.0, learns, "loss {loss}");
+        }
+        c.score(probe.samples(&spec), &mut nov, &mut rng);
+        if learns {
+            assert!(mean(&nov) < 0.5 * mean(&before), "visited states stay novel: {} -> {}", mean(&before), mean(&nov));
+        } else {
+            assert_eq!(nov, before, "the paper module learned from infeasible samples");
+        }
     }
-    c.score(probe.samples(&spec), &mut nov, &mut rng);
-    assert!(mean(&nov) < 0.5 * before, "visited states stay novel: {before} -> {}", mean(&nov));
+}
+
+#[test]
+fn the_paper_module_trains_on_the_feasible_rows_alone() {
+    // Training on feasible rows A with infeasible rows B mixed in leaves the same network as
+    // training on A alone: B reaches neither the gradient nor the input statistics.
+    let spec = SimSpec::new(6, 3);
+    let a = data(&spec, 200, 0.0, 5);
+    let b = data(&spec, 100, 2.0, 6);
+    let mut mixed = Data { parent: Vec::new(), action: Vec::new(), child: Vec::new(), feasible: Vec::new() };
+    for i in 0..300 {
+        let (src, k, feasible) = if i % 3 == 2 { (&b, i / 3, false) } else { (&a, i - i / 3, true) };
+        let (d, m) = (spec.obs_dim, spec.action_dim);
+        mixed.parent.extend_from_slice(&src.parent[k * d..(k + 1) * d]);
+        mixed.child.extend_from_slice(&src.child[k * d..(k + 1) * d]);
+        mixed.action.extend_from_slice(&src.action[k * m..(k + 1) * m]);
+        mixed.feasible.push(feasible);
+    }
+    let probe = data(&spec, 64, 1.0, 7);
+    let scores = |train: &Data| {
+        let mut c = WorldModel::rnd(&spec, WorldConfig::paper(RND_THRESHOLD), 2).unwrap();
+        c.reserve(&spec, 300);
+        let mut rng = stream(8, 0);
+        let loss = c.train(train.samples(&spec), &mut rng);
+        let mut nov = vec![0.0; 64];
+        c.score(probe.samples(&spec), &mut nov, &mut rng);
+        (loss, nov)
+    };
+    assert_eq!(scores(&mixed), scores(&a));
 }
 
 #[test]

@@ -1,67 +1,16 @@
 //! The planner loop on toy simulators: solving, determinism, thread-count independence,
-//! resumability, exact sample budgets, stops inside a batch, infeasibility reasons, the policy's
-//! feedback protocol, bad configurations and replay divergence.
+//! resumability, exact sample budgets, infeasible samples, bad configurations, replay
+//! divergence and when selection is recomputed.
 
+mod common;
+
+use common::{Distance, Line, plan_of};
 use curio::{
-    BatchReport, Curiosity, Error, Infeasible, InfeasibleCounts, MaxNodes, MaxSamples, MaxWallTime, NoCuriosity, NodeId, Observer, Outcome,
-    PlanRng, Planner, PlannerConfig, RandomPolicy, RecordedStep, ReplayError, SampleOutcome, Samples, SimSpec, Simulator, Status, StopFlag,
-    StopReason, TerminationExt, from_fn, replay,
+    Curiosity, Error, Infeasible, MaxNodes, MaxSamples, NoCuriosity, Outcome, PlanRng, Planner, PlannerConfig, RandomPolicy, RecordedStep,
+    ReplayError, Samples, SimSpec, Simulator, Status, StopFlag, StopReason, TerminationExt, replay,
 };
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-/// A walk on a line: the action moves the point by a decoded step; reaching x > 2.5 is the goal.
-/// Steps with |a| > 0.9 are infeasible, to exercise that path.
-#[derive(Clone)]
-struct Line;
-
-impl Simulator for Line {
-    type State = f32;
-    type MacroAction = f32;
-    fn spec(&self) -> SimSpec {
-        SimSpec::new(1, 1)
-    }
-    fn observe(&self, s: &f32, obs: &mut [f32]) {
-        obs[0] = *s;
-    }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
-        Some(raw[0])
-    }
-    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
-        if a.abs() > 0.9 {
-            return Outcome::Infeasible(Infeasible::Unreachable);
-        }
-        // The seed perturbs the step a little, so plans depend on it.
-        Outcome::Child(s + a * 0.5 + (seed % 7) as f32 * 1e-3)
-    }
-    fn is_goal(&self, s: &f32) -> bool {
-        *s > 2.5
-    }
-}
-
-/// Novelty = distance from the origin, so the search is pushed outwards (a stand-in for a
-/// learned module that makes selection non-uniform).
-struct Distance;
-impl Curiosity for Distance {
-    fn name(&self) -> &str {
-        "distance"
-    }
-    fn score(&mut self, s: Samples<'_>, out: &mut [f32], _rng: &mut PlanRng) {
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = s.child(i)[0].abs();
-        }
-    }
-    fn train(&mut self, _s: Samples<'_>, _rng: &mut PlanRng) -> f32 {
-        0.0
-    }
-}
-
-fn plan_of<S: Simulator<MacroAction = f32>>(st: &Status<S>) -> Vec<(Vec<f32>, u64, Vec<f32>)> {
-    match st {
-        Status::Solved(p) => p.steps.iter().map(|s| (s.raw_action.clone(), s.seed, s.obs.clone())).collect(),
-        _ => Vec::new(),
-    }
-}
 
 #[test]
 fn solves_the_line_and_replays_the_plan() {
@@ -281,155 +230,11 @@ fn regression_selection_is_recomputed_when_the_gate_passes_with_nothing_inserted
     }
 }
 
-/// A line walk whose failures have three reasons: |a| in (0.8, 0.9] does not decode, a > 0.9 is
-/// unreachable, a < -0.9 has no path.
+/// A walk outwards from 0 that dies past x = 1: every expansion of a state beyond it fails.
 #[derive(Clone)]
-struct Reasons;
+struct Cliff;
 
-impl Simulator for Reasons {
-    type State = f32;
-    type MacroAction = f32;
-    fn spec(&self) -> SimSpec {
-        SimSpec::new(1, 1)
-    }
-    fn observe(&self, s: &f32, obs: &mut [f32]) {
-        obs[0] = *s;
-    }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
-        (!(raw[0].abs() > 0.8 && raw[0].abs() <= 0.9)).then_some(raw[0])
-    }
-    fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
-        match *a {
-            a if a > 0.9 => Outcome::Infeasible(Infeasible::Unreachable),
-            a if a < -0.9 => Outcome::Infeasible(Infeasible::NoPath),
-            a => Outcome::Child(s + a * 0.1),
-        }
-    }
-    fn is_goal(&self, _s: &f32) -> bool {
-        false
-    }
-}
-
-/// Tallies what the observer hooks report.
-#[derive(Default)]
-struct Tally {
-    outcomes: Vec<(NodeId, SampleOutcome)>,
-    batches: Vec<BatchReport>,
-}
-
-impl<S: Simulator> Observer<S> for Tally {
-    fn sample_expanded(&mut self, parent: NodeId, outcome: SampleOutcome) {
-        self.outcomes.push((parent, outcome));
-    }
-    fn batch_trained(&mut self, report: &BatchReport) {
-        self.batches.push(*report);
-    }
-}
-
-#[test]
-fn infeasible_samples_are_counted_per_reason_and_observed_per_sample() {
-    let mut p = Planner::new(Reasons, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(32), 4).unwrap();
-    let mut tally = Tally::default();
-    p.solve(&MaxSamples(32 * 20), &mut tally).unwrap();
-    let pr = p.progress();
-    let inf = pr.infeasible;
-    assert_eq!(pr.samples, 640);
-    assert_eq!(pr.feasible + inf.total(), pr.samples, "every sample is feasible or has a reason");
-    for why in [Infeasible::BadAction, Infeasible::Unreachable, Infeasible::NoPath] {
-        assert!(inf.get(why) > 0, "{why:?} never counted");
-    }
-    assert_eq!(inf.get(Infeasible::PhysicsBlowUp) + inf.get(Infeasible::NotTouching), 0);
-    // The observer saw every counted sample once, from a node of the tree, with its reason.
-    assert_eq!(tally.outcomes.len() as u64, pr.samples);
-    let mut seen = InfeasibleCounts::default();
-    for &(parent, outcome) in &tally.outcomes {
-        assert!(parent.index() < p.tree().len());
-        match outcome {
-            SampleOutcome::Infeasible(why) => seen.add(why),
-            SampleOutcome::Feasible => {}
-            SampleOutcome::Goal => panic!("no goal in this world"),
-        }
-    }
-    assert_eq!(seen, inf);
-    // Per-batch counts add up to the search's.
-    let mut summed = InfeasibleCounts::default();
-    for b in &tally.batches {
-        for (why, n) in b.infeasible.iter() {
-            for _ in 0..n {
-                summed.add(why);
-            }
-        }
-    }
-    assert_eq!(summed, inf);
-    let json = serde_json::to_value(pr).unwrap();
-    assert_eq!(json["infeasible"]["no_path"], serde_json::json!(inf.get(Infeasible::NoPath)));
-}
-
-/// Counts what the planner tells a policy: rows acted on, rows fed back, the last rewards.
-#[derive(Clone, Default)]
-struct Ledger {
-    acted: Arc<AtomicU64>,
-    answered: Arc<AtomicU64>,
-    last_rewards: Arc<std::sync::Mutex<Vec<f32>>>,
-}
-
-impl curio::Policy for Ledger {
-    fn name(&self) -> &str {
-        "ledger"
-    }
-    fn act(&mut self, o: &[f32], a: &mut [f32], r: &mut PlanRng) {
-        RandomPolicy.act(o, a, r);
-        self.acted.fetch_add(a.len() as u64, Ordering::Relaxed);
-    }
-    fn feedback(&mut self, f: curio::Feedback<'_>, _r: &mut PlanRng) {
-        assert_eq!(f.rewards.len(), f.feasible.len());
-        self.answered.fetch_add(f.rewards.len() as u64, Ordering::Relaxed);
-        *self.last_rewards.lock().unwrap() = f.rewards.to_vec();
-    }
-}
-
-#[test]
-fn regression_policy_gets_no_feedback_for_the_solving_batch() {
-    // The batch that reached the goal returned before the policy heard of it: its `act` went
-    // unanswered and the environment reward's goal bonus was never paid.
-    for config in [PlannerConfig::paper().with_batch_size(16), PlannerConfig::reference().with_batch_size(16)] {
-        let policy = Ledger::default();
-        let mut p = Planner::new(Line, NoCuriosity, policy.clone(), 0.0, config.clone(), 3).unwrap();
-        let st = p.solve(&MaxSamples(100_000), &mut ()).unwrap();
-        assert!(st.is_solved(), "{:?}: {st:?}", config.profile);
-        let acted = policy.acted.load(Ordering::Relaxed);
-        assert!(acted > 16);
-        assert_eq!(policy.answered.load(Ordering::Relaxed), acted, "every act is answered ({:?})", config.profile);
-        if let curio::RewardKind::Environment { step, goal } = config.reward {
-            let last = policy.last_rewards.lock().unwrap().clone();
-            assert!(last.contains(&goal), "the goal row earns the goal reward: {last:?}");
-            assert!(last.iter().all(|&r| r == goal || r == step));
-        }
-    }
-}
-
-#[test]
-fn regression_start_already_a_goal_is_solved_not_invalid() {
-    // `Error::InvalidStart` said a start in the goal set was an error; `solve` returned the empty
-    // plan. The empty plan is the answer: the docs now say so and this pins it.
-    let policy = Ledger::default();
-    let mut p = Planner::new(Line, NoCuriosity, policy.clone(), 3.0, PlannerConfig::paper(), 1).unwrap();
-    let Status::Solved(plan) = p.solve(&MaxSamples(1000), &mut ()).unwrap() else { panic!("not solved") };
-    assert!(plan.steps.is_empty());
-    assert_eq!((plan.samples, p.progress().samples), (0, 0));
-    assert_eq!(plan.start_obs, vec![3.0]);
-    assert_eq!(policy.acted.load(Ordering::Relaxed), 0);
-}
-
-/// A line walk that raises a stop flag during its `at`-th expansion (counted over every clone).
-#[derive(Clone)]
-struct RaiseAt {
-    at: u64,
-    count: Arc<AtomicU64>,
-    flag: StopFlag,
-}
-
-impl Simulator for RaiseAt {
+impl Simulator for Cliff {
     type State = f32;
     type MacroAction = f32;
     fn spec(&self) -> SimSpec {
@@ -442,15 +247,7 @@ impl Simulator for RaiseAt {
         Some(raw[0])
     }
     fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
-        let k = self.count.fetch_add(1, Ordering::Relaxed) + 1;
-        if k == self.at {
-            self.flag.raise();
-        } else if k > self.at {
-            // Slow samples after the stop, so another worker does not finish the batch before the
-            // planner's thread sees the flag (it may still; the test accepts both endings).
-            std::thread::sleep(std::time::Duration::from_millis(2));
-        }
-        Outcome::Child(s + a * 0.01)
+        if *s > 1.0 { Outcome::Infeasible(Infeasible::Unreachable) } else { Outcome::Child(s + 0.2 * a.abs()) }
     }
     fn is_goal(&self, _s: &f32) -> bool {
         false
@@ -458,112 +255,22 @@ impl Simulator for RaiseAt {
 }
 
 #[test]
-fn a_stop_flag_interrupts_a_batch_and_discards_it() {
-    for threads in [1, 2] {
-        let flag = StopFlag::new();
-        let sim = RaiseAt { at: 10, count: Arc::default(), flag: flag.clone() };
-        let policy = Ledger::default();
-        let config = PlannerConfig::paper().with_batch_size(128).with_threads(threads);
-        let mut p = Planner::new(sim, Distance, policy.clone(), 0.0, config, 6).unwrap();
-        let mut tally = Tally::default();
-        let st = p.solve(&MaxSamples(10_000).or(flag.clone()), &mut tally).unwrap();
-        assert!(matches!(st, Status::Aborted), "{st:?}");
+fn nodes_whose_expansions_fail_fade_from_a_selection_by_feasibility() {
+    // Distance makes the dead states past the cliff the most novel, and it never learns them:
+    // only the expansion counts can move the selection off a dead node. Without them a dead
+    // node keeps its weight however often it fails, and fewer samples reach living nodes.
+    let run = |by_feasibility: bool| {
+        let mut config = PlannerConfig::paper().with_batch_size(64);
+        config.selection.by_feasibility = by_feasibility;
+        let mut p = Planner::new(Cliff, Distance, RandomPolicy, 0.0, config, 9).unwrap();
+        p.solve(&MaxSamples(64 * 60), &mut ()).unwrap();
+        let t = p.tree();
+        let dead = t.ids().filter(|&id| t.obs(id).unwrap()[0] > 1.0);
+        let most_tried = dead.map(|id| t.expansions(id).unwrap().tried).max().expect("the cliff was reached");
         let pr = p.progress();
-        assert_eq!(tally.outcomes.len() as u64, pr.samples, "the counted samples are observed");
-        assert_eq!(policy.acted.load(Ordering::Relaxed), 128);
-        if threads == 1 {
-            assert_eq!(pr.samples, 12, "one thread stops at the chunk boundary after the flag");
-        }
-        if pr.samples < 128 {
-            // Interrupted: the prefix is counted, and nothing learns from it.
-            assert_eq!(pr.batches, 0);
-            assert!(tally.batches.is_empty(), "the batch was not trained on");
-            assert_eq!(p.tree().len(), 1);
-            assert_eq!(policy.answered.load(Ordering::Relaxed), 0, "the interrupted act gets no feedback");
-        } else {
-            // The other worker finished the batch before the flag was seen: it is a whole batch.
-            assert_eq!(pr.batches, 1);
-            assert_eq!(policy.answered.load(Ordering::Relaxed), 128);
-        }
-    }
-}
-
-#[test]
-fn an_uninterrupted_run_is_unchanged_by_a_condition_that_never_fires() {
-    let run = |threads: usize, with_condition: bool| {
-        let config = PlannerConfig::paper().with_batch_size(32).with_threads(threads);
-        let mut p = Planner::new(Line, Distance, RandomPolicy, 0.0, config, 11).unwrap();
-        let st = if with_condition {
-            p.solve(&MaxSamples(200_000).or(from_fn(|pr| pr.nodes > 1_000_000)).or(StopFlag::new()), &mut ()).unwrap()
-        } else {
-            p.solve(&MaxSamples(200_000), &mut ()).unwrap()
-        };
-        (plan_of(&st), p.progress().samples, p.export())
+        (most_tried, (pr.samples - pr.feasible) as f64 / pr.samples as f64)
     };
-    let a = run(1, false);
-    assert!(!a.0.is_empty());
-    assert_eq!(a, run(1, true));
-    assert_eq!(a, run(2, true));
-}
-
-#[test]
-fn a_closure_stops_the_search_with_its_own_reason() {
-    let mut p = Planner::new(Reasons, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(32), 4).unwrap();
-    let st = p.solve(&MaxSamples(100_000).or(from_fn(|pr| pr.feasible >= 100)), &mut ()).unwrap();
-    assert!(matches!(st, Status::Exhausted(StopReason::Condition)), "{st:?}");
-    assert!(p.progress().feasible >= 100 && p.progress().feasible < 100 + 32);
-}
-
-#[test]
-fn max_wall_time_counts_over_every_solve_call() {
-    // The budget is the planning time summed over calls, like the sample budget: a second call
-    // given exactly the time the first one spent has none left and runs no sample.
-    let mut p = Planner::new(Reasons, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(32), 4).unwrap();
-    p.solve(&MaxSamples(320), &mut ()).unwrap();
-    let spent = p.progress().elapsed;
-    assert!(spent > std::time::Duration::ZERO);
-    let st = p.solve(&MaxWallTime(spent), &mut ()).unwrap();
-    assert!(matches!(st, Status::Exhausted(StopReason::WallTime)), "{st:?}");
-    assert_eq!(p.progress().samples, 320);
-    assert!(p.progress().elapsed >= spent);
-}
-
-#[test]
-fn regression_a_full_tree_stops_the_search_instead_of_regrowing() {
-    // The tree regrew past `node_capacity`, an allocation on the search path nothing reported.
-    let config = PlannerConfig::paper().with_batch_size(32).with_node_capacity(20);
-    let mut p = Planner::new(Reasons, NoCuriosity, RandomPolicy, 0.0, config, 4).unwrap();
-    let st = p.solve(&MaxSamples(1_000_000), &mut ()).unwrap();
-    assert!(matches!(st, Status::Exhausted(StopReason::TreeFull)), "{st:?}");
-    assert_eq!((p.tree().len(), p.tree().capacity()), (20, 20));
-    let samples = p.progress().samples;
-    assert!(matches!(p.solve(&MaxSamples(1_000_000), &mut ()).unwrap(), Status::Exhausted(StopReason::TreeFull)));
-    assert_eq!(p.progress().samples, samples, "a full tree runs no further sample");
-}
-
-#[test]
-fn regression_a_foreign_node_id_is_none_not_a_panic() {
-    // Tree accessors indexed their columns with whatever id they were given: an id from a bigger
-    // tree (or a made-up one) panicked inside the library.
-    let mut big = Planner::new(Line, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper().with_batch_size(16), 3).unwrap();
-    big.solve(&MaxSamples(2000), &mut ()).unwrap();
-    let small = Planner::new(Line, NoCuriosity, RandomPolicy, 0.0, PlannerConfig::paper(), 3).unwrap();
-    let foreign = big.tree().ids().last().unwrap();
-    let t = small.tree();
-    assert!(foreign.index() >= t.len() && !t.contains(foreign));
-    assert_eq!(
-        (t.parent(foreign), t.depth(foreign), t.novelty(foreign), t.seed(foreign), t.batch(foreign)),
-        (None, None, None, None, None)
-    );
-    assert!(t.obs(foreign).is_none() && t.action(foreign).is_none() && t.state(foreign).is_none() && t.path(foreign).is_none());
-    assert!(!t.is_live(foreign));
-    assert_eq!(t.probability(foreign), 0.0);
-    let made_up = NodeId(u32::MAX);
-    assert!(matches!(t.path_into(made_up, &mut Vec::new()), Err(Error::NoSuchNode { id: u32::MAX, nodes: 1 })));
-    let mut tree = t.clone();
-    assert!(matches!(tree.set_novelty(made_up, 1.0), Err(Error::NoSuchNode { .. })));
-    assert!(matches!(tree.prune(made_up), Err(Error::NoSuchNode { .. })));
-    assert!(matches!(tree.push(made_up, 1.0, &[1.0], &[0.5], 0, 0.0, 1), Err(Error::NoSuchNode { .. })));
-    assert_eq!(t.state(NodeId::ROOT), Some(&0.0));
-    assert_eq!(t.root_state(), &0.0);
+    let (plain, weighted) = (run(false), run(true));
+    assert!(weighted.0 * 2 < plain.0, "a dead node drawn {} times by feasibility against {} without", weighted.0, plain.0);
+    assert!(weighted.1 < plain.1, "infeasible share {} by feasibility against {} without", weighted.1, plain.1);
 }

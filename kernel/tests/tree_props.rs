@@ -15,13 +15,16 @@ fn build(ops: &[(u32, f32)], selection: Selection) -> Tree<u32> {
             t.reserve(ops.len() + 1 - t.len());
         }
         t.push(parent, k as u32 + 1, &obs, &[nov * 0.5], k as u64 * 7919, nov, (k / 10) as u32).unwrap();
+        // Some parents' expansions fail, so selection by feasibility has counts to weigh.
+        t.record_expansion(parent, k % 3 != 0).unwrap();
     }
+    t.refresh_selection();
     t
 }
 
 fn selection() -> impl Strategy<Value = Selection> {
-    (prop_oneof![Just(0.1f64), Just(1.0), Just(7.5), Just(1e4)], any::<bool>())
-        .prop_map(|(temperature, standardize)| Selection { temperature, standardize })
+    (prop_oneof![Just(0.1f64), Just(1.0), Just(7.5), Just(1e4)], any::<bool>(), any::<bool>())
+        .prop_map(|(temperature, standardize, by_feasibility)| Selection { temperature, standardize, by_feasibility })
 }
 
 proptest! {
@@ -98,10 +101,11 @@ proptest! {
     }
 }
 
-/// Sampling frequencies match the softmax weights: a chi-square test with a fixed seed.
+/// Sampling frequencies match the softmax weights (times the feasible fraction where selection
+/// is by feasibility): a chi-square test with a fixed seed.
 #[test]
 fn sampler_frequencies_match_softmax_weights() {
-    for sel in [Selection { temperature: 0.7, standardize: false }, Selection::PAPER] {
+    for sel in [Selection { temperature: 0.7, standardize: false, by_feasibility: false }, Selection::PAPER] {
         let nov: Vec<f32> = (0..40).map(|i| ((i * 7919) % 13) as f32 * 0.3 - 1.0).collect();
         let ops: Vec<(u32, f32)> = nov.iter().enumerate().map(|(i, &v)| (i as u32, v)).collect();
         let mut t = build(&ops, sel);
@@ -114,7 +118,12 @@ fn sampler_frequencies_match_softmax_weights() {
         };
         let z: Vec<f64> = all.iter().map(|v| if sel.standardize { (v - mean) / std } else { *v }).collect();
         let zmax = z.iter().cloned().fold(f64::MIN, f64::max);
-        let w: Vec<f64> = z.iter().map(|v| ((v - zmax) / sel.temperature).exp()).collect();
+        let fraction = |id| {
+            let e = t.expansions(id).unwrap();
+            if sel.by_feasibility { (e.feasible as f64 + 1.0) / (e.tried as f64 + 1.0) } else { 1.0 }
+        };
+        assert!(t.ids().any(|id| fraction(id) < 1.0) == sel.by_feasibility);
+        let w: Vec<f64> = z.iter().zip(t.ids()).map(|(v, id)| ((v - zmax) / sel.temperature).exp() * fraction(id)).collect();
         let total: f64 = w.iter().sum();
         for (id, wi) in t.ids().zip(&w) {
             assert!((t.probability(id) - wi / total).abs() < 1e-6, "node {id:?}: {} vs {}", t.probability(id), wi / total);
@@ -142,7 +151,7 @@ fn sampler_frequencies_match_softmax_weights() {
 #[test]
 fn low_probability_pruning_keeps_the_likely_nodes() {
     let ops: Vec<(u32, f32)> = (0..100).map(|i| (0, i as f32 / 10.0)).collect();
-    let mut t = build(&ops, Selection { temperature: 1.0, standardize: false });
+    let mut t = build(&ops, Selection { temperature: 1.0, standardize: false, by_feasibility: false });
     let before: Vec<f64> = t.ids().map(|id| t.probability(id)).collect();
     let mut scratch = Vec::new();
     let pruned = t.prune_low_probability(0.05, &mut scratch);
@@ -185,6 +194,9 @@ fn malformed_tree_data_is_rejected() {
     let mut bad = good.clone();
     bad.nodes[2].parent = None;
     assert!(tree_error(&bad).contains("no parent"));
+    let mut bad = good.clone();
+    bad.nodes[0].expansions = curio::Expansions { tried: 1, feasible: 2 };
+    assert!(tree_error(&bad).contains("feasible of"));
     let mut bad = good.clone();
     bad.nodes.clear();
     assert!(tree_error(&bad).contains("no nodes"));

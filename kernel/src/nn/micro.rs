@@ -13,7 +13,8 @@
 
 #![cfg(target_arch = "x86_64")]
 
-use super::act::{Activation, TANH_CLAMP, TANH_P, TANH_Q};
+use super::act::Activation;
+use super::tanh::{TANH_CLAMP, TANH_P, TANH_Q};
 use std::arch::x86_64::*;
 
 /// Where a tile's accumulators start.
@@ -303,7 +304,7 @@ impl Simd for Avx2 {
     }
 }
 
-/// [`super::act::fast_tanh`] on a vector, operation for operation (separate multiplies and adds,
+/// [`super::tanh::fast_tanh`] on a vector, operation for operation (separate multiplies and adds,
 /// no FMA), so it returns the scalar function's bits.
 #[inline(always)]
 unsafe fn tanh_v<S: Simd>(x: S::V) -> S::V {

@@ -68,15 +68,17 @@ pub mod norm;
 pub mod ppo;
 pub mod real;
 pub mod simd;
+mod tanh;
 pub mod world;
 
-pub use act::{Activation, fast_tanh};
+pub use act::Activation;
 pub use adam::{Adam, AdamConfig};
 pub use gemm::Backend;
 pub use mlp::{Init, Mlp, MlpConfig, MlpWork};
 pub use norm::RunningNorm;
 pub use ppo::{ActorCritic, ActorCriticPolicy, Algo, LossConfig, PolicyConfig, UpdateStats};
 pub use real::Real;
+pub use tanh::fast_tanh;
 pub use world::{FD_THRESHOLD, Inputs, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
 
 use crate::curiosity::{Curiosity, NoCuriosity};

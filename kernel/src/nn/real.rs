@@ -124,5 +124,5 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f32, safetensors::Dtype::F32, crate::nn::act::fast_tanh, Some, Some);
+impl_real!(f32, safetensors::Dtype::F32, super::tanh::fast_tanh, Some, Some);
 impl_real!(f64, safetensors::Dtype::F64, f64::tanh, |_| None, |_| None);

@@ -62,6 +62,12 @@ pub struct WorldConfig {
     pub loss_threshold: f32,
     /// Raw or standardised inputs.
     pub inputs: Inputs,
+    /// Train on infeasible samples too (their child row is the parent's, unchanged), as the
+    /// released code does. Off in the paper profile: with the arm, a tall tower's failed picks
+    /// (covered blocks, blocked paths) taught the module the tower itself, so tower nodes turned
+    /// familiar and lost the selection before a taller tower was found. A node whose expansions
+    /// all fail is then kept from trapping the selection by [`crate::Selection::by_feasibility`].
+    pub train_infeasible: bool,
 }
 
 impl WorldConfig {
@@ -81,6 +87,7 @@ impl WorldConfig {
             window: Some(1024),
             loss_threshold,
             inputs: Inputs::Standardized { clip: 5.0 },
+            train_infeasible: false,
         }
     }
 
@@ -95,6 +102,7 @@ impl WorldConfig {
             window: None,
             loss_threshold,
             inputs: Inputs::Raw,
+            train_infeasible: true,
         }
     }
 }
@@ -444,10 +452,8 @@ impl Curiosity for WorldModel {
         // Past the reservation the window shrinks to it rather than regrowing the scratch.
         let from = n - window.min(s.order.capacity());
         s.order.clear();
-        // Every sample trains, infeasible ones too: their child row is the parent's, a state
-        // the search visited. A node whose expansions all fail so becomes familiar and stops
-        // drawing the selection; trained on feasible samples alone it stayed novel forever.
-        s.order.extend((from..n).map(|i| i as u32));
+        let all = self.config.train_infeasible;
+        s.order.extend((from..n).filter(|&i| all || samples.feasible[i]).map(|i| i as u32));
         self.update_norm(&mut s, &samples);
         let mb = self.config.minibatch;
         let d = self.spec.obs_dim;

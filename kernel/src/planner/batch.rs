@@ -2,20 +2,19 @@
 //! expanding a batch (on the pool's threads), then buffering, training, scoring, rewarding and
 //! inserting — the per-sample hot path, where nothing may allocate.
 
+use super::expand::{CHUNK, expand_one};
 use super::pool::{Local, Pool};
-use super::{Insertion, Plan, PlanStep, Planner, RewardKind};
+use super::{Insertion, Planner, RewardKind};
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
 use crate::observer::{BatchReport, Observer, SampleOutcome};
+use crate::plan::{Plan, PlanStep};
 use crate::policy::{Feedback, Policy};
 use crate::replay::{RecordedStep, replay};
-use crate::sim::{Infeasible, InfeasibleCounts, Outcome, Simulator};
+use crate::sim::{InfeasibleCounts, Simulator};
 use crate::termination::StopReason;
 use crate::tree::NodeId;
 use rand::Rng;
-
-/// Samples a worker takes at a time, and how many run between two termination checks.
-pub(crate) const CHUNK: usize = 4;
 
 /// The helper threads of one `solve` call and the planner thread's own chunk buffers.
 pub(super) struct Workers<'p, St> {
@@ -40,13 +39,6 @@ pub(super) enum BatchEnd {
     Goal { row: usize, expanded: usize },
     /// A stop cut the batch short before any goal.
     Interrupted(StopReason),
-}
-
-/// The result of one expansion, as workers hand it back.
-pub(crate) struct Expanded<St> {
-    child: Option<St>,
-    infeasible: Option<Infeasible>,
-    goal: bool,
 }
 
 impl<S, C, P> Planner<S, C, P>
@@ -207,6 +199,8 @@ where
             let e = r.rows.results[i].take().expect("every row was expanded");
             let feasible = e.infeasible.is_none();
             feasible_in_batch += feasible as usize;
+            // The row's id was drawn from this tree.
+            let _ = self.tree.record_expansion(r.rows.ids[i], feasible);
             let b = &mut self.buffer;
             b.parent.push(r.rows.ids[i]);
             b.seed.push(r.rows.seeds[i]);
@@ -271,15 +265,22 @@ where
             let before = self.tree.len();
             inserted = self.insert_best(observer);
             self.buffer.clear();
-            // P(V) is recomputed when the gate passes, whether or not anything joined the tree:
+            // P(V) (novelty and, where selection is by feasibility, the expansion counts) is
+            // recomputed when the gate passes, whether or not anything joined the tree:
             // recomputing it only on insertion froze selection on a novel node whose every
             // expansion failed (nothing inserted, so P never moved off it). Recomputing it
             // after every batch instead, gate closed or not, measured worse (three-stack,
             // 40 seeds: median 1,512 against 819), so the gate is where P changes.
             if self.curiosity.learns() {
                 self.rescore(0);
-            } else if inserted > 0 {
-                self.rescore(before);
+            } else {
+                if inserted > 0 {
+                    self.rescore(before);
+                }
+                if self.tree.selection().by_feasibility {
+                    // Novelty stands still, but the expansion counts moved.
+                    self.tree.refresh_selection();
+                }
             }
             if inserted > 0
                 && let Some(mass) = self.config.prune_mass
@@ -425,33 +426,5 @@ where
             })
             .collect();
         Ok(Plan { start_obs: self.tree.root_obs().to_vec(), steps, samples: self.progress.samples })
-    }
-}
-
-/// Decodes, expands, observes and goal-checks one sample. Non-finite raw actions and non-finite
-/// child observations are infeasible outcomes, never panics.
-pub(crate) fn expand_one<S: Simulator>(sim: &mut S, state: &S::State, raw: &[f32], seed: u64, obs: &mut [f32]) -> Expanded<S::State> {
-    let outcome = if raw.iter().all(|v| v.is_finite()) {
-        match sim.decode(raw) {
-            Some(m) => sim.expand(state, &m, seed),
-            None => Outcome::Infeasible(Infeasible::BadAction),
-        }
-    } else {
-        Outcome::Infeasible(Infeasible::BadAction)
-    };
-    match outcome {
-        Outcome::Child(child) => {
-            sim.observe(&child, obs);
-            if obs.iter().any(|v| !v.is_finite()) {
-                sim.observe(state, obs);
-                return Expanded { child: None, infeasible: Some(Infeasible::PhysicsBlowUp), goal: false };
-            }
-            let goal = sim.is_goal(&child);
-            Expanded { child: Some(child), infeasible: None, goal }
-        }
-        Outcome::Infeasible(why) => {
-            sim.observe(state, obs);
-            Expanded { child: None, infeasible: Some(why), goal: false }
-        }
     }
 }

@@ -7,7 +7,7 @@
 //! buffers and write the results back by row, so which worker expanded a row cannot change what
 //! the row holds.
 
-use super::batch::{CHUNK, Expanded, expand_one};
+use super::expand::{CHUNK, Expanded, expand_one};
 use crate::sim::Simulator;
 use crate::tree::{NodeId, Tree};
 use std::sync::atomic::{AtomicBool, Ordering};
