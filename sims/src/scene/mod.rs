@@ -58,7 +58,6 @@ impl JointId {
     }
 }
 
-
 /// A collision shape in its part's frame.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
