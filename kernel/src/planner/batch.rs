@@ -264,7 +264,6 @@ where
         if gate {
             let before = self.tree.len();
             inserted = self.insert_best(observer);
-            self.buffer.clear();
             // P(V) (novelty and, where selection is by feasibility, the expansion counts) is
             // recomputed when the gate passes, whether or not anything joined the tree:
             // recomputing it only on insertion froze selection on a novel node whose every
@@ -278,10 +277,16 @@ where
                     self.rescore(before);
                 }
                 if self.tree.selection().by_feasibility {
-                    // Novelty stands still, but the expansion counts moved.
-                    self.tree.refresh_selection();
+                    // Novelty stands still; only the nodes expanded since the last gate have new
+                    // counts, so they alone are re-weighed, O(log n) each (a full refresh per
+                    // gate cost the no-curiosity search 5× its speed at 40,000 nodes).
+                    for &id in &self.buffer.parent {
+                        let v = self.tree.novelty(id).unwrap_or(0.0);
+                        let _ = self.tree.set_novelty(id, v);
+                    }
                 }
             }
+            self.buffer.clear();
             if inserted > 0
                 && let Some(mass) = self.config.prune_mass
             {
