@@ -329,22 +329,38 @@ enum Goal {
 }
 
 /// Checks the interior points and the end `b` of the segment `a → b` (`a` is assumed valid).
+///
+/// The order is that of OMPL's discrete motion validator: the end first (a tree extension that
+/// fails mostly fails there), then the interior by bisection — the midpoint, then the quarter
+/// points, and so on — so a collision anywhere on the segment is met after few checks instead
+/// of after every check before it. The verdict is the same as checking in sequence; only the
+/// number of checks of an invalid motion changes.
 fn motion_valid<V: Validity + ?Sized>(resolution: f32, q: &mut [f32], checks: &mut u64, valid: &mut V, a: &[f32], b: &[f32]) -> bool {
     let d = dist(a, b);
     let n = (d / resolution).ceil().max(1.0) as usize;
-    for k in 1..=n {
-        if k == n {
-            q.copy_from_slice(b);
-        } else {
+    q.copy_from_slice(b);
+    *checks += 1;
+    if !valid.is_valid(q) {
+        return false;
+    }
+    // Every k in 1..n is an odd multiple of exactly one power of two h: visiting the odd
+    // multiples of h for h = p/2, p/4, …, 1 (p the power of two ≥ n) sees each once, coarse
+    // to fine, without a queue.
+    let mut h = n.next_power_of_two() / 2;
+    while h >= 1 {
+        let mut k = h;
+        while k < n {
             let t = k as f32 / n as f32;
             for ((o, x), y) in q.iter_mut().zip(a).zip(b) {
                 *o = x + (y - x) * t;
             }
+            *checks += 1;
+            if !valid.is_valid(q) {
+                return false;
+            }
+            k += 2 * h;
         }
-        *checks += 1;
-        if !valid.is_valid(q) {
-            return false;
-        }
+        h /= 2;
     }
     true
 }
