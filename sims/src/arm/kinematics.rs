@@ -43,7 +43,11 @@ impl Chain {
                     let v = q.get(m).copied().unwrap_or(0.0);
                     fk.axes[m] = (jf.translation, jf.rotation * j.axis);
                     m += 1;
-                    jf.mul(&Frame::new(DVec3::ZERO, DQuat::from_axis_angle(j.axis, v)))
+                    if j.axis == DVec3::Z {
+                        turn_about_z(&jf, v)
+                    } else {
+                        jf.mul(&Frame::new(DVec3::ZERO, DQuat::from_axis_angle(j.axis, v)))
+                    }
                 }
                 JointKind::Prismatic => {
                     let v = q.get(m).copied().unwrap_or(0.0);
@@ -69,6 +73,21 @@ impl Chain {
             };
         }
     }
+}
+
+/// `f * Rz(v)` for a joint turning about its own z (every iiwa joint, most URDF arms): FK runs
+/// for every IK iteration and every motion check, and the general product spends most of its
+/// work multiplying by the zeros of the axis and rotating a zero translation. The terms kept
+/// are exactly those of `DQuat::mul_quat` with `x1 = y1 = 0` in the same order, so the result
+/// is the general product's bit for bit (up to the sign of an exact zero).
+#[inline]
+fn turn_about_z(f: &Frame, v: f64) -> Frame {
+    // The same sine and cosine glam's own constructor takes (whichever math backend it uses).
+    let turn = DQuat::from_axis_angle(DVec3::Z, v);
+    let (s, c) = (turn.z, turn.w);
+    let (x0, y0, z0, w0) = f.rotation.into();
+    let rotation = DQuat::from_xyzw(x0 * c + y0 * s, -(x0 * s) + y0 * c, w0 * s + z0 * c, w0 * c - z0 * s);
+    Frame { rotation, translation: f.translation }
 }
 
 /// What the IK target constrains.
@@ -251,8 +270,9 @@ impl IkSolver {
             chain.jacobian(&self.fk, tip.translation, &mut self.jac);
             // A = J Jᵀ + λ² I (rows × rows), then solve A y = e by Cholesky.
             let mut a = [[0.0f64; 6]; 6];
+            // Cholesky reads the lower triangle only.
             for (r, row) in a.iter_mut().enumerate().take(rows) {
-                for (c, v) in row.iter_mut().enumerate().take(rows) {
+                for (c, v) in row.iter_mut().enumerate().take(r + 1) {
                     *v = self.jac.iter().map(|col| col[r] * col[c]).sum::<f64>();
                 }
                 row[r] += lambda2;
