@@ -33,6 +33,7 @@ fn on_floor(r: f32, theta: f32, yaw: f32) -> Pose {
 fn assert_plan_collision_free(p: &mut ArmPlanner, plan: &PickPlacePlan, world: &ArmWorld, from: Pose, to: Pose, res: f32) {
     let shape = CUBE.to_shared();
     let held = (&*shape as &dyn Shape, plan.grasp.tool_in_object.inverse().to_pose());
+    let fingers = p.fingers(plan.grasp.width);
     let spec = |extra: Option<Pose>, held_on: bool, held_vs_world: bool| CheckSpec {
         world,
         extra: extra.map(|pose| Placed { shape: &*shape, pose }),
@@ -40,6 +41,7 @@ fn assert_plan_collision_free(p: &mut ArmPlanner, plan: &PickPlacePlan, world: &
         held_vs_world,
         margin: 0.0,
         self_margin: 0.0,
+        fingers: Some(fingers),
     };
     let phases = [(&plan.approach, 0), (&plan.carry, 1), (&plan.retreat, 2)];
     for (path, phase) in phases {
@@ -210,7 +212,7 @@ fn links_need_touching_objects_within_reach() {
 fn folding_the_arm_into_its_base_is_a_self_collision() {
     let mut p = planner();
     let empty = ArmWorld::new();
-    let spec = CheckSpec { world: &empty, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0 };
+    let spec = CheckSpec { world: &empty, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0, fingers: None };
     assert!(p.config_valid(&[0.0; 7], spec));
     assert!(p.config_valid(&home32(&p), spec));
     // Shoulder forward 2 rad, elbow back 2 rad: the forearm points down into the base column.
@@ -279,13 +281,38 @@ fn every_obstacle_shape_kind_is_checked_with_the_margin() {
         // On the palm (0.1 m behind the TCP along the tool axis, which points down): a collision.
         let mut world = ArmWorld::new();
         world.push(shape.clone(), Pose::from_translation(tcp + Vec3::Z * 0.1)).unwrap();
-        let spec = CheckSpec { world: &world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0 };
+        let spec = CheckSpec { world: &world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0, fingers: None };
         assert!(!p.config_valid(&home, spec), "{name} on the palm not detected");
         // Well below the TCP: free, but within a large margin it counts as a collision.
         let mut world = ArmWorld::new();
         world.push(shape, Pose::from_translation(tcp - Vec3::Z * 0.15)).unwrap();
-        let spec = CheckSpec { world: &world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0 };
+        let spec = CheckSpec { world: &world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: 0.0, fingers: None };
         assert!(p.config_valid(&home, spec), "{name} below the TCP reported as a collision");
         assert!(!p.config_valid(&home, CheckSpec { margin: 0.2, ..spec }), "{name}: margin ignored");
     }
+}
+
+/// Four cubes around `at`, `spacing` centre to centre, as obstacles on the floor.
+fn boxed_in(at: Pose, spacing: f32) -> ArmWorld {
+    let mut world = floor();
+    let cube = CUBE.to_shared();
+    for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+        world.push(cube.clone(), Pose::from_translation(at.translation + Vec3::new(dx, dy, 0.0) * spacing)).unwrap();
+    }
+    world
+}
+
+/// Regression (the fingers were not in the collision model): a cube with a neighbour 1 cm away
+/// on every side leaves room for the palm above it but not for a finger beside it, so it cannot
+/// be picked — the model without fingers accepted this pick. With 10 cm gaps it can.
+#[test]
+fn a_pick_between_close_neighbours_is_rejected_for_the_fingers() {
+    let mut p = planner();
+    let from = on_floor(0.55, 0.0, 0.0);
+    let to = on_floor(0.55, 1.2, 0.0);
+    let e = p.plan_pick_place(&boxed_in(from, 0.11), &CUBE, from, to, 3).unwrap_err();
+    assert_eq!(e, ArmInfeasible::InCollision(Stage::Pick));
+    let world = boxed_in(from, 0.2);
+    let plan = p.plan_pick_place(&world, &CUBE, from, to, 3).expect("room for the fingers").clone();
+    assert_plan_collision_free(&mut p, &plan, &world, from, to, 0.01);
 }

@@ -1,6 +1,7 @@
-//! The arm's collision model: one capsule per link (plus the gripper palm), an optional held
-//! object rigidly attached to the tool, and checks against the obstacles of an [`ArmWorld`] via
-//! parry3d, with a safety margin and self-collision between non-adjacent links.
+//! The arm's collision model: one capsule per link (plus the gripper palm), the two fingers at
+//! the opening a grasp needs, an optional held object rigidly attached to the tool, and checks
+//! against the obstacles of an [`ArmWorld`] via parry3d, with a safety margin and
+//! self-collision between non-adjacent links.
 
 use super::chain::Frame;
 use super::kinematics::Fk;
@@ -179,6 +180,35 @@ impl CollisionModel {
     }
 }
 
+/// The two fingers of a parallel gripper, open for a check: one capsule either side of the
+/// tool's closing axis (y), from the palm face to the TCP plane. A pick between two close
+/// neighbours needs the room for the fingers, not only for the palm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fingers {
+    /// Gap between the fingers' inner surfaces (m).
+    pub opening: f32,
+    /// Finger length from the palm face to the TCP (m).
+    pub length: f32,
+    /// Finger capsule radius (m).
+    pub radius: f32,
+}
+
+impl Fingers {
+    /// The finger capsules in the world for the tool (TCP) frame `tool`: segments at
+    /// `y = ±(opening / 2 + radius)` whose rounded ends reach the palm face and the TCP plane.
+    pub fn place(&self, tool: &Frame) -> [WorldCapsule; 2] {
+        let y = (self.opening * 0.5 + self.radius) as f64;
+        // A finger shorter than its diameter is a ball at the palm face.
+        let z0 = (self.radius - self.length) as f64;
+        let z1 = (-(self.radius as f64)).max(z0);
+        [1.0, -1.0].map(|side| WorldCapsule {
+            a: tool.transform_point(glam::DVec3::new(0.0, side * y, z0)).as_vec3(),
+            b: tool.transform_point(glam::DVec3::new(0.0, side * y, z1)).as_vec3(),
+            radius: self.radius,
+        })
+    }
+}
+
 /// What a configuration check tests, beyond the arm itself.
 #[derive(Clone, Copy)]
 pub struct CheckSpec<'a> {
@@ -195,6 +225,9 @@ pub struct CheckSpec<'a> {
     pub margin: f32,
     /// Clearance required between non-adjacent links (m).
     pub self_margin: f32,
+    /// The fingers, checked against the world and the extra obstacle like the links (never
+    /// against the held object, which they hold); `None` leaves them out.
+    pub fingers: Option<Fingers>,
 }
 
 /// Whether the arm placed as `placed` (from [`CollisionModel::place_all`]) with tool frame
@@ -217,26 +250,27 @@ pub fn config_free(model: &CollisionModel, placed: &[WorldCapsule], tool: &Frame
         (Some((shape, _)), Some(hp)) => Some(shape.compute_aabb(&hp)),
         _ => None,
     };
+    // A capsule against the world and the extra obstacle.
+    let hits_world = |w: &WorldCapsule, lo: Vec3, hi: Vec3| {
+        let apart = |mins: Vec3, maxs: Vec3| lo.cmpgt(maxs).any() || hi.cmplt(mins).any();
+        for o in &spec.world.obstacles {
+            // World-AABB cull first: it removes the floor for every link above it.
+            if apart(o.mins, o.maxs) {
+                continue;
+            }
+            if capsule_hits(w, spec.margin, o.center, o.radius, &o.pose, &*o.shape) {
+                return true;
+            }
+        }
+        matches!((&spec.extra, &extra_box), (Some(e), Some(bb)) if !apart(bb.mins, bb.maxs)
+            && capsule_hits(w, spec.margin, e.pose.translation, f32::INFINITY, &e.pose, e.shape))
+    };
     for (c, w) in model.capsules.iter().zip(placed) {
         let pad = w.radius + spec.margin;
         let (lo, hi) = (w.a.min(w.b) - pad, w.a.max(w.b) + pad);
         let apart = |mins: Vec3, maxs: Vec3| lo.cmpgt(maxs).any() || hi.cmplt(mins).any();
-        if c.check_world {
-            for o in &spec.world.obstacles {
-                // World-AABB cull first: it removes the floor for every link above it.
-                if apart(o.mins, o.maxs) {
-                    continue;
-                }
-                if capsule_hits(w, spec.margin, o.center, o.radius, &o.pose, &*o.shape) {
-                    return false;
-                }
-            }
-            if let (Some(e), Some(bb)) = (&spec.extra, &extra_box)
-                && !apart(bb.mins, bb.maxs)
-                && capsule_hits(w, spec.margin, e.pose.translation, f32::INFINITY, &e.pose, e.shape)
-            {
-                return false;
-            }
+        if c.check_world && hits_world(w, lo, hi) {
+            return false;
         }
         if c.check_held
             && let (Some((shape, _)), Some(hp), Some(bb)) = (spec.held, held_pose, &held_box)
@@ -244,6 +278,14 @@ pub fn config_free(model: &CollisionModel, placed: &[WorldCapsule], tool: &Frame
             && capsule_hits(w, spec.margin, hp.translation, f32::INFINITY, &hp, shape)
         {
             return false;
+        }
+    }
+    if let Some(f) = spec.fingers {
+        for w in &f.place(tool) {
+            let pad = w.radius + spec.margin;
+            if hits_world(w, w.a.min(w.b) - pad, w.a.max(w.b) + pad) {
+                return false;
+            }
         }
     }
     if let (Some((shape, _)), Some(hp), true) = (spec.held, held_pose, spec.held_vs_world) {

@@ -7,7 +7,8 @@
 //! - [`Chain::forward`], [`Chain::jacobian`], [`IkSolver`]: FK, the geometric Jacobian and
 //!   damped-least-squares IK with joint limits and seeded random restarts.
 //! - [`grasp`]: top and side grasps for boxes, cylinders (rods) and balls.
-//! - [`collision`]: a capsule per link, a held object, parry3d checks against an [`ArmWorld`].
+//! - [`collision`]: a capsule per link, the fingers, a held object, parry3d checks against an
+//!   [`ArmWorld`].
 //! - [`ArmPlanner`]: `plan_pick_place`, `plan_link`, `can_reach`, with RRT-Connect from
 //!   [`curio::motion`] between the IK solutions.
 //! - [`ArmExpander`]: the planner behind [`crate::Expander`], for [`crate::ManipSim`].
@@ -20,7 +21,7 @@ pub mod grasp;
 pub mod kinematics;
 
 pub use chain::{Chain, ChainError, Frame, Joint, JointKind};
-pub use collision::{ArmWorld, CheckSpec, CollisionModel, LinkCapsule, Obstacle, Placed, WorldCapsule, WorldError};
+pub use collision::{ArmWorld, CheckSpec, CollisionModel, Fingers, LinkCapsule, Obstacle, Placed, WorldCapsule, WorldError};
 pub use expander::{ArmExpander, ExpanderError, StepMotion, plan_trajectories};
 pub use feasibility::{ArmInfeasible, ArmPlanner, FeasibilityConfig, LinkPlan, PickPlacePlan, Stage};
 pub use grasp::{Grasp, GraspParams, HeldShape};
@@ -41,17 +42,20 @@ pub struct Gripper {
     pub palm_length: f32,
     /// Palm radius (m).
     pub palm_radius: f32,
-    /// Finger length from the palm face to the TCP (m). Fingers are not part of the collision
-    /// model: they are assumed to fit beside the grasped object.
+    /// Finger length from the palm face to the TCP (m).
     pub finger_length: f32,
+    /// Finger capsule radius (m): the fingers are checked against the scene, open just wider
+    /// than the grasped object ([`collision::Fingers`]).
+    pub finger_radius: f32,
     /// Widest opening between the fingers (m).
     pub max_opening: f32,
 }
 
 impl Default for Gripper {
-    /// A compact gripper: 4 cm palm, 5 cm fingers, 12 cm opening (fits the tasks' 0.1 m cubes).
+    /// A compact gripper: 4 cm palm, 5 cm fingers of 1 cm radius, 12 cm opening (fits the
+    /// tasks' 0.1 m cubes).
     fn default() -> Self {
-        Self { palm_length: 0.04, palm_radius: 0.04, finger_length: 0.05, max_opening: 0.12 }
+        Self { palm_length: 0.04, palm_radius: 0.04, finger_length: 0.05, finger_radius: 0.01, max_opening: 0.12 }
     }
 }
 
@@ -61,12 +65,15 @@ impl Gripper {
             palm_length: self.palm_length * s,
             palm_radius: self.palm_radius * s,
             finger_length: self.finger_length * s,
+            finger_radius: self.finger_radius * s,
             max_opening: self.max_opening * s,
         }
     }
 
     fn is_valid(&self) -> bool {
-        [self.palm_length, self.palm_radius, self.finger_length, self.max_opening].iter().all(|v| v.is_finite() && *v > 0.0)
+        [self.palm_length, self.palm_radius, self.finger_length, self.finger_radius, self.max_opening]
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0)
     }
 }
 

@@ -14,6 +14,8 @@
 //! - retreat: straight `place → pre-place`, then RRT-Connect to home (object at `to` an obstacle).
 //!
 //! Pre-poses are the pick/place TCP poses raised by [`FeasibilityConfig::lift`] along world z.
+//! The fingers are open to the grasp's width plus its clearance in every phase and are checked
+//! against the scene like the links ([`crate::arm::collision::Fingers`]).
 
 mod planner;
 

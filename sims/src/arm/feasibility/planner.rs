@@ -3,7 +3,7 @@
 
 use super::{ArmInfeasible, FeasibilityConfig, LinkPlan, PickPlacePlan, Stage};
 use crate::arm::chain::Frame;
-use crate::arm::collision::{ArmWorld, CheckSpec, Placed, WorldCapsule, config_free};
+use crate::arm::collision::{ArmWorld, CheckSpec, Fingers, Placed, WorldCapsule, config_free};
 use crate::arm::grasp::{self, Grasp, GraspParams, HeldShape};
 use crate::arm::kinematics::{Fk, IkConfig, IkMode, IkSolver, IkTarget};
 use crate::arm::{Arm, ArmError};
@@ -134,14 +134,23 @@ impl ArmPlanner {
         }
     }
 
+    /// The fingers as the checks open them for an object `width` wide: the grasp's clearance on
+    /// either side, at most the gripper's widest opening.
+    pub fn fingers(&self, width: f32) -> Fingers {
+        let g = self.arm.gripper;
+        let opening = (width + 2.0 * self.grasp_params().clearance).min(g.max_opening);
+        Fingers { opening, length: g.finger_length, radius: g.finger_radius }
+    }
+
     fn spec<'a>(
         &self,
         world: &'a ArmWorld,
         extra: Option<Placed<'a>>,
         held: Option<(&'a dyn Shape, Pose)>,
         held_vs_world: bool,
+        fingers: Fingers,
     ) -> CheckSpec<'a> {
-        CheckSpec { world, extra, held, held_vs_world, margin: self.cfg.margin, self_margin: self.cfg.self_margin }
+        CheckSpec { world, extra, held, held_vs_world, margin: self.cfg.margin, self_margin: self.cfg.self_margin, fingers: Some(fingers) }
     }
 
     /// Whether configuration `q` (radians, `dof()` long) is collision-free under `spec`.
@@ -259,8 +268,8 @@ impl ArmPlanner {
         }
         let from_placed = Placed { shape, pose: from };
         let to_placed = Placed { shape, pose: to };
-        // Home must be free with the object at its start.
-        let spec = self.spec(world, Some(from_placed), None, true);
+        // Home must be free with the object at its start (and the gripper wide open).
+        let spec = self.spec(world, Some(from_placed), None, true, self.fingers(self.arm.gripper.max_opening));
         let home = std::mem::take(&mut self.home32);
         let ok = self.config_valid(&home, spec);
         self.home32 = home;
@@ -319,10 +328,11 @@ impl ArmPlanner {
         let tcp_pick = from_f.mul(&g.tool_in_object);
         let tcp_place = to_f.mul(&g.tool_in_object);
         let held: (&dyn Shape, Pose) = (shape, g.tool_in_object.inverse().to_pose());
-        let approach_spec = self.spec(world, Some(from_placed), None, true);
-        let carry_spec = self.spec(world, None, Some(held), true);
-        let contact_spec = self.spec(world, None, Some(held), false);
-        let retreat_spec = self.spec(world, Some(to_placed), None, true);
+        let fingers = self.fingers(g.width);
+        let approach_spec = self.spec(world, Some(from_placed), None, true, fingers);
+        let carry_spec = self.spec(world, None, Some(held), true, fingers);
+        let contact_spec = self.spec(world, None, Some(held), false, fingers);
+        let retreat_spec = self.spec(world, Some(to_placed), None, true, fingers);
         let (ik, ik_pre) = (self.cfg.ik, self.cfg.ik_pre);
 
         // Cheap tests first: the reach bound, the four IK solutions and their straight moves.
@@ -402,8 +412,8 @@ impl ArmPlanner {
     }
 
     /// Whether the TCP can reach `point` pointing straight down (any yaw) in a collision-free
-    /// configuration among `world`'s obstacles, ignoring the gripper's palm (it may touch what
-    /// it points at). On success the joint values are returned (valid until the next call).
+    /// configuration among `world`'s obstacles, ignoring the gripper's palm and fingers (they
+    /// may touch what they point at). On success the joint values are returned (valid until the next call).
     pub fn can_reach(&mut self, world: &ArmWorld, point: Vec3, seed: u64) -> Result<&[f32], ArmInfeasible> {
         if !point.is_finite() {
             return Err(ArmInfeasible::InvalidInput("non-finite point"));
@@ -412,7 +422,15 @@ impl ArmPlanner {
             return Err(ArmInfeasible::Unreachable(Stage::Link));
         }
         let mut rng = curio::rng::stream(seed, 0xA2A2);
-        let spec = CheckSpec { world, extra: None, held: None, held_vs_world: false, margin: 0.0, self_margin: self.cfg.self_margin };
+        let spec = CheckSpec {
+            world,
+            extra: None,
+            held: None,
+            held_vs_world: false,
+            margin: 0.0,
+            self_margin: self.cfg.self_margin,
+            fingers: None,
+        };
         let down = DQuat::from_rotation_x(std::f64::consts::PI);
         let mut unreachable = true;
         for k in 0..4 {
