@@ -32,6 +32,17 @@ impl Chain {
     /// Forward kinematics: fills `fk` with all link frames for joint values `q` (`dof()` long).
     /// Values are used as given (no clamping); `q` shorter than `dof()` leaves the rest at 0.
     pub fn forward(&self, q: &[f64], fk: &mut Fk) {
+        self.forward_with::<true>(q, fk);
+    }
+
+    /// [`Chain::forward`] for the link frames only, leaving `fk.axes` as they were: the
+    /// collision checks place capsules and need no Jacobian.
+    pub fn forward_frames(&self, q: &[f64], fk: &mut Fk) {
+        self.forward_with::<false>(q, fk);
+    }
+
+    #[inline]
+    fn forward_with<const AXES: bool>(&self, q: &[f64], fk: &mut Fk) {
         let mut t = Frame::IDENTITY;
         fk.frames[0] = t;
         let mut m = 0;
@@ -41,7 +52,9 @@ impl Chain {
                 JointKind::Fixed => jf,
                 JointKind::Revolute => {
                     let v = q.get(m).copied().unwrap_or(0.0);
-                    fk.axes[m] = (jf.translation, jf.rotation * j.axis);
+                    if AXES {
+                        fk.axes[m] = (jf.translation, jf.rotation * j.axis);
+                    }
                     m += 1;
                     if j.axis == DVec3::Z {
                         turn_about_z(&jf, v)
@@ -51,7 +64,9 @@ impl Chain {
                 }
                 JointKind::Prismatic => {
                     let v = q.get(m).copied().unwrap_or(0.0);
-                    fk.axes[m] = (jf.translation, jf.rotation * j.axis);
+                    if AXES {
+                        fk.axes[m] = (jf.translation, jf.rotation * j.axis);
+                    }
                     m += 1;
                     jf.mul(&Frame::new(j.axis * v, DQuat::IDENTITY))
                 }

@@ -52,7 +52,7 @@ impl Validity for Checker<'_> {
         for (d, s) in self.q64.iter_mut().zip(q) {
             *d = *s as f64;
         }
-        self.arm.chain.forward(self.q64, self.fk);
+        self.arm.chain.forward_frames(self.q64, self.fk);
         self.arm.collision.place_all(self.fk, self.placed);
         let tool = self.fk.frames[self.arm.tcp_frame];
         config_free(&self.arm.collision, self.placed, &tool, &self.spec)
@@ -451,7 +451,7 @@ impl ArmPlanner {
         for (d, v) in self.q64.iter_mut().zip(&self.keys[slot]) {
             *d = *v as f64;
         }
-        self.arm.chain.forward(&self.q64, &mut self.fk);
+        self.arm.chain.forward_frames(&self.q64, &mut self.fk);
         self.arm.collision.place_all(&self.fk, &mut self.placed);
         // The palm and the last link point at the contact: only the rest of the arm must be clear.
         let last = self.arm.collision.capsules().len().saturating_sub(2);
