@@ -1,6 +1,6 @@
 //! Arm benchmarks: one IK solve, RRT-Connect for a PickPlace that must carry over a wall, and
 //! the cost of one PickPlace feasibility call as the planner makes it (feasible on the
-//! annulus, infeasible beyond reach), plus one link check.
+//! annulus, from one node of a three-cube scene, infeasible beyond reach), plus one link check.
 //!
 //! Run: `cargo bench -p curio-bench --bench arm`
 
@@ -89,6 +89,29 @@ fn pick_place(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) % poses.len();
             black_box(p.plan_pick_place(&open, &CUBE, poses[k].0, poses[k].1, k as u64).is_ok())
+        })
+    });
+    // As the planner asks from one node of a three-stack: one of three cubes on the floor (the
+    // other two are obstacles) picked at its pose, towards random annulus targets. Repeated
+    // picks at one pose reuse their pick IK.
+    let cubes = [on_floor(0.5, -0.6, 0.3), on_floor(0.55, 0.4, -0.2), on_floor(0.6, 1.6, 0.9)];
+    let scenes: Vec<ArmWorld> = (0..3)
+        .map(|i| {
+            let mut w = floor();
+            for (j, pose) in cubes.iter().enumerate() {
+                if j != i {
+                    w.push(CUBE.to_shared(), *pose).unwrap();
+                }
+            }
+            w
+        })
+        .collect();
+    let mut k = 0;
+    c.bench_function("arm/feasibility_node", |b| {
+        b.iter(|| {
+            k = (k + 1) % poses.len();
+            let i = k % 3;
+            black_box(p.plan_pick_place(&scenes[i], &CUBE, cubes[i], poses[k].1, k as u64).is_ok())
         })
     });
     c.bench_function("arm/feasibility_beyond_reach", |b| {
