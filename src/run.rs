@@ -264,6 +264,7 @@ where
         status: status_name.clone(),
         samples,
         feasible_samples: p.feasible,
+        infeasible: p.infeasible.iter().map(|(r, n)| (r.name().to_string(), n)).collect(),
         nodes: planner.tree().len(),
         batches: p.batches,
         wall_s,

@@ -160,6 +160,12 @@ pub struct Trial {
     pub status: String,
     /// Samples spent (to the goal when solved).
     pub samples: u64,
+    /// Feasible samples. Absent from logs written before it existed.
+    #[serde(default)]
+    pub feasible_samples: u64,
+    /// Infeasible samples per reason, as in run.json.
+    #[serde(default)]
+    pub infeasible: BTreeMap<String, u64>,
     /// Tree size at the end.
     pub nodes: usize,
     /// Planning wall time (s).
@@ -342,6 +348,8 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
         solved: run.solved,
         status: run.status,
         samples: run.samples,
+        feasible_samples: run.feasible_samples,
+        infeasible: run.infeasible,
         nodes: run.nodes,
         wall_s: run.wall_s,
         plan_len: run.plan.len(),

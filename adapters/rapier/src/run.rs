@@ -9,6 +9,7 @@ use curio_sims::analytic::{Blocks, Simple2d};
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
 use curio_sims::{ManipSim, TaskOptions};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Stream of the master seed that draws the task's start state.
@@ -109,6 +110,10 @@ pub struct RunFile {
     pub samples: u64,
     /// Feasible samples.
     pub feasible_samples: u64,
+    /// Infeasible samples per reason (`unreachable`, `no_path`, `not_touching`, …): where the
+    /// run spent its failed samples. Absent from run files written before it existed.
+    #[serde(default)]
+    pub infeasible: BTreeMap<String, u64>,
     /// Tree size.
     pub nodes: usize,
     /// Batch steps run.
