@@ -1,9 +1,11 @@
-//! The `curio` command line: plan a task, list tasks, replay a saved plan, sweep seeds.
+//! The `curio` command line: plan a task, list tasks, replay a saved plan, sweep seeds, report.
 //!
 //! Exit status: 0 when solved (or the command succeeded), 1 when the budget ran out, 2 on bad
 //! input — with one `error:` line on stderr.
 
+mod atomic;
 mod progress;
+mod report;
 mod run;
 mod sweep;
 mod tasks;
@@ -26,8 +28,11 @@ enum Command {
     Plan(Box<run::PlanArgs>),
     /// List the tasks with their state and action dimensions.
     Tasks,
-    /// Run tasks × configurations × seeds, append one JSON line per trial, resume, summarise.
-    Sweep(Box<sweep::SweepArgs>),
+    /// Run tasks × configurations × seeds, append one JSON line per trial, resume, summarise
+    /// (`--shard I/N` runs one shard); `sweep merge` joins shard logs.
+    Sweep(Box<sweep::SweepCommand>),
+    /// Draw figures and a report.md (samples to goal, Welch t-tests, tables) from trial logs.
+    Report(Box<report::ReportArgs>),
     /// Re-simulate the plan saved in a run folder from its start state; exit 0 only if the goal holds.
     Replay {
         /// The run folder (holding run.json).
@@ -78,7 +83,8 @@ fn main() -> ExitCode {
             Ok(ExitCode::SUCCESS)
         }
         Command::Replay { dir } => run::replay(&dir),
-        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Sweep(args) => sweep::command(&args),
+        Command::Report(args) => report::report(&args),
     };
     match result {
         Ok(code) => code,

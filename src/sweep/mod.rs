@@ -1,0 +1,286 @@
+//! `curio sweep`: a claim about search quality is a distribution over seeds, so this runs a grid
+//! of tasks × named configurations × seeds, appends one JSON line per finished trial, resumes a
+//! stopped sweep where it left off, and summarises samples-to-goal per task and configuration.
+//! A grid can be split into shards run by separate processes (a Slurm array, a Kubernetes
+//! Indexed Job) and their logs merged back with `curio sweep merge`.
+
+mod algos;
+mod log;
+mod merge;
+mod shard;
+mod summary;
+
+pub use log::{Trial, read_finished};
+pub use merge::{merge_trials, rows_of};
+pub use summary::quantile;
+
+use crate::CliError;
+use crate::run::{PlanArgs, execute};
+use algos::{Algo, algo};
+use shard::{Shard, parse_shard};
+use std::collections::BTreeMap;
+use std::fs::{self, OpenOptions};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// `curio sweep`: run a grid (the flags), or one of the subcommands on finished logs.
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepCommand {
+    /// What to do with finished logs instead of running a grid.
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The grid to run.
+    #[command(flatten)]
+    pub run: SweepArgs,
+}
+
+/// Subcommands of `curio sweep`.
+#[derive(Debug, clap::Subcommand)]
+pub enum SweepAction {
+    /// Join trial logs (e.g. one per shard) into one log and write its summary beside it.
+    Merge(merge::MergeArgs),
+}
+
+/// Arguments of `curio sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Comma-separated task names (see `curio tasks`).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub tasks: Vec<String>,
+    /// Comma-separated configuration names: csp, csp-noac, csp-noarm, csp-fd, csp-none, reference,
+    /// reference-none.
+    #[arg(long, value_delimiter = ',', default_value = "csp")]
+    pub algos: Vec<String>,
+    /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive.
+    #[arg(long, default_value = "10", value_parser = parse_seeds)]
+    pub seeds: Seeds,
+    /// Sample budget of each trial.
+    #[arg(long, default_value_t = 100_000, value_parser = crate::run::positive_u64)]
+    pub max_samples: u64,
+    /// Wall-time budget of each trial, in seconds.
+    #[arg(long, value_parser = crate::run::positive_f64)]
+    pub max_seconds: Option<f64>,
+    /// Trial log (JSON lines); appended to, and trials already in it are skipped. Each shard
+    /// needs a log of its own.
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
+    /// Trials run at once (default: every core). Each gets cores / jobs expansion threads; the
+    /// results do not depend on either.
+    #[arg(long, value_parser = crate::run::positive_usize)]
+    pub jobs: Option<usize>,
+    /// Run only shard I of N (0-based): the trials whose position in the grid's order (task,
+    /// configuration, seed) is I modulo N. Default: from a Slurm array (SLURM_ARRAY_TASK_ID of
+    /// SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job (JOB_COMPLETION_INDEX of --shards),
+    /// else the whole grid.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// The shard count for a Kubernetes Indexed Job, whose index is JOB_COMPLETION_INDEX
+    /// (default: the CURIO_SHARDS variable).
+    #[arg(long, conflicts_with = "shard", value_parser = crate::run::positive_u64)]
+    pub shards: Option<u64>,
+}
+
+/// A seed range, inclusive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Seeds {
+    /// First seed.
+    pub first: u64,
+    /// Last seed (inclusive).
+    pub last: u64,
+}
+
+fn parse_seeds(s: &str) -> Result<Seeds, String> {
+    let num = |t: &str| t.trim().parse::<u64>().map_err(|_| format!("'{t}' is not a seed (a non-negative integer)"));
+    match s.split_once("..") {
+        Some((a, b)) => {
+            let (first, last) = (num(a)?, num(b)?);
+            if last < first {
+                return Err(format!("seed range {first}..{last} is empty"));
+            }
+            Ok(Seeds { first, last })
+        }
+        None => match num(s)? {
+            0 => Err("the seed count must be at least 1".into()),
+            n => Ok(Seeds { first: 0, last: n - 1 }),
+        },
+    }
+}
+
+/// Runs `curio sweep` or its subcommand.
+pub fn command(cmd: &SweepCommand) -> Result<ExitCode, CliError> {
+    match &cmd.action {
+        Some(SweepAction::Merge(m)) => merge::merge(m),
+        None => sweep(&cmd.run),
+    }
+}
+
+/// Runs `curio sweep`.
+pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
+    let out = args.out.as_deref().ok_or_else(|| CliError::Input("the sweep needs --out LOG".into()))?;
+    for t in &args.tasks {
+        curio_rapier::run::Task::by_name(t).map_err(CliError::Input)?;
+    }
+    let algos = args.algos.iter().map(|a| algo(a)).collect::<Result<Vec<_>, _>>()?;
+    let shard = shard::resolve(args.shard, args.shards, &|k| std::env::var(k).ok())?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
+    }
+    let done = log::read_log(out)?;
+    let file = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out)
+        .map_err(|e| CliError::Input(format!("cannot write '{}': {e}", out.display())))?;
+
+    let mut full = 0;
+    let mut grid = Vec::new();
+    for task in &args.tasks {
+        for a in &algos {
+            for seed in args.seeds.first..=args.seeds.last {
+                if shard.is_none_or(|s| s.owns(full)) {
+                    grid.push((task.clone(), *a, seed));
+                }
+                full += 1;
+            }
+        }
+    }
+    let have: std::collections::HashSet<_> = done.iter().map(Trial::key).collect();
+    let todo: Vec<_> =
+        grid.iter().filter(|(t, a, s)| !have.contains(&(t.clone(), a.name.to_string(), *s, args.max_samples))).cloned().collect();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = args.jobs.unwrap_or(cores).min(todo.len().max(1));
+    let threads = (cores / jobs).max(1);
+    let scope = match shard {
+        Some(s) => format!("shard {s} runs {} of the {full} trials in the grid", grid.len()),
+        None => format!("{full} trials in the grid"),
+    };
+    eprintln!("sweep: {scope}, {} already in {}, {} to run on {jobs} jobs", grid.len() - todo.len(), out.display(), todo.len());
+    let queue = Mutex::new(todo.into_iter());
+    let log = Mutex::new((file, Vec::<Trial>::new()));
+    let failure = Mutex::new(None::<CliError>);
+    let started = Instant::now();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                loop {
+                    if failure.lock().map(|f| f.is_some()).unwrap_or(true) {
+                        break;
+                    }
+                    let Some((task, a, seed)) = queue.lock().ok().and_then(|mut q| q.next()) else { break };
+                    match run_trial(&task, a, seed, args, threads) {
+                        Ok(trial) => {
+                            let mut line = serde_json::to_string(&trial).expect("trial serialises");
+                            line.push('\n');
+                            let mut guard = log.lock().expect("log lock");
+                            let (file, trials) = &mut *guard;
+                            if let Err(e) = file.write_all(line.as_bytes()).and_then(|_| file.sync_data()) {
+                                *failure.lock().expect("failure lock") =
+                                    Some(CliError::Input(format!("cannot write '{}': {e}", out.display())));
+                                break;
+                            }
+                            eprintln!(
+                                "[{:>6.0} s] {} {} seed {}: {} after {} samples ({:.1} s)",
+                                started.elapsed().as_secs_f64(),
+                                trial.task,
+                                trial.algo,
+                                trial.seed,
+                                trial.status,
+                                trial.samples,
+                                trial.wall_s
+                            );
+                            trials.push(trial);
+                        }
+                        Err(e) => {
+                            *failure.lock().expect("failure lock") = Some(e);
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = failure.into_inner().expect("failure lock") {
+        return Err(e);
+    }
+    let (_, fresh) = log.into_inner().expect("log lock");
+    let mut all: BTreeMap<(String, String, u64, u64), Trial> = BTreeMap::new();
+    for t in done.into_iter().chain(fresh) {
+        all.insert(t.key(), t);
+    }
+    let in_grid: Vec<&Trial> =
+        grid.iter().filter_map(|(t, a, s)| all.get(&(t.clone(), a.name.to_string(), *s, args.max_samples))).collect();
+    let names: Vec<&str> = algos.iter().map(|a| a.name).collect();
+    summary::write_summary(out, &summary::summarise(&in_grid, &args.tasks, &names))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
+    let plan = PlanArgs {
+        task: task.to_string(),
+        seed,
+        curiosity: a.curiosity.to_string(),
+        policy: a.policy.to_string(),
+        profile: a.profile,
+        max_samples: args.max_samples,
+        max_seconds: args.max_seconds,
+        threads: Some(threads),
+        batch_size: None,
+        out: None,
+        save_nets: None,
+        load_nets: None,
+        no_arm: a.no_arm,
+        max_nodes: crate::run::DEFAULT_MAX_NODES,
+        robot: None,
+    };
+    let run = execute(&plan, None, false)?;
+    let config = serde_json::json!({
+        "profile": run.profile,
+        "curiosity": run.curiosity,
+        "policy": run.policy,
+        "arm": run.arm,
+        "summary": a.summary,
+        "planner": run.config,
+    });
+    Ok(Trial {
+        task: run.task,
+        algo: a.name.to_string(),
+        seed,
+        solved: run.solved,
+        status: run.status,
+        samples: run.samples,
+        feasible_samples: run.feasible_samples,
+        infeasible: run.infeasible,
+        nodes: run.nodes,
+        wall_s: run.wall_s,
+        plan_len: run.plan.len(),
+        max_samples: args.max_samples,
+        config,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse_as_count_or_inclusive_range() {
+        assert_eq!(parse_seeds("10"), Ok(Seeds { first: 0, last: 9 }));
+        assert_eq!(parse_seeds("5..14"), Ok(Seeds { first: 5, last: 14 }));
+        assert!(parse_seeds("0").is_err());
+        assert!(parse_seeds("9..3").is_err());
+        assert!(parse_seeds("x").is_err());
+    }
+
+    #[test]
+    fn every_named_configuration_resolves() {
+        for a in algos::ALGOS {
+            assert!(curio::nn::CURIOSITY_NAMES.contains(&a.curiosity), "{}", a.name);
+            assert!(curio::nn::POLICY_NAMES.contains(&a.policy), "{}", a.name);
+        }
+        assert!(algo("nope").is_err());
+    }
+}
