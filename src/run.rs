@@ -2,6 +2,7 @@
 //! (run.json, tree.graphml, tree.json), and re-simulate a saved plan.
 
 use crate::CliError;
+use crate::atomic::write_atomic;
 use crate::progress::Bar;
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
 use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, Simulator, Status, StepRecord, TerminationExt};
@@ -307,15 +308,6 @@ fn ensure_writable(dir: &Path) -> Result<(), CliError> {
     fs::write(&probe, b"").map_err(fail)?;
     let _ = fs::remove_file(&probe);
     Ok(())
-}
-
-/// Writes through a temporary file and a rename, so a failed run never leaves a half-written or
-/// clobbered result.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let tmp = path.with_extension("tmp");
-    let fail = |e: std::io::Error| CliError::Input(format!("cannot write '{}': {e}", path.display()));
-    fs::write(&tmp, bytes).map_err(fail)?;
-    fs::rename(&tmp, path).map_err(fail)
 }
 
 /// Runs `curio replay DIR`: re-simulates the run folder's plan as [`curio_rapier::run::replay_run`]

@@ -38,9 +38,12 @@ fn assert_svg(path: &Path, (w, h): (u32, u32)) {
     assert!(s.contains("<text"), "{} has no labels", path.display());
 }
 
-/// The trials of the log per (task, algo): samples at cap (unsolved at the budget), solved, wall.
-fn groups() -> BTreeMap<(String, String), Vec<(u64, f64, bool, f64)>> {
-    let mut g: BTreeMap<(String, String), Vec<(u64, f64, bool, f64)>> = BTreeMap::new();
+/// One trial as the report counts it: seed, samples at cap (unsolved at the budget), solved, wall s.
+type Counted = (u64, f64, bool, f64);
+
+/// The trials of the log per (task, algo).
+fn groups() -> BTreeMap<(String, String), Vec<Counted>> {
+    let mut g: BTreeMap<(String, String), Vec<Counted>> = BTreeMap::new();
     for line in std::fs::read_to_string(DATA).unwrap().lines() {
         let t: serde_json::Value = serde_json::from_str(line).unwrap();
         let solved = t["solved"].as_bool().unwrap();
@@ -52,7 +55,7 @@ fn groups() -> BTreeMap<(String, String), Vec<(u64, f64, bool, f64)>> {
 }
 
 /// The report's row for one group, computed here from the definitions report.md states.
-fn expected_row(algo: &str, trials: &mut [(u64, f64, bool, f64)]) -> String {
+fn expected_row(algo: &str, trials: &mut [Counted]) -> String {
     trials.sort_by_key(|t| t.0);
     let wall = trials.iter().map(|t| t.3).sum::<f64>() / trials.len() as f64;
     let mut v: Vec<f64> = trials.iter().map(|t| t.1).collect();
@@ -119,4 +122,37 @@ fn the_report_draws_every_figure_and_states_the_numbers() {
     }
     std::fs::remove_dir_all(&out).unwrap();
     std::fs::remove_dir_all(&again).unwrap();
+}
+
+#[test]
+fn a_run_folder_gives_its_search_tree_figure() {
+    let run = tmp("run");
+    let o = curio(&["plan", "blocks-3", "--seed", "3", "--out", run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let tree: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("tree.json")).unwrap()).unwrap();
+    let depths: Vec<u64> = tree["nodes"].as_array().unwrap().iter().map(|n| n["depth"].as_u64().unwrap()).collect();
+    let out = tmp("tree");
+    let o = curio(&["report", "--run", run.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(png_size(&out.join("tree.png")), (900, 540));
+    assert_svg(&out.join("tree.svg"), (900, 540));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let deepest = depths.iter().max().unwrap();
+    assert!(md.contains(&format!("{} nodes, deepest at depth {deepest}, from", depths.len())), "{md}");
+    assert!(md.contains("](tree.png)") && !md.contains("trials from"), "{md}");
+
+    // Logs and a run together: both sections, one report.
+    let o = curio(&["report", DATA, "--run", run.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let both = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(both.contains("trials from") && both.contains("](tree.png)"), "{both}");
+
+    // A folder without a tree is one error line and changes nothing.
+    let o = curio(&["report", "--run", out.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).starts_with("error: cannot read"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), both);
+    assert_eq!(curio(&["report", "--out", out.to_str().unwrap()]).status.code(), Some(2), "neither logs nor a run");
+    std::fs::remove_dir_all(&run).unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
 }

@@ -11,7 +11,7 @@ use plots::{Bar, fmt_p};
 use stats::{GroupStats, Welch, group_stats, samples_at_cap, welch};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Arguments of `curio report`.
@@ -19,8 +19,12 @@ use std::process::ExitCode;
 pub struct ReportArgs {
     /// Trial logs written by `curio sweep` or `curio sweep merge`; several are merged as
     /// `sweep merge` does.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "run")]
     pub inputs: Vec<PathBuf>,
+    /// A run folder (from `curio plan`) whose search tree to draw as well: node depth against
+    /// insertion order, from its tree.json (`tree.png` / `tree.svg`).
+    #[arg(long)]
+    pub run: Option<PathBuf>,
     /// Folder for report.md and the figures (created; files in it are replaced atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -86,15 +90,58 @@ fn stats_row(algo: &str, s: &GroupStats) -> String {
 
 /// Runs `curio report`.
 pub fn report(args: &ReportArgs) -> Result<ExitCode, CliError> {
-    let logs = args.inputs.iter().map(|p| read_finished(p)).collect::<Result<Vec<_>, _>>()?;
-    let trials = merge_trials(logs)?;
-    if trials.is_empty() {
-        return Err(CliError::Input("the logs hold no trials to report".into()));
-    }
+    // Everything is read and checked before anything is written, so bad input leaves DIR alone.
+    let trials = if args.inputs.is_empty() {
+        Vec::new()
+    } else {
+        let logs = args.inputs.iter().map(|p| read_finished(p)).collect::<Result<Vec<_>, _>>()?;
+        let trials = merge_trials(logs)?;
+        if trials.is_empty() {
+            return Err(CliError::Input("the logs hold no trials to report".into()));
+        }
+        trials
+    };
+    let tree = args.run.as_deref().map(read_tree).transpose()?;
     std::fs::create_dir_all(&args.out).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", args.out.display())))?;
-    let mut md = String::from("# curio report\n\n");
+    let mut md = String::from("# curio report\n");
+    let mut figures = 0;
+    if !trials.is_empty() {
+        figures += trials_section(args, &trials, &mut md)?;
+    }
+    if let (Some(dir), Some(depths)) = (&args.run, &tree) {
+        let title = format!("search tree of {}", dir.display());
+        plots::tree_figure(&args.out.join("tree"), &title, depths)?;
+        figures += 2;
+        let deepest = depths.iter().max().copied().unwrap_or(0);
+        let _ = writeln!(
+            md,
+            "\n## Search tree\n\n{} nodes, deepest at depth {deepest}, from `{}`.\n",
+            depths.len(),
+            dir.join("tree.json").display()
+        );
+        let _ = writeln!(
+            md,
+            "![{title}](tree.png)\n\nEach dot is a node at its depth, by insertion order (its id); the red line is the deepest node so far."
+        );
+    }
+    let path = args.out.join("report.md");
+    crate::atomic::write_atomic(&path, md.as_bytes())?;
+    eprintln!("report: {} trials, {figures} figures and {} -> {}", trials.len(), path.display(), args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Node depths in insertion (id) order from a run folder's tree.json.
+fn read_tree(dir: &Path) -> Result<Vec<u32>, CliError> {
+    let path = dir.join("tree.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| CliError::Input(format!("cannot read '{}': {e}", path.display())))?;
+    let tree = curio::TreeData::from_json(&text).map_err(|e| CliError::Input(format!("'{}': {e}", path.display())))?;
+    Ok(tree.nodes.iter().map(|n| n.depth).collect())
+}
+
+/// The trial logs' part of report.md and its figures; returns how many figures it drew.
+fn trials_section(args: &ReportArgs, trials: &[Trial], md: &mut String) -> Result<usize, CliError> {
     let inputs: Vec<String> = args.inputs.iter().map(|p| format!("`{}`", p.display())).collect();
-    let _ = writeln!(md, "{} trials from {}.\n", trials.len(), inputs.join(", "));
+    let _ = writeln!(md, "\n{} trials from {}.\n", trials.len(), inputs.join(", "));
     md.push_str(
         "Samples to goal count an unsolved trial at its cap (the sample budget), so its value is a lower bound. \
          Median, mean and SEM (sample standard deviation / √n) are over all trials so counted; the bars of the \
@@ -102,7 +149,7 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode, CliError> {
          the tests are two-sided Welch t-tests on ln samples.\n",
     );
     let mut figures = 0;
-    for panel in panels(&trials) {
+    for panel in panels(trials) {
         let stats: Vec<GroupStats> = panel.groups.iter().map(|(_, g)| group_stats(g)).collect();
         let names: Vec<&str> = panel.groups.iter().map(|(a, _)| *a).collect();
         let title = format!("{}: samples to goal (budget {})", panel.task, panel.budget);
@@ -142,10 +189,7 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode, CliError> {
             let _ = writeln!(md, "| {name} | {} |", cells.join(" | "));
         }
     }
-    let path = args.out.join("report.md");
-    crate::atomic::write_atomic(&path, md.as_bytes())?;
-    eprintln!("report: {} trials, {figures} figures and {} -> {}", trials.len(), path.display(), args.out.display());
-    Ok(ExitCode::SUCCESS)
+    Ok(figures)
 }
 
 #[cfg(test)]

@@ -17,6 +17,11 @@ const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 pub const SAMPLES_SIZE: (u32, u32) = (900, 540);
 /// Size of a Welch t-test matrix figure.
 pub const WELCH_SIZE: (u32, u32) = (680, 620);
+/// Size of a search-tree figure.
+pub const TREE_SIZE: (u32, u32) = (900, 540);
+/// A tree figure draws at most one point per (column, depth) over this many columns, so a tree of
+/// a million nodes stays a figure of a few thousand marks (the same ones every time).
+const TREE_COLUMNS: usize = 1800;
 
 /// One bar of the samples figure: a configuration's summary and its trials.
 pub struct Bar<'a> {
@@ -236,6 +241,70 @@ fn draw_welch<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The search tree of a run (the paper's Fig. 4a) into `<stem>.png` / `.svg`: each node's depth
+/// against its insertion order (its id), with the deepest node so far as a line.
+pub fn tree_figure(stem: &Path, title: &str, depths: &[u32]) -> Result<(), CliError> {
+    render(stem, TREE_SIZE, &TreeFig { title, depths })
+}
+
+struct TreeFig<'a> {
+    title: &'a str,
+    depths: &'a [u32],
+}
+
+impl Figure for TreeFig<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw_tree(root, self.title, self.depths)
+    }
+}
+
+/// The marks of a tree figure: (insertion index, depth) with at most one per column and depth.
+fn tree_marks(depths: &[u32]) -> Vec<(usize, u32)> {
+    let per_column = depths.len().div_ceil(TREE_COLUMNS).max(1);
+    let mut seen = std::collections::BTreeSet::new();
+    depths.iter().enumerate().filter(|(i, d)| seen.insert((i / per_column, **d))).map(|(i, d)| (i, *d)).collect()
+}
+
+fn draw_tree<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, depths: &[u32]) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let n = depths.len().max(1) as f64;
+    let top = depths.iter().copied().max().unwrap_or(0) as f64 + 1.0;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..n, 0.0..top)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("node (insertion order)")
+        .y_desc("depth")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.0}"))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
+    let dot = RGBColor(33, 102, 172);
+    chart.draw_series(tree_marks(depths).into_iter().map(|(i, d)| Circle::new((i as f64, d as f64), 2, dot.filled()))).map_err(err)?;
+    let mut deepest = 0;
+    let mut front = Vec::new();
+    for (i, &d) in depths.iter().enumerate() {
+        if d > deepest || i == 0 {
+            // A step, not a slope: the depth reached holds until a deeper node is inserted.
+            if i > 0 {
+                front.push((i as f64, deepest as f64));
+            }
+            deepest = d;
+            front.push((i as f64, d as f64));
+        }
+    }
+    front.push((n, deepest as f64));
+    chart.draw_series([PathElement::new(front, RED.stroke_width(2))]).map_err(err)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -248,5 +317,14 @@ mod tests {
         assert_eq!(category(&names, 2.0), "");
         assert_eq!(category(&names, -1.0), "");
         assert_eq!((fmt_p(0.04567), fmt_p(0.00012)), ("0.046".to_string(), "1.2e-4".to_string()));
+    }
+
+    #[test]
+    fn tree_marks_keep_one_point_per_column_and_depth() {
+        assert_eq!(tree_marks(&[0, 1, 1, 2]), [(0, 0), (1, 1), (2, 1), (3, 2)], "small trees keep every node");
+        let big: Vec<u32> = (0..TREE_COLUMNS * 10).map(|i| (i % 3) as u32).collect();
+        let marks = tree_marks(&big);
+        assert_eq!(marks.len(), TREE_COLUMNS * 3);
+        assert_eq!(&marks[..6], [(0, 0), (1, 1), (2, 2), (10, 1), (11, 2), (12, 0)], "the first node of each depth in a column of 10");
     }
 }
