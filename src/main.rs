@@ -3,6 +3,7 @@
 //! Exit status: 0 when solved (or the command succeeded), 1 when the budget ran out, 2 on bad
 //! input — with one `error:` line on stderr.
 
+mod baseline;
 mod progress;
 mod run;
 mod sweep;

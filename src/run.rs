@@ -4,7 +4,7 @@
 use crate::CliError;
 use crate::progress::Bar;
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
-use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, Simulator, Status, StepRecord, TerminationExt};
+use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, Status, StepRecord, TerminationExt};
 use curio_rapier::run::{ArmSim, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_with_arm, parse_profile, start_seed};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -23,12 +23,23 @@ pub struct PlanArgs {
     /// Master seed: start state, networks and search all derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Curiosity module (the kernel's `curio::nn::CURIOSITY_NAMES`).
-    #[arg(long, default_value = "rnd", value_parser = clap::builder::PossibleValuesParser::new(curio::nn::CURIOSITY_NAMES))]
-    pub curiosity: String,
-    /// Action-selection policy (the kernel's `curio::nn::POLICY_NAMES`).
-    #[arg(long, default_value = "ppo", value_parser = clap::builder::PossibleValuesParser::new(curio::nn::POLICY_NAMES))]
-    pub policy: String,
+    /// The search: `csp` (the planner) or a baseline of the paper's: `rrt`, `ppo`, `a2c` (an
+    /// actor-critic acting in the environment) or `ppo-rnd` (PPO rewarded by RND novelty too).
+    #[arg(long, default_value = "csp", value_parser = clap::builder::PossibleValuesParser::new(ALGO_NAMES))]
+    pub algo: String,
+    /// `ppo-rnd`'s weight of the environment reward: reward = alpha · extrinsic + (1 − alpha) ·
+    /// novelty. The supplement names no best value (it found no clear benefit over vanilla PPO
+    /// for any of 0, 0.1, 0.5, 0.9, 0.99, 1), hence the middle one.
+    #[arg(long, default_value_t = 0.5, value_parser = unit_interval)]
+    pub alpha: f32,
+    /// Curiosity module of `--algo csp` (the kernel's `curio::nn::CURIOSITY_NAMES`; default
+    /// rnd). The baselines fix their own.
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(curio::nn::CURIOSITY_NAMES))]
+    pub curiosity: Option<String>,
+    /// Action-selection policy of `--algo csp` (the kernel's `curio::nn::POLICY_NAMES`; default
+    /// ppo). The baselines fix their own.
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(curio::nn::POLICY_NAMES))]
+    pub policy: Option<String>,
     /// paper (what the paper describes) or reference (what the released code does).
     #[arg(long, default_value = "paper", value_parser = parse_profile)]
     pub profile: Profile,
@@ -68,15 +79,43 @@ pub struct PlanArgs {
     pub robot: Option<PathBuf>,
 }
 
+/// Valid `--algo` names.
+pub const ALGO_NAMES: [&str; 5] = ["csp", "rrt", "ppo", "a2c", "ppo-rnd"];
+
 impl PlanArgs {
     /// Whether the arm decides feasibility: the paper profile's default on physical tasks.
-    fn arm(&self) -> bool {
+    pub(crate) fn arm(&self) -> bool {
         self.profile == Profile::Paper && !self.no_arm
+    }
+
+    /// The curiosity module and policy the run uses, by name: `--curiosity`/`--policy` for the
+    /// planner, the algorithm's own for a baseline (which refuses either flag rather than
+    /// silently ignore it).
+    pub(crate) fn parts(&self) -> Result<(&str, &str), CliError> {
+        let fixed = match self.algo.as_str() {
+            "csp" => return Ok((self.curiosity.as_deref().unwrap_or("rnd"), self.policy.as_deref().unwrap_or("ppo"))),
+            "rrt" => ("none", "random"),
+            "ppo" => ("none", "ppo"),
+            "a2c" => ("none", "a2c"),
+            "ppo-rnd" => ("rnd", "ppo"),
+            other => return Err(CliError::Input(format!("unknown algo '{other}'; valid: {}", ALGO_NAMES.join(", ")))),
+        };
+        if self.curiosity.is_some() || self.policy.is_some() {
+            return Err(CliError::Input(format!(
+                "--curiosity and --policy choose the planner's parts; --algo {} fixes its own",
+                self.algo
+            )));
+        }
+        Ok(fixed)
     }
 
     /// Expansion threads: `--threads`, else every available core on a physical task and 1 on an
     /// analytic one.
-    fn threads(&self) -> usize {
+    pub(crate) fn threads(&self) -> usize {
+        if self.algo != "csp" {
+            // Every baseline runs on the calling thread (each sample depends on the last).
+            return 1;
+        }
         self.threads.unwrap_or_else(|| match Task::by_name(&self.task) {
             Ok(Task::Physical(_)) => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_DEFAULT_THREADS)),
             _ => 1,
@@ -98,6 +137,14 @@ pub(crate) fn positive_u64(s: &str) -> Result<u64, String> {
 
 pub(crate) fn positive_usize(s: &str) -> Result<usize, String> {
     positive_u64(s).and_then(|v| usize::try_from(v).map_err(|_| format!("{v} is too large")))
+}
+
+fn unit_interval(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("must be in [0, 1], got {v}")),
+        Err(_) => Err(format!("'{s}' is not a number")),
+    }
 }
 
 pub(crate) fn positive_f64(s: &str) -> Result<f64, String> {
@@ -168,11 +215,12 @@ fn config_for(args: &PlanArgs) -> PlannerConfig {
 }
 
 /// The run's curiosity module and policy, by name.
-type RunNets = (Box<dyn CuriosityNets>, Box<dyn PolicyNets>);
+pub(crate) type RunNets = (Box<dyn CuriosityNets>, Box<dyn PolicyNets>);
 
-fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets, CliError> {
-    let mut curiosity = curio::nn::curiosity_by_name(&args.curiosity, spec, args.profile, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
-    let mut policy = curio::nn::policy_by_name(&args.policy, spec, args.profile, curio::derive_seed(args.seed, POLICY_STREAM))?;
+pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets, CliError> {
+    let (curiosity, policy) = args.parts()?;
+    let mut curiosity = curio::nn::curiosity_by_name(curiosity, spec, args.profile, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
+    let mut policy = curio::nn::policy_by_name(policy, spec, args.profile, curio::derive_seed(args.seed, POLICY_STREAM))?;
     if let Some(dir) = &args.load_nets {
         let load = |nets: &mut dyn Nets, file: &str| -> Result<(), CliError> {
             if nets.has_nets() {
@@ -187,7 +235,7 @@ fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets, CliError>
     Ok((curiosity, policy))
 }
 
-fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), CliError> {
+pub(crate) fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), CliError> {
     let fail = |e: String| CliError::Input(format!("cannot save networks to '{}': {e}", dir.display()));
     fs::create_dir_all(dir).map_err(|e| fail(e.to_string()))?;
     if curiosity.has_nets() {
@@ -201,7 +249,8 @@ fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), 
 
 /// Re-derives the arm's joint trajectories of a found plan: (simulator, root, (raw action, seed)
 /// per step) → one JSON motion per step.
-type Motions<'a, S> = &'a dyn Fn(&mut S, &<S as Simulator>::State, &[StepRecord]) -> Result<Vec<Option<serde_json::Value>>, String>;
+pub(crate) type Motions<'a, S> =
+    &'a dyn Fn(&mut S, &<S as Simulator>::State, &[StepRecord]) -> Result<Vec<Option<serde_json::Value>>, String>;
 
 fn no_motions<S: Simulator>(_: &mut S, _: &S::State, steps: &[StepRecord]) -> Result<Vec<Option<serde_json::Value>>, String> {
     Ok(vec![None; steps.len()])
@@ -225,8 +274,11 @@ fn plan_with<S>(
     motions: Motions<'_, S>,
 ) -> Result<RunFile, CliError>
 where
-    S: Simulator + Clone,
+    S: SampleConfiguration,
 {
+    if args.algo != "csp" {
+        return crate::baseline::plan_baseline(args, out, progress, sim, root, motions);
+    }
     let config = config_for(args);
     if let Some(dir) = &args.save_nets {
         ensure_writable(dir)?;
@@ -234,55 +286,97 @@ where
     let (curiosity, policy) = nets_for(args, &sim.spec())?;
     let mut planner = Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?;
     let mut bar = Bar::new(args.max_samples, progress);
-    let wall = MaxWallTime(args.max_seconds.map(Duration::from_secs_f64).unwrap_or(Duration::MAX));
     let started = Instant::now();
-    let status = planner.solve(&MaxSamples(args.max_samples).or(wall), &mut bar)?;
+    let status = planner.solve(&budget(args), &mut bar)?;
     let wall_s = started.elapsed().as_secs_f64();
     bar.finish();
-    let p = planner.progress();
-    let (solved, status_name, samples, steps) = match &status {
+    if let Some(dir) = &args.save_nets {
+        save_nets(dir, planner.curiosity(), planner.policy())?;
+    }
+    let searched = Searched {
+        status: &status,
+        progress: planner.progress(),
+        nodes: planner.tree().len(),
+        config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
+        wall_s,
+        tree: out.map(|_| planner.export()),
+    };
+    finish_run(args, out, planner.simulator(), planner.tree().root_state(), searched, motions)
+}
+
+/// The run's termination: `--max-samples`, and `--max-seconds` when given.
+pub(crate) fn budget(args: &PlanArgs) -> impl curio::Termination {
+    let wall = MaxWallTime(args.max_seconds.map(Duration::from_secs_f64).unwrap_or(Duration::MAX));
+    MaxSamples(args.max_samples).or(wall)
+}
+
+/// What a search (the planner or a baseline) hands to [`finish_run`].
+pub(crate) struct Searched<'a, S: Simulator> {
+    pub(crate) status: &'a Status<S>,
+    pub(crate) progress: curio::Progress,
+    pub(crate) nodes: usize,
+    /// The search's configuration as run.json records it.
+    pub(crate) config: serde_json::Value,
+    pub(crate) wall_s: f64,
+    /// The search tree, for a run folder (none for a search without one).
+    pub(crate) tree: Option<curio::TreeData>,
+}
+
+/// Builds the run record of a finished search — the plan's steps with the arm's trajectories
+/// re-derived from `root` — and writes the run folder into `out` when given.
+pub(crate) fn finish_run<S: Simulator>(
+    args: &PlanArgs,
+    out: Option<&Path>,
+    sim: &S,
+    root: &S::State,
+    searched: Searched<'_, S>,
+    motions: Motions<'_, S>,
+) -> Result<RunFile, CliError> {
+    let p = searched.progress;
+    let (solved, status_name, samples, mut steps) = match searched.status {
         Status::Solved(plan) => (true, "solved".to_string(), plan.samples, plan.steps.iter().map(StepRecord::of).collect::<Vec<_>>()),
         Status::Exhausted(r) => (false, format!("budget:{}", reason_name(*r)), p.samples, Vec::new()),
         Status::Aborted => (false, "aborted".to_string(), p.samples, Vec::new()),
     };
-    let mut steps = steps;
     if !steps.is_empty() {
-        let mut sim = planner.simulator().clone();
-        let found = motions(&mut sim, planner.tree().root_state(), &steps)
-            .map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
+        let mut sim = sim.clone();
+        let found =
+            motions(&mut sim, root, &steps).map_err(|e| CliError::Input(format!("cannot re-derive the arm's trajectories: {e}")))?;
         for (step, m) in steps.iter_mut().zip(found) {
             step.motion = m;
         }
     }
+    let (curiosity, policy) = args.parts()?;
+    let mut start_state = vec![0.0; sim.spec().obs_dim];
+    sim.observe(root, &mut start_state);
     let run = RunFile {
         task: args.task.clone(),
+        algo: args.algo.clone(),
         profile: args.profile.name().into(),
-        curiosity: args.curiosity.clone(),
-        policy: args.policy.clone(),
+        curiosity: curiosity.into(),
+        policy: policy.into(),
         seed: args.seed,
         solved,
-        status: status_name.clone(),
+        status: status_name,
         samples,
         feasible_samples: p.feasible,
         infeasible: p.infeasible.iter().map(|(r, n)| (r.name().to_string(), n)).collect(),
-        nodes: planner.tree().len(),
+        nodes: searched.nodes,
         batches: p.batches,
-        wall_s,
-        samples_per_s: p.samples as f64 / wall_s.max(1e-9),
+        wall_s: searched.wall_s,
+        samples_per_s: p.samples as f64 / searched.wall_s.max(1e-9),
         threads: args.threads(),
         arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
         robot: args.robot.clone(),
-        config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
-        start_state: planner.tree().root_obs().to_vec(),
+        config: searched.config,
+        start_state,
         plan: steps,
     };
-    if let Some(dir) = &args.save_nets {
-        save_nets(dir, planner.curiosity(), planner.policy())?;
-    }
     if let Some(out) = out {
-        let tree = planner.export();
-        write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
-        write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
+        if let Some(tree) = &searched.tree {
+            write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
+            write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
+        }
         write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
     }
     Ok(run)
@@ -300,7 +394,7 @@ fn reason_name(r: curio::StopReason) -> &'static str {
 }
 
 /// Creates `dir` and proves a file can be written there, before any planning time is spent.
-fn ensure_writable(dir: &Path) -> Result<(), CliError> {
+pub(crate) fn ensure_writable(dir: &Path) -> Result<(), CliError> {
     let fail = |e: std::io::Error| CliError::Input(format!("cannot write to output folder '{}': {e}", dir.display()));
     fs::create_dir_all(dir).map_err(fail)?;
     let probe = dir.join(".curio-write-test");

@@ -20,8 +20,9 @@ pub struct SweepArgs {
     /// Comma-separated task names (see `curio tasks`).
     #[arg(long, value_delimiter = ',', required = true)]
     pub tasks: Vec<String>,
-    /// Comma-separated configuration names: csp, csp-noac, csp-noarm, csp-fd, csp-none, reference,
-    /// reference-none.
+    /// Comma-separated configuration names. The planner: csp, csp-noac, csp-noarm, csp-fd,
+    /// csp-none, reference, reference-none. The paper's baselines (paper profile, the arm): rrt,
+    /// ppo, a2c, ppo-rnd (alpha 0.5) and ppo-rnd-A for alpha A in 0, 0.1, 0.5, 0.9, 0.99, 1.
     #[arg(long, value_delimiter = ',', default_value = "csp")]
     pub algos: Vec<String>,
     /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive.
@@ -72,71 +73,54 @@ fn parse_seeds(s: &str) -> Result<Seeds, String> {
 #[derive(Debug, Clone, Copy)]
 struct Algo {
     name: &'static str,
+    /// `curio plan --algo`.
+    algo: &'static str,
+    profile: Profile,
+    /// The planner's parts (`None` for a baseline, which fixes its own).
+    curiosity: Option<&'static str>,
+    policy: Option<&'static str>,
+    /// `--alpha` (read by `ppo-rnd` only).
+    alpha: f32,
+    no_arm: bool,
+    summary: &'static str,
+}
+
+/// A configuration of the planner itself (`--algo csp`).
+const fn csp(
+    name: &'static str,
     profile: Profile,
     curiosity: &'static str,
     policy: &'static str,
     no_arm: bool,
     summary: &'static str,
+) -> Algo {
+    Algo { name, algo: "csp", profile, curiosity: Some(curiosity), policy: Some(policy), alpha: 0.5, no_arm, summary }
 }
 
-/// Every configuration `--algos` names. The experiments add the baselines here.
+/// A baseline in the paper profile with the arm, like `csp`.
+const fn baseline(name: &'static str, algo: &'static str, alpha: f32, summary: &'static str) -> Algo {
+    Algo { name, algo, profile: Profile::Paper, curiosity: None, policy: None, alpha, no_arm: false, summary }
+}
+
+/// Every configuration `--algos` names: the planner's and the paper's baselines.
 const ALGOS: &[Algo] = &[
-    Algo {
-        name: "csp",
-        profile: Profile::Paper,
-        curiosity: "rnd",
-        policy: "ppo",
-        no_arm: false,
-        summary: "the defaults: paper profile, RND, PPO rewarded by novelty, the arm",
-    },
-    Algo {
-        name: "csp-noac",
-        profile: Profile::Paper,
-        curiosity: "rnd",
-        policy: "random",
-        no_arm: false,
-        summary: "paper profile, RND, uniform actions (the paper's CSP-RND No AC)",
-    },
-    Algo {
-        name: "csp-noarm",
-        profile: Profile::Paper,
-        curiosity: "rnd",
-        policy: "ppo",
-        no_arm: true,
-        summary: "the defaults with objects teleported (no arm deciding feasibility)",
-    },
-    Algo {
-        name: "csp-fd",
-        profile: Profile::Paper,
-        curiosity: "fd",
-        policy: "ppo",
-        no_arm: false,
-        summary: "paper profile, forward-dynamics curiosity, PPO",
-    },
-    Algo {
-        name: "csp-none",
-        profile: Profile::Paper,
-        curiosity: "none",
-        policy: "random",
-        no_arm: false,
-        summary: "paper profile, no curiosity, uniform actions (CSP-No Curiosity)",
-    },
-    Algo {
-        name: "reference",
-        profile: Profile::Reference,
-        curiosity: "rnd",
-        policy: "random",
-        no_arm: true,
-        summary: "the released code: reference profile, RND, uniform actions, teleport",
-    },
-    Algo {
-        name: "reference-none",
-        profile: Profile::Reference,
-        curiosity: "none",
-        policy: "random",
-        no_arm: true,
-        summary: "the released code with no curiosity (RandomSearchPlanner)",
-    },
+    csp("csp", Profile::Paper, "rnd", "ppo", false, "the defaults: paper profile, RND, PPO rewarded by novelty, the arm"),
+    csp("csp-noac", Profile::Paper, "rnd", "random", false, "paper profile, RND, uniform actions (the paper's CSP-RND No AC)"),
+    csp("csp-noarm", Profile::Paper, "rnd", "ppo", true, "the defaults with objects teleported (no arm deciding feasibility)"),
+    csp("csp-fd", Profile::Paper, "fd", "ppo", false, "paper profile, forward-dynamics curiosity, PPO"),
+    csp("csp-none", Profile::Paper, "none", "random", false, "paper profile, no curiosity, uniform actions (CSP-No Curiosity)"),
+    csp("reference", Profile::Reference, "rnd", "random", true, "the released code: reference profile, RND, uniform actions, teleport"),
+    csp("reference-none", Profile::Reference, "none", "random", true, "the released code with no curiosity (RandomSearchPlanner)"),
+    baseline("rrt", "rrt", 1.0, "RRT: nearest node to a random configuration, uniformly random macro-action"),
+    baseline("ppo", "ppo", 1.0, "vanilla PPO acting in the environment, reset with p = 1e-4"),
+    baseline("a2c", "a2c", 1.0, "vanilla A2C acting in the environment, reset with p = 1e-4"),
+    baseline("ppo-rnd", "ppo-rnd", 0.5, "PPO rewarded 0.5 * environment + 0.5 * RND novelty (curio plan's default alpha)"),
+    baseline("ppo-rnd-0", "ppo-rnd", 0.0, "PPO-RND, alpha 0 (novelty only)"),
+    baseline("ppo-rnd-0.1", "ppo-rnd", 0.1, "PPO-RND, alpha 0.1"),
+    baseline("ppo-rnd-0.5", "ppo-rnd", 0.5, "PPO-RND, alpha 0.5 (the same runs as ppo-rnd)"),
+    baseline("ppo-rnd-0.9", "ppo-rnd", 0.9, "PPO-RND, alpha 0.9"),
+    baseline("ppo-rnd-0.99", "ppo-rnd", 0.99, "PPO-RND, alpha 0.99"),
+    baseline("ppo-rnd-1", "ppo-rnd", 1.0, "PPO-RND, alpha 1 (vanilla PPO's reward; RND still scores and trains)"),
 ];
 
 fn algo(name: &str) -> Result<&'static Algo, CliError> {
@@ -318,8 +302,10 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
     let plan = PlanArgs {
         task: task.to_string(),
         seed,
-        curiosity: a.curiosity.to_string(),
-        policy: a.policy.to_string(),
+        algo: a.algo.to_string(),
+        alpha: a.alpha,
+        curiosity: a.curiosity.map(str::to_string),
+        policy: a.policy.map(str::to_string),
         profile: a.profile,
         max_samples: args.max_samples,
         max_seconds: args.max_seconds,
@@ -334,6 +320,7 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
     };
     let run = execute(&plan, None, false)?;
     let config = serde_json::json!({
+        "algo": run.algo,
         "profile": run.profile,
         "curiosity": run.curiosity,
         "policy": run.policy,
@@ -449,9 +436,14 @@ mod tests {
     #[test]
     fn every_named_configuration_resolves() {
         for a in ALGOS {
-            assert!(curio::nn::CURIOSITY_NAMES.contains(&a.curiosity), "{}", a.name);
-            assert!(curio::nn::POLICY_NAMES.contains(&a.policy), "{}", a.name);
+            assert!(crate::run::ALGO_NAMES.contains(&a.algo), "{}", a.name);
+            assert_eq!(a.algo == "csp", a.curiosity.is_some() && a.policy.is_some(), "{}", a.name);
+            assert!(a.curiosity.is_none_or(|c| curio::nn::CURIOSITY_NAMES.contains(&c)), "{}", a.name);
+            assert!(a.policy.is_none_or(|p| curio::nn::POLICY_NAMES.contains(&p)), "{}", a.name);
+            assert!((0.0..=1.0).contains(&a.alpha), "{}", a.name);
         }
+        let names: std::collections::HashSet<_> = ALGOS.iter().map(|a| a.name).collect();
+        assert_eq!(names.len(), ALGOS.len(), "configuration names are unique");
         assert!(algo("nope").is_err());
     }
 }

@@ -4,7 +4,8 @@
 //! curio implements CSP (Curtis, Xin, Arumugam, Feigelis, Yamins, ICML 2020). This crate knows
 //! nothing about physics: a world plugs in through [`Simulator`], a novelty scorer through
 //! [`Curiosity`] and an action-selection policy through [`Policy`]; [`Planner`] runs the paper's
-//! Algorithm 1 over them.
+//! Algorithm 1 over them, and [`baselines`] the paper's comparison searches (RRT, PPO/A2C,
+//! PPO-RND) over the same parts.
 //!
 //! ```
 //! use curio::{Planner, PlannerConfig, NoCuriosity, RandomPolicy, MaxSamples, Status};
@@ -31,6 +32,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod alloc_count;
+pub mod baselines;
 pub mod curiosity;
 pub mod error;
 pub mod export;
@@ -49,6 +51,7 @@ pub mod sim;
 pub mod termination;
 pub mod tree;
 
+pub use baselines::{DrlAgent, DrlConfig, Rrt, RrtConfig};
 pub use curiosity::{Curiosity, NoCuriosity, Samples};
 pub use error::Error;
 pub use export::{NodeData, TreeData};
@@ -60,6 +63,6 @@ pub use progress::Progress;
 pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, StepRecord, replay, replay_records};
 pub use rng::{PlanRng, derive_seed};
 pub use sampler::{Expansions, Selection};
-pub use sim::{Infeasible, InfeasibleCounts, Outcome, SimSpec, Simulator};
+pub use sim::{Infeasible, InfeasibleCounts, Outcome, SampleConfiguration, SimSpec, Simulator};
 pub use termination::{FromFn, MaxNodes, MaxSamples, MaxWallTime, StopFlag, StopReason, Termination, TerminationExt, from_fn};
 pub use tree::{NodeId, Tree};

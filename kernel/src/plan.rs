@@ -71,6 +71,15 @@ pub enum Status<S: Simulator> {
 }
 
 impl<S: Simulator> Status<S> {
+    /// The status of a search that `reason` stopped: aborted for an external stop, exhausted
+    /// otherwise.
+    pub(crate) fn stopped(reason: StopReason) -> Self {
+        match reason {
+            StopReason::External => Status::Aborted,
+            r => Status::Exhausted(r),
+        }
+    }
+
     /// Whether a plan was found.
     pub fn is_solved(&self) -> bool {
         matches!(self, Status::Solved(_))

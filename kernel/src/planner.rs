@@ -17,7 +17,7 @@ use std::time::Instant;
 
 mod batch;
 mod config;
-mod expand;
+pub(crate) mod expand;
 mod pool;
 mod scratch;
 
@@ -203,15 +203,11 @@ where
             observer.solution_found(&plan);
             return Ok(Status::Solved(plan));
         }
-        let stopped = |reason| match reason {
-            StopReason::External => Status::Aborted,
-            r => Status::Exhausted(r),
-        };
         loop {
             self.progress.elapsed = base + started.elapsed();
             self.progress.nodes = self.tree.len();
             if let Some(reason) = termination.check(&self.progress) {
-                return Ok(stopped(reason));
+                return Ok(Status::stopped(reason));
             }
             if self.tree.is_full() {
                 return Ok(Status::Exhausted(StopReason::TreeFull));
@@ -237,7 +233,7 @@ where
                 }
                 BatchEnd::Interrupted(reason) => {
                     self.progress.elapsed = base + started.elapsed();
-                    return Ok(stopped(reason));
+                    return Ok(Status::stopped(reason));
                 }
             }
         }

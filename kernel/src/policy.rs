@@ -14,7 +14,10 @@ pub struct Feedback<'a> {
     pub rewards: &'a [f32],
     /// `rows × obs_dim` observations reached (the parent's own row when infeasible).
     pub next_obs: &'a [f32],
-    /// Whether each row was feasible.
+    /// Whether each row was feasible. The actor-critic policies bootstrap a row's return from
+    /// `next_obs` only where this is set, since an infeasible sample leads nowhere the planner
+    /// goes on from; the environment baselines ([`crate::DrlAgent`]) set it on every row but the
+    /// goal's, since there the episode goes on from wherever the step left the world.
     pub feasible: &'a [bool],
 }
 

@@ -198,3 +198,60 @@ pub fn replay_records<S: Simulator>(
     }
     replay(sim, root, steps.iter().map(StepRecord::recorded), after_step)
 }
+
+/// One edge of a found path, owned: what [`plan_from_edges`] turns into a [`crate::PlanStep`].
+pub(crate) struct Edge {
+    /// The tree node the edge reaches, if it joined a tree.
+    pub(crate) node: Option<crate::NodeId>,
+    pub(crate) raw_action: Vec<f32>,
+    pub(crate) seed: u64,
+    /// The observation recorded when the edge was expanded; the replay must reach it bit for bit.
+    pub(crate) obs: Vec<f32>,
+}
+
+impl Edge {
+    /// The edges from `tree`'s root down to node `to`, root first (none for the root itself).
+    pub(crate) fn path_to<St>(tree: &crate::Tree<St>, to: crate::NodeId) -> Result<Vec<Edge>, crate::Error> {
+        let mut path = Vec::new();
+        tree.path_into(to, &mut path)?;
+        Ok(path[1..]
+            .iter()
+            .map(|&id| Edge {
+                node: Some(id),
+                raw_action: tree.action_at(id).to_vec(),
+                seed: tree.seed_at(id),
+                obs: tree.obs_at(id).to_vec(),
+            })
+            .collect())
+    }
+}
+
+/// Re-simulates `edges` from `root` and returns them as a plan, or
+/// [`crate::Error::ReplayDiverged`] if a step comes out differently or the end is not a goal:
+/// every search (the planner, the baselines) reports only plans that replay.
+pub(crate) fn plan_from_edges<S: Simulator>(
+    sim: &mut S,
+    root: S::State,
+    start_obs: &[f32],
+    edges: Vec<Edge>,
+    samples: u64,
+) -> Result<crate::Plan<S>, crate::Error> {
+    let recorded = edges.iter().map(|e| RecordedStep { raw_action: &e.raw_action, seed: e.seed, obs: Some(&e.obs) });
+    let replayed = replay(sim, root, recorded, |_, _| ()).map_err(|e| crate::Error::ReplayDiverged { step: e.step() })?;
+    if !replayed.goal_reached {
+        return Err(crate::Error::ReplayDiverged { step: edges.len().saturating_sub(1) });
+    }
+    let steps = edges
+        .into_iter()
+        .zip(replayed.steps)
+        .map(|(e, r)| crate::PlanStep {
+            node: e.node,
+            raw_action: e.raw_action,
+            macro_action: r.macro_action,
+            seed: e.seed,
+            state: r.state,
+            obs: r.obs,
+        })
+        .collect();
+    Ok(crate::Plan { start_obs: start_obs.to_vec(), steps, samples })
+}

@@ -175,3 +175,15 @@ pub trait Simulator: Clone + Send {
     /// Whether `state` lies in the goal set.
     fn is_goal(&self, state: &Self::State) -> bool;
 }
+
+/// A world that can draw random configurations: the sampling distribution of the RRT baseline
+/// ([`crate::baselines::Rrt`]), kept apart from [`Simulator`] so a world the planner alone
+/// searches need not describe its configuration space.
+pub trait SampleConfiguration: Simulator {
+    /// Writes the observation of a random configuration into `obs` (`spec().obs_dim` long),
+    /// drawing only from `rng`: each movable object's coordinates uniformly over where a
+    /// macro-action can put it (the task's placement region), and whatever no macro-action sets
+    /// (fixed bodies, say) as it is in `reference`. It must not allocate: RRT calls it once per
+    /// sample.
+    fn sample_configuration(&self, reference: &Self::State, rng: &mut crate::PlanRng, obs: &mut [f32]);
+}

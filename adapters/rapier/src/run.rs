@@ -89,11 +89,19 @@ pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -
     ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())
 }
 
+fn csp() -> String {
+    "csp".into()
+}
+
 /// `run.json`: what a planning run was asked to do and what it found.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunFile {
     /// Task name.
     pub task: String,
+    /// The search: `csp` (the planner) or a baseline (`rrt`, `ppo`, `a2c`, `ppo-rnd`). Absent
+    /// from run files written before the baselines existed, which are all `csp`.
+    #[serde(default = "csp")]
+    pub algo: String,
     /// `paper` or `reference`.
     pub profile: String,
     /// Curiosity module name.
@@ -114,9 +122,9 @@ pub struct RunFile {
     /// run spent its failed samples. Absent from run files written before it existed.
     #[serde(default)]
     pub infeasible: BTreeMap<String, u64>,
-    /// Tree size.
+    /// Tree size (0 for the DRL baselines, which keep no tree).
     pub nodes: usize,
-    /// Batch steps run.
+    /// Batch steps run (a baseline's progress reports).
     pub batches: u64,
     /// Planning wall time (s).
     pub wall_s: f64,
@@ -130,7 +138,7 @@ pub struct RunFile {
     /// The URDF file of the arm, when not the built-in iiwa 14.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<PathBuf>,
-    /// The planner configuration.
+    /// The planner's (or the baseline's) configuration.
     pub config: serde_json::Value,
     /// Observation of the start state.
     pub start_state: Vec<f32>,

@@ -2,15 +2,15 @@
 //! expanding a batch (on the pool's threads), then buffering, training, scoring, rewarding and
 //! inserting — the per-sample hot path, where nothing may allocate.
 
-use super::expand::{CHUNK, expand_one};
+use super::expand::{CHUNK, count, expand_one};
 use super::pool::{Local, Pool};
 use super::{Insertion, Planner, RewardKind};
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
 use crate::observer::{BatchReport, Observer, SampleOutcome};
-use crate::plan::{Plan, PlanStep};
+use crate::plan::Plan;
 use crate::policy::{Feedback, Policy};
-use crate::replay::{RecordedStep, replay};
+use crate::replay::{Edge, plan_from_edges};
 use crate::sim::{InfeasibleCounts, Simulator};
 use crate::termination::StopReason;
 use crate::tree::NodeId;
@@ -123,18 +123,10 @@ where
                 // search ended at the goal: they are not counted.
                 continue;
             }
-            self.progress.samples += 1;
-            let outcome = match e.infeasible {
-                None if e.goal => SampleOutcome::Goal,
-                None => SampleOutcome::Feasible,
-                Some(why) => SampleOutcome::Infeasible(why),
-            };
-            match e.infeasible {
-                None => self.progress.feasible += 1,
-                Some(why) => {
-                    self.progress.infeasible.add(why);
-                    r.infeasible.add(why);
-                }
+            let outcome = e.outcome();
+            count(&mut self.progress, outcome);
+            if let SampleOutcome::Infeasible(why) = outcome {
+                r.infeasible.add(why);
             }
             observer.sample_expanded(r.rows.ids[i], outcome);
             if e.goal {
@@ -395,41 +387,17 @@ where
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let r = &mut self.round;
         let parent = r.rows.ids[row];
-        let mut path = Vec::new();
-        self.tree.path_into(parent, &mut path)?;
-        // (node reached, raw action, seed, recorded observation) per edge, root first.
-        type Edge = (Option<NodeId>, Vec<f32>, u64, Vec<f32>);
-        let mut edges: Vec<Edge> = path[1..]
-            .iter()
-            .map(|&id| (Some(id), self.tree.action_at(id).to_vec(), self.tree.seed_at(id), self.tree.obs_at(id).to_vec()))
-            .collect();
-        edges.push((
-            None,
-            r.rows.actions[row * a..(row + 1) * a].to_vec(),
-            r.rows.seeds[row],
-            r.rows.child_obs[row * d..(row + 1) * d].to_vec(),
-        ));
+        let mut edges = Edge::path_to(&self.tree, parent)?;
+        edges.push(Edge {
+            node: None,
+            raw_action: r.rows.actions[row * a..(row + 1) * a].to_vec(),
+            seed: r.rows.seeds[row],
+            obs: r.rows.child_obs[row * d..(row + 1) * d].to_vec(),
+        });
         for e in r.rows.results.iter_mut() {
             *e = None;
         }
-        let recorded = edges.iter().map(|(_, raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: Some(obs) });
         let root = self.tree.root_state().clone();
-        let replayed = replay(&mut self.sim, root, recorded, |_, _| ()).map_err(|e| Error::ReplayDiverged { step: e.step() })?;
-        if !replayed.goal_reached {
-            return Err(Error::ReplayDiverged { step: edges.len() - 1 });
-        }
-        let steps = edges
-            .into_iter()
-            .zip(replayed.steps)
-            .map(|((node, raw_action, seed, _), r)| PlanStep {
-                node,
-                raw_action,
-                macro_action: r.macro_action,
-                seed,
-                state: r.state,
-                obs: r.obs,
-            })
-            .collect();
-        Ok(Plan { start_obs: self.tree.root_obs().to_vec(), steps, samples: self.progress.samples })
+        plan_from_edges(&mut self.sim, root, self.tree.root_obs(), edges, self.progress.samples)
     }
 }

@@ -51,6 +51,11 @@ pub enum RewardKind {
     },
 }
 
+impl RewardKind {
+    /// The released code's environment reward: −0.2 per sample, +1 at the goal.
+    pub const RELEASED_ENVIRONMENT: RewardKind = RewardKind::Environment { step: -0.2, goal: 1.0 };
+}
+
 /// Which children of a batch step join the tree once the adaptive gate passes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Insertion {
@@ -127,7 +132,7 @@ impl PlannerConfig {
             selection: Selection::REFERENCE,
             insertion: Insertion::TopK(10),
             zero_infeasible: false,
-            reward: RewardKind::Environment { step: -0.2, goal: 1.0 },
+            reward: RewardKind::RELEASED_ENVIRONMENT,
             ..Self::paper()
         }
     }

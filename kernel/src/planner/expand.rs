@@ -1,6 +1,9 @@
-//! One sample's expansion — decode, expand, observe, goal-check — shared by the planner's own
-//! thread and the worker pool, so both produce the same rows.
+//! One sample's expansion — decode, expand, observe, goal-check — and how it is counted, shared
+//! by the planner's own thread, the worker pool and the baselines, so all produce the same rows
+//! and the same counts.
 
+use crate::observer::SampleOutcome;
+use crate::progress::Progress;
 use crate::sim::{Infeasible, Outcome, Simulator};
 
 /// Samples a worker takes at a time, and how many run between two termination checks.
@@ -8,9 +11,29 @@ pub(crate) const CHUNK: usize = 4;
 
 /// The result of one expansion, as workers hand it back.
 pub(crate) struct Expanded<St> {
-    pub(super) child: Option<St>,
-    pub(super) infeasible: Option<Infeasible>,
-    pub(super) goal: bool,
+    pub(crate) child: Option<St>,
+    pub(crate) infeasible: Option<Infeasible>,
+    pub(crate) goal: bool,
+}
+
+impl<St> Expanded<St> {
+    /// What the observer is told about this sample.
+    pub(crate) fn outcome(&self) -> SampleOutcome {
+        match self.infeasible {
+            None if self.goal => SampleOutcome::Goal,
+            None => SampleOutcome::Feasible,
+            Some(why) => SampleOutcome::Infeasible(why),
+        }
+    }
+}
+
+/// Counts one sample (a macro-action attempt, feasible or not) into `progress`.
+pub(crate) fn count(progress: &mut Progress, outcome: SampleOutcome) {
+    progress.samples += 1;
+    match outcome {
+        SampleOutcome::Infeasible(why) => progress.infeasible.add(why),
+        SampleOutcome::Feasible | SampleOutcome::Goal => progress.feasible += 1,
+    }
 }
 
 /// Decodes, expands, observes and goal-checks one sample. Non-finite raw actions and non-finite

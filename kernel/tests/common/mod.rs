@@ -2,8 +2,8 @@
 #![allow(dead_code)] // each test binary uses its own subset
 
 use curio::{
-    BatchReport, Curiosity, Infeasible, NodeId, Observer, Outcome, PlanRng, RandomPolicy, SampleOutcome, Samples, SimSpec, Simulator,
-    Status,
+    BatchReport, Curiosity, Infeasible, NodeId, Observer, Outcome, PlanRng, RandomPolicy, SampleConfiguration, SampleOutcome, Samples,
+    SimSpec, Simulator, Status,
 };
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -34,6 +34,12 @@ impl Simulator for Line {
     }
     fn is_goal(&self, s: &f32) -> bool {
         *s > 2.5
+    }
+}
+
+impl SampleConfiguration for Reasons {
+    fn sample_configuration(&self, _reference: &f32, rng: &mut PlanRng, obs: &mut [f32]) {
+        obs[0] = curio::rng::uniform_f32(rng, -1.0, 1.0);
     }
 }
 

@@ -11,8 +11,8 @@
 //! good exploration signal matters.
 
 use super::{argmax, reparameterize};
-use curio::rng::{stream, uniform_f32};
-use curio::{Outcome, SimSpec, Simulator};
+use curio::rng::{PlanRng, stream, uniform_f32};
+use curio::{Outcome, SampleConfiguration, SimSpec, Simulator};
 use serde::{Deserialize, Serialize};
 use std::f32::consts::PI;
 
@@ -233,6 +233,20 @@ impl Simulator for Blocks {
 
     fn is_goal(&self, s: &BlocksState) -> bool {
         s.max_level() as usize + 1 >= self.k
+    }
+}
+
+impl SampleConfiguration for Blocks {
+    /// Every block at a uniform PickPlace target: bearing, radius and drop height uniform over
+    /// the codec's ranges, a uniform yaw (the physical tasks' distribution on this layout).
+    fn sample_configuration(&self, _reference: &BlocksState, rng: &mut PlanRng, obs: &mut [f32]) {
+        for row in obs[..6 * self.k].chunks_exact_mut(6) {
+            let th = uniform_f32(rng, -PI, PI);
+            let r = uniform_f32(rng, R_MIN, R_MAX);
+            let z = uniform_f32(rng, Z_MIN, Z_MAX).min(1.0);
+            let yaw = uniform_f32(rng, -PI, PI);
+            row.copy_from_slice(&[r * th.cos(), r * th.sin(), z, 0.0, 0.0, yaw]);
+        }
     }
 }
 

@@ -1,7 +1,8 @@
 //! `simple-2d`: the released code's debugging world (original-code.md §3.5) — a point that moves
 //! 0.1 per step in a chosen direction inside [−1, 1]², with the goal x > 0.5 and y > 0.5.
 
-use curio::{Outcome, SimSpec, Simulator};
+use curio::rng::{PlanRng, uniform_f32};
+use curio::{Outcome, SampleConfiguration, SimSpec, Simulator};
 use serde::{Deserialize, Serialize};
 
 /// The 2-D point world. State `[x, y]`, start `(0, 0)`; action `[angle, unused]`.
@@ -49,5 +50,14 @@ impl Simulator for Simple2d {
 
     fn is_goal(&self, s: &[f32; 2]) -> bool {
         s[0] > 0.5 && s[1] > 0.5
+    }
+}
+
+impl SampleConfiguration for Simple2d {
+    /// A point uniform over the square [−1, 1)² the world is clamped to.
+    fn sample_configuration(&self, _reference: &[f32; 2], rng: &mut PlanRng, obs: &mut [f32]) {
+        for v in &mut obs[..2] {
+            *v = uniform_f32(rng, -1.0, 1.0);
+        }
     }
 }

@@ -7,6 +7,7 @@
 //! without changing anything else.
 
 mod codec;
+mod configuration;
 mod expander;
 mod goal;
 mod settle;

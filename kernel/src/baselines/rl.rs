@@ -1,0 +1,369 @@
+//! The deep-RL baselines (vanilla PPO/A2C and PPO-RND): an actor-critic acting in the
+//! environment from one current state, with no tree to return to — what CSP adds is exactly
+//! what this lacks, so it measures the planner's contribution.
+
+use super::Clock;
+use crate::curiosity::{Curiosity, Samples};
+use crate::error::Error;
+use crate::observer::{BatchReport, Observer, SampleOutcome};
+use crate::plan::{Plan, Status};
+use crate::planner::RewardKind;
+use crate::planner::expand::{count, expand_one};
+use crate::policy::{Feedback, Policy};
+use crate::progress::Progress;
+use crate::replay::{Edge, plan_from_edges};
+use crate::rng::{PlanRng, stream, unit_f64};
+use crate::sim::{InfeasibleCounts, SimSpec, Simulator};
+use crate::termination::Termination;
+use crate::tree::NodeId;
+use rand::Rng;
+
+/// What a [`DrlAgent`] run is configured by apart from its world, networks and seed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[non_exhaustive]
+pub struct DrlConfig {
+    /// The extrinsic reward; must be [`RewardKind::Environment`] (the environment has no
+    /// candidate buffer to score novelty against: that is `alpha`'s part).
+    pub extrinsic: RewardKind,
+    /// The reward is `alpha · extrinsic + (1 − alpha) · novelty` (the supplement's
+    /// R_t = α R_e + (1 − α) R_i); 1 is vanilla PPO/A2C, whose curiosity module is then neither
+    /// scored nor trained.
+    pub alpha: f32,
+    /// Probability of a reset to the start state after each macro-action (the paper's 1e-4).
+    pub reset_probability: f64,
+    /// Transitions per training round of the curiosity module (the planner's B), and per
+    /// [`Observer::batch_trained`] report.
+    pub batch_size: usize,
+    /// Steps of one episode the plan record holds before it grows: the record grows only when an
+    /// episode runs longer than every one before it (between resets an episode is a few
+    /// thousand steps on average).
+    pub episode_reserve: usize,
+}
+
+impl DrlConfig {
+    /// The paper's vanilla PPO/A2C: the released environment reward (−0.2 per step, +1 at the
+    /// goal), α = 1, reset with probability 1e-4, B = 128.
+    pub fn vanilla() -> Self {
+        Self { extrinsic: RewardKind::RELEASED_ENVIRONMENT, alpha: 1.0, reset_probability: 1e-4, batch_size: 128, episode_reserve: 1 << 14 }
+    }
+
+    /// PPO-RND: [`DrlConfig::vanilla`] with the novelty weighted by `1 − alpha`.
+    pub fn with_novelty(alpha: f32) -> Self {
+        Self { alpha, ..Self::vanilla() }
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::InvalidConfig(m));
+        if !matches!(self.extrinsic, RewardKind::Environment { step, goal } if step.is_finite() && goal.is_finite()) {
+            return bad(format!("the extrinsic reward must be a finite environment reward, got {:?}", self.extrinsic));
+        }
+        if !(0.0..=1.0).contains(&self.alpha) {
+            return bad(format!("alpha must be in [0, 1], got {}", self.alpha));
+        }
+        if !(0.0..=1.0).contains(&self.reset_probability) {
+            return bad(format!("reset_probability must be in [0, 1], got {}", self.reset_probability));
+        }
+        if self.batch_size == 0 {
+            return bad("batch_size must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Transitions since the curiosity module last trained, row-major, reserved to the batch size.
+struct Transitions {
+    parent_obs: Vec<f32>,
+    actions: Vec<f32>,
+    child_obs: Vec<f32>,
+    feasible: Vec<bool>,
+}
+
+/// The current episode (since the start or the last reset) as plan edges: the feasible steps
+/// only, since an infeasible one left the world where it was and would not replay.
+struct Episode {
+    raw: Vec<f32>,
+    seeds: Vec<u64>,
+    obs: Vec<f32>,
+}
+
+/// An actor-critic policy `P` acting in the environment of `S`, rewarded by the environment and
+/// (when `alpha < 1`) by the novelty of a curiosity module `C`.
+///
+/// Each sample: the policy acts on the current state's observation, the macro-action is
+/// expanded, and the next state is the child when feasible or the same state when not; the
+/// policy hears of the step at once, since its next action is drawn from where this one led. It
+/// batches its own update (its rollout: 1,024 transitions in the paper's PPO). After each
+/// macro-action the agent is reset to the start state with probability
+/// [`DrlConfig::reset_probability`]. The curiosity module scores each transition as it happens
+/// and trains on every [`DrlConfig::batch_size`] of them.
+///
+/// In the [`Feedback`] every row but the goal's is marked feasible, which the actor-critic
+/// reads as "the return bootstraps from `next_obs`": in the environment an infeasible
+/// macro-action leaves the world where it was and the episode goes on from there, unlike in the
+/// planner, where it leads nowhere.
+pub struct DrlAgent<S: Simulator, C: Curiosity, P: Policy> {
+    sim: S,
+    spec: SimSpec,
+    config: DrlConfig,
+    curiosity: C,
+    policy: P,
+    root: S::State,
+    root_obs: Vec<f32>,
+    state: S::State,
+    obs: Vec<f32>,
+    raw: Vec<f32>,
+    child_obs: Vec<f32>,
+    transitions: Transitions,
+    episode: Episode,
+    /// Resets and expansion seeds.
+    rng: PlanRng,
+    policy_rng: PlanRng,
+    curiosity_rng: PlanRng,
+    progress: Progress,
+    infeasible: InfeasibleCounts,
+    resets: u64,
+    train_loss: f32,
+}
+
+impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
+    /// An agent at `root`, with every buffer sized now (the policy's for one row per act, the
+    /// curiosity module's for one batch).
+    pub fn new(sim: S, mut curiosity: C, mut policy: P, root: S::State, config: DrlConfig, seed: u64) -> Result<Self, Error> {
+        config.validate()?;
+        let spec = sim.spec();
+        let (d, a, b) = (spec.obs_dim, spec.action_dim, config.batch_size);
+        if d == 0 || a == 0 {
+            return Err(Error::InvalidConfig(format!("simulator has obs_dim {d} and action_dim {a}; both must be positive")));
+        }
+        let mut root_obs = vec![0.0; d];
+        sim.observe(&root, &mut root_obs);
+        if root_obs.iter().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidStart("the start state's observation is not finite".into()));
+        }
+        curiosity.reserve(&spec, b);
+        policy.reserve(&spec, 1);
+        let e = config.episode_reserve;
+        Ok(Self {
+            sim,
+            config,
+            curiosity,
+            policy,
+            state: root.clone(),
+            root,
+            obs: root_obs.clone(),
+            root_obs,
+            raw: vec![0.0; a],
+            child_obs: vec![0.0; d],
+            transitions: Transitions {
+                parent_obs: Vec::with_capacity(b * d),
+                actions: Vec::with_capacity(b * a),
+                child_obs: Vec::with_capacity(b * d),
+                feasible: Vec::with_capacity(b),
+            },
+            episode: Episode { raw: Vec::with_capacity(e * a), seeds: Vec::with_capacity(e), obs: Vec::with_capacity(e * d) },
+            rng: stream(seed, 0),
+            policy_rng: stream(seed, 1),
+            curiosity_rng: stream(seed, 2),
+            progress: Progress::default(),
+            infeasible: InfeasibleCounts::default(),
+            resets: 0,
+            train_loss: 0.0,
+            spec,
+        })
+    }
+
+    /// Counters so far (`nodes` stays 0: there is no tree).
+    pub fn progress(&self) -> Progress {
+        self.progress
+    }
+
+    /// Resets to the start state so far (random ones; the search stops at its first goal).
+    pub fn resets(&self) -> u64 {
+        self.resets
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &DrlConfig {
+        &self.config
+    }
+
+    /// The simulator.
+    pub fn simulator(&self) -> &S {
+        &self.sim
+    }
+
+    /// The start state.
+    pub fn root_state(&self) -> &S::State {
+        &self.root
+    }
+
+    /// The start state's observation.
+    pub fn root_obs(&self) -> &[f32] {
+        &self.root_obs
+    }
+
+    /// The curiosity module.
+    pub fn curiosity(&self) -> &C {
+        &self.curiosity
+    }
+
+    /// The policy.
+    pub fn policy(&self) -> &P {
+        &self.policy
+    }
+
+    /// Mutable access to the curiosity module (e.g. to load weights before solving).
+    pub fn curiosity_mut(&mut self) -> &mut C {
+        &mut self.curiosity
+    }
+
+    /// Mutable access to the policy.
+    pub fn policy_mut(&mut self) -> &mut P {
+        &mut self.policy
+    }
+
+    /// Acts until a goal is reached or `termination` says stop; it may be called again to go on
+    /// from where the agent is. Every sample is reported to `observer` from [`NodeId::ROOT`]
+    /// (there is no tree). The plan is the current episode's feasible steps, from the start
+    /// state to the goal.
+    pub fn solve<T: Termination, O: Observer<S>>(&mut self, termination: &T, observer: &mut O) -> Result<Status<S>, Error> {
+        let clock = Clock::start(&self.progress);
+        if self.progress.samples == 0 && self.sim.is_goal(&self.root) {
+            let plan = Plan { start_obs: self.root_obs.clone(), steps: Vec::new(), samples: 0 };
+            observer.solution_found(&plan);
+            return Ok(Status::Solved(plan));
+        }
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let RewardKind::Environment { step, goal } = self.config.extrinsic else {
+            return Err(Error::InvalidConfig("the extrinsic reward must be an environment reward".into()));
+        };
+        let alpha = self.config.alpha;
+        loop {
+            let n = match clock.allowance(termination, &mut self.progress) {
+                Ok(n) => n,
+                Err(reason) => return Ok(Status::stopped(reason)),
+            };
+            for _ in 0..n {
+                self.policy.act(&self.obs, &mut self.raw, &mut self.policy_rng);
+                let seed = self.rng.next_u64();
+                let e = expand_one(&mut self.sim, &self.state, &self.raw, seed, &mut self.child_obs);
+                let outcome = e.outcome();
+                count(&mut self.progress, outcome);
+                if let SampleOutcome::Infeasible(why) = outcome {
+                    self.infeasible.add(why);
+                }
+                observer.sample_expanded(NodeId::ROOT, outcome);
+                let feasible = e.infeasible.is_none();
+                let extrinsic = if e.goal { goal } else { step };
+                let reward = if alpha < 1.0 { alpha * extrinsic + (1.0 - alpha) * self.novelty(feasible) } else { extrinsic };
+                let continues = !e.goal;
+                self.policy.feedback(
+                    Feedback {
+                        obs_dim: d,
+                        rewards: std::slice::from_ref(&reward),
+                        next_obs: &self.child_obs,
+                        feasible: std::slice::from_ref(&continues),
+                    },
+                    &mut self.policy_rng,
+                );
+                if e.goal {
+                    let plan = self.extract_plan(seed)?;
+                    clock.stamp(&mut self.progress);
+                    observer.solution_found(&plan);
+                    return Ok(Status::Solved(plan));
+                }
+                if let Some(child) = e.child {
+                    self.state = child;
+                    self.obs.copy_from_slice(&self.child_obs);
+                    self.episode.raw.extend_from_slice(&self.raw[..a]);
+                    self.episode.seeds.push(seed);
+                    self.episode.obs.extend_from_slice(&self.child_obs);
+                }
+                if unit_f64(&mut self.rng) < self.config.reset_probability {
+                    self.state = self.root.clone();
+                    self.obs.copy_from_slice(&self.root_obs);
+                    self.episode.raw.clear();
+                    self.episode.seeds.clear();
+                    self.episode.obs.clear();
+                    self.resets += 1;
+                }
+                if self.progress.samples.is_multiple_of(self.config.batch_size as u64) {
+                    self.report(observer);
+                }
+            }
+        }
+    }
+
+    /// The novelty of the transition just expanded (0 when the module's score is not finite),
+    /// buffered for the module's next training round, which runs once a batch is full.
+    fn novelty(&mut self, feasible: bool) -> f32 {
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let mut novelty = 0.0f32;
+        let one = Samples {
+            obs_dim: d,
+            action_dim: a,
+            parent_obs: &self.obs,
+            actions: &self.raw,
+            child_obs: &self.child_obs,
+            feasible: std::slice::from_ref(&feasible),
+        };
+        self.curiosity.score(one, std::slice::from_mut(&mut novelty), &mut self.curiosity_rng);
+        let t = &mut self.transitions;
+        t.parent_obs.extend_from_slice(&self.obs);
+        t.actions.extend_from_slice(&self.raw);
+        t.child_obs.extend_from_slice(&self.child_obs);
+        t.feasible.push(feasible);
+        if t.feasible.len() >= self.config.batch_size {
+            let batch = Samples {
+                obs_dim: d,
+                action_dim: a,
+                parent_obs: &t.parent_obs,
+                actions: &t.actions,
+                child_obs: &t.child_obs,
+                feasible: &t.feasible,
+            };
+            self.train_loss = self.curiosity.train(batch, &mut self.curiosity_rng);
+            t.parent_obs.clear();
+            t.actions.clear();
+            t.child_obs.clear();
+            t.feasible.clear();
+        }
+        if novelty.is_finite() { novelty } else { 0.0 }
+    }
+
+    fn report<O: Observer<S>>(&mut self, observer: &mut O) {
+        let every = self.config.batch_size as u64;
+        let feasible = every - self.infeasible.total().min(every);
+        self.progress.batches += 1;
+        self.progress.train_loss = self.train_loss;
+        self.progress.feasible_fraction = feasible as f32 / every as f32;
+        observer.batch_trained(&BatchReport {
+            batch: self.progress.batches - 1,
+            samples: self.progress.samples,
+            nodes: 0,
+            buffered: self.transitions.feasible.len(),
+            train_loss: self.train_loss,
+            mean_novelty: 0.0,
+            feasible_fraction: self.progress.feasible_fraction,
+            inserted: 0,
+            infeasible: self.infeasible,
+        });
+        self.infeasible = InfeasibleCounts::default();
+    }
+
+    /// The episode's feasible steps and the goal step just expanded, re-simulated from the start.
+    fn extract_plan(&mut self, seed: u64) -> Result<Plan<S>, Error> {
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let ep = &self.episode;
+        let mut edges: Vec<Edge> = (0..ep.seeds.len())
+            .map(|k| Edge {
+                node: None,
+                raw_action: ep.raw[k * a..(k + 1) * a].to_vec(),
+                seed: ep.seeds[k],
+                obs: ep.obs[k * d..(k + 1) * d].to_vec(),
+            })
+            .collect();
+        edges.push(Edge { node: None, raw_action: self.raw.clone(), seed, obs: self.child_obs.clone() });
+        plan_from_edges(&mut self.sim, self.root.clone(), &self.root_obs, edges, self.progress.samples)
+    }
+}

@@ -1,0 +1,69 @@
+//! `curio plan --algo rrt|ppo|a2c|ppo-rnd`: the paper's baselines on the same tasks, budgets,
+//! start states and run folder as the planner, so `curio sweep` and `curio replay` treat them
+//! alike.
+
+use crate::CliError;
+use crate::progress::Bar;
+use crate::run::{Motions, PlanArgs, Searched, budget, ensure_writable, finish_run, nets_for, save_nets};
+use curio::{DrlAgent, DrlConfig, Rrt, RrtConfig, SampleConfiguration};
+use curio_rapier::run::RunFile;
+use std::path::Path;
+use std::time::Instant;
+
+/// Runs the baseline `args.algo` from `root` and returns (and, into `out`, writes) its run.
+pub(crate) fn plan_baseline<S: SampleConfiguration>(
+    args: &PlanArgs,
+    out: Option<&Path>,
+    progress: bool,
+    sim: S,
+    root: S::State,
+    motions: Motions<'_, S>,
+) -> Result<RunFile, CliError> {
+    args.parts()?;
+    let mut bar = Bar::new(args.max_samples, progress);
+    if args.algo == "rrt" {
+        if args.save_nets.is_some() || args.load_nets.is_some() {
+            return Err(CliError::Input("--algo rrt has no networks to save or load".into()));
+        }
+        let config = RrtConfig::default().with_node_capacity(args.max_nodes);
+        let mut rrt = Rrt::new(sim, root, config, args.seed)?;
+        let started = Instant::now();
+        let status = rrt.solve(&budget(args), &mut bar)?;
+        let wall_s = started.elapsed().as_secs_f64();
+        bar.finish();
+        let searched = Searched {
+            status: &status,
+            progress: rrt.progress(),
+            nodes: rrt.tree().len(),
+            config: serde_json::json!({ "rrt": config }),
+            wall_s,
+            tree: out.map(|_| rrt.export()),
+        };
+        return finish_run(args, out, rrt.simulator(), rrt.tree().root_state(), searched, motions);
+    }
+    if let Some(dir) = &args.save_nets {
+        ensure_writable(dir)?;
+    }
+    let (curiosity, policy) = nets_for(args, &sim.spec())?;
+    let mut config = DrlConfig::with_novelty(if args.algo == "ppo-rnd" { args.alpha } else { 1.0 });
+    if let Some(b) = args.batch_size {
+        config.batch_size = b;
+    }
+    let mut agent = DrlAgent::new(sim, curiosity, policy, root, config, args.seed)?;
+    let started = Instant::now();
+    let status = agent.solve(&budget(args), &mut bar)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    bar.finish();
+    if let Some(dir) = &args.save_nets {
+        save_nets(dir, agent.curiosity(), agent.policy())?;
+    }
+    let searched = Searched {
+        status: &status,
+        progress: agent.progress(),
+        nodes: 0,
+        config: serde_json::json!({ "drl": config, "resets": agent.resets() }),
+        wall_s,
+        tree: None,
+    };
+    finish_run(args, out, agent.simulator(), agent.root_state(), searched, motions)
+}
