@@ -324,6 +324,24 @@ mod tests {
     }
 
     #[test]
+    fn random_configurations_cover_the_placement_region_only() {
+        let w = Blocks::new(3).unwrap();
+        let s = w.start_state(0);
+        let (mut rng, mut obs) = (stream(1, 2), vec![0.0; 18]);
+        let mut heights = (f32::INFINITY, f32::NEG_INFINITY);
+        for _ in 0..2_000 {
+            w.sample_configuration(&s, &mut rng, &mut obs);
+            for row in obs.chunks_exact(6) {
+                let r = row[0].hypot(row[1]);
+                assert!((R_MIN - 1e-5..R_MAX + 1e-5).contains(&r), "radius {r}");
+                assert!((Z_MIN..Z_MAX).contains(&row[2]) && row[5].abs() <= PI, "{row:?}");
+                heights = (heights.0.min(row[2]), heights.1.max(row[2]));
+            }
+        }
+        assert!(heights.0 < Z_MIN + 0.01 && heights.1 > Z_MAX - 0.01, "the whole height range is drawn: {heights:?}");
+    }
+
+    #[test]
     fn start_states_do_not_overlap_and_are_seeded() {
         let w = Blocks::new(5).unwrap();
         assert_eq!(w.start_state(3), w.start_state(3));
