@@ -4,6 +4,7 @@
 //! input — with one `error:` line on stderr.
 
 mod atomic;
+mod baseline;
 mod progress;
 mod report;
 mod run;

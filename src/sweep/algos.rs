@@ -9,76 +9,58 @@ use curio::Profile;
 pub struct Algo {
     /// The name `--algos` and the trial log use.
     pub name: &'static str,
+    /// `--algo`: the planner (`csp`) or a baseline.
+    pub algo: &'static str,
     /// `--profile`.
     pub profile: Profile,
-    /// `--curiosity`.
-    pub curiosity: &'static str,
-    /// `--policy`.
-    pub policy: &'static str,
+    /// `--curiosity` (`None` for a baseline, which fixes its own).
+    pub curiosity: Option<&'static str>,
+    /// `--policy` (`None` for a baseline).
+    pub policy: Option<&'static str>,
+    /// `--alpha` (read by `ppo-rnd` only).
+    pub alpha: f32,
     /// `--no-arm`.
     pub no_arm: bool,
     /// One line saying what it is, recorded in each trial's configuration.
     pub summary: &'static str,
 }
 
-/// Every configuration `--algos` names. The experiments add the baselines here.
+/// A configuration of the planner itself (`--algo csp`).
+const fn csp(
+    name: &'static str,
+    profile: Profile,
+    curiosity: &'static str,
+    policy: &'static str,
+    no_arm: bool,
+    summary: &'static str,
+) -> Algo {
+    Algo { name, algo: "csp", profile, curiosity: Some(curiosity), policy: Some(policy), alpha: 0.5, no_arm, summary }
+}
+
+/// A baseline in the paper profile with the arm, like `csp`.
+const fn baseline(name: &'static str, algo: &'static str, alpha: f32, summary: &'static str) -> Algo {
+    Algo { name, algo, profile: Profile::Paper, curiosity: None, policy: None, alpha, no_arm: false, summary }
+}
+
+/// Every configuration `--algos` names: the planner's and the paper's baselines.
 pub const ALGOS: &[Algo] = &[
-    Algo {
-        name: "csp",
-        profile: Profile::Paper,
-        curiosity: "rnd",
-        policy: "ppo",
-        no_arm: false,
-        summary: "the defaults: paper profile, RND, PPO rewarded by novelty, the arm",
-    },
-    Algo {
-        name: "csp-noac",
-        profile: Profile::Paper,
-        curiosity: "rnd",
-        policy: "random",
-        no_arm: false,
-        summary: "paper profile, RND, uniform actions (the paper's CSP-RND No AC)",
-    },
-    Algo {
-        name: "csp-noarm",
-        profile: Profile::Paper,
-        curiosity: "rnd",
-        policy: "ppo",
-        no_arm: true,
-        summary: "the defaults with objects teleported (no arm deciding feasibility)",
-    },
-    Algo {
-        name: "csp-fd",
-        profile: Profile::Paper,
-        curiosity: "fd",
-        policy: "ppo",
-        no_arm: false,
-        summary: "paper profile, forward-dynamics curiosity, PPO",
-    },
-    Algo {
-        name: "csp-none",
-        profile: Profile::Paper,
-        curiosity: "none",
-        policy: "random",
-        no_arm: false,
-        summary: "paper profile, no curiosity, uniform actions (CSP-No Curiosity)",
-    },
-    Algo {
-        name: "reference",
-        profile: Profile::Reference,
-        curiosity: "rnd",
-        policy: "random",
-        no_arm: true,
-        summary: "the released code: reference profile, RND, uniform actions, teleport",
-    },
-    Algo {
-        name: "reference-none",
-        profile: Profile::Reference,
-        curiosity: "none",
-        policy: "random",
-        no_arm: true,
-        summary: "the released code with no curiosity (RandomSearchPlanner)",
-    },
+    csp("csp", Profile::Paper, "rnd", "ppo", false, "the defaults: paper profile, RND, PPO rewarded by novelty, the arm"),
+    csp("csp-noac", Profile::Paper, "rnd", "random", false, "paper profile, RND, uniform actions (the paper's CSP-RND No AC)"),
+    csp("csp-noarm", Profile::Paper, "rnd", "ppo", true, "the defaults with objects teleported (no arm deciding feasibility)"),
+    csp("csp-fd", Profile::Paper, "fd", "ppo", false, "paper profile, forward-dynamics curiosity, PPO"),
+    csp("csp-none", Profile::Paper, "none", "random", false, "paper profile, no curiosity, uniform actions (CSP-No Curiosity)"),
+    csp("reference", Profile::Reference, "rnd", "random", true, "the released code: reference profile, RND, uniform actions, teleport"),
+    csp("reference-none", Profile::Reference, "none", "random", true, "the released code with no curiosity (RandomSearchPlanner)"),
+    baseline("rrt", "rrt", 1.0, "RRT: nearest node to a random configuration, uniformly random macro-action"),
+    baseline("ppo", "ppo", 1.0, "vanilla PPO acting in the environment, reset with p = 1e-4"),
+    baseline("a2c", "a2c", 1.0, "vanilla A2C acting in the environment, reset with p = 1e-4"),
+    baseline("ppo-rnd", "ppo-rnd", 0.5, "PPO rewarded 0.5 * environment + 0.5 * RND novelty (curio plan's default alpha)"),
+    baseline("ppo-rnd-0", "ppo-rnd", 0.0, "PPO-RND, alpha 0 (novelty only)"),
+    baseline("ppo-rnd-0.1", "ppo-rnd", 0.1, "PPO-RND, alpha 0.1"),
+    baseline("ppo-rnd-0.5", "ppo-rnd", 0.5, "PPO-RND, alpha 0.5 (the same runs as ppo-rnd)"),
+    baseline("ppo-rnd-0.9", "ppo-rnd", 0.9, "PPO-RND, alpha 0.9"),
+    baseline("ppo-rnd-0.99", "ppo-rnd", 0.99, "PPO-RND, alpha 0.99"),
+    baseline("ppo-rnd-1", "ppo-rnd", 1.0, "PPO-RND, alpha 1 (vanilla PPO's reward; RND still scores and trains)"),
 ];
 
 /// The configuration named `name`, or an error listing the known ones.

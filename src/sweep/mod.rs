@@ -51,8 +51,9 @@ pub struct SweepArgs {
     /// Comma-separated task names (see `curio tasks`).
     #[arg(long, value_delimiter = ',', required = true)]
     pub tasks: Vec<String>,
-    /// Comma-separated configuration names: csp, csp-noac, csp-noarm, csp-fd, csp-none, reference,
-    /// reference-none.
+    /// Comma-separated configuration names. The planner: csp, csp-noac, csp-noarm, csp-fd,
+    /// csp-none, reference, reference-none. The paper's baselines (paper profile, the arm): rrt,
+    /// ppo, a2c, ppo-rnd (alpha 0.5) and ppo-rnd-A for alpha A in 0, 0.1, 0.5, 0.9, 0.99, 1.
     #[arg(long, value_delimiter = ',', default_value = "csp")]
     pub algos: Vec<String>,
     /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive.
@@ -222,8 +223,10 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
     let plan = PlanArgs {
         task: task.to_string(),
         seed,
-        curiosity: a.curiosity.to_string(),
-        policy: a.policy.to_string(),
+        algo: a.algo.to_string(),
+        alpha: a.alpha,
+        curiosity: a.curiosity.map(str::to_string),
+        policy: a.policy.map(str::to_string),
         profile: a.profile,
         max_samples: args.max_samples,
         max_seconds: args.max_seconds,
@@ -238,6 +241,7 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
     };
     let run = execute(&plan, None, false)?;
     let config = serde_json::json!({
+        "algo": run.algo,
         "profile": run.profile,
         "curiosity": run.curiosity,
         "policy": run.policy,
@@ -278,9 +282,14 @@ mod tests {
     #[test]
     fn every_named_configuration_resolves() {
         for a in algos::ALGOS {
-            assert!(curio::nn::CURIOSITY_NAMES.contains(&a.curiosity), "{}", a.name);
-            assert!(curio::nn::POLICY_NAMES.contains(&a.policy), "{}", a.name);
+            assert!(crate::run::ALGO_NAMES.contains(&a.algo), "{}", a.name);
+            assert_eq!(a.algo == "csp", a.curiosity.is_some() && a.policy.is_some(), "{}", a.name);
+            assert!(a.curiosity.is_none_or(|c| curio::nn::CURIOSITY_NAMES.contains(&c)), "{}", a.name);
+            assert!(a.policy.is_none_or(|p| curio::nn::POLICY_NAMES.contains(&p)), "{}", a.name);
+            assert!((0.0..=1.0).contains(&a.alpha), "{}", a.name);
         }
+        let names: std::collections::HashSet<_> = algos::ALGOS.iter().map(|a| a.name).collect();
+        assert_eq!(names.len(), algos::ALGOS.len(), "configuration names are unique");
         assert!(algo("nope").is_err());
     }
 }

@@ -11,8 +11,8 @@
 //! good exploration signal matters.
 
 use super::{argmax, reparameterize};
-use curio::rng::{stream, uniform_f32};
-use curio::{Outcome, SimSpec, Simulator};
+use curio::rng::{PlanRng, stream, uniform_f32};
+use curio::{Outcome, SampleConfiguration, SimSpec, Simulator};
 use serde::{Deserialize, Serialize};
 use std::f32::consts::PI;
 
@@ -236,6 +236,20 @@ impl Simulator for Blocks {
     }
 }
 
+impl SampleConfiguration for Blocks {
+    /// Every block at a uniform PickPlace target: bearing, radius and drop height uniform over
+    /// the codec's ranges, a uniform yaw (the physical tasks' distribution on this layout).
+    fn sample_configuration(&self, _reference: &BlocksState, rng: &mut PlanRng, obs: &mut [f32]) {
+        for row in obs[..6 * self.k].chunks_exact_mut(6) {
+            let th = uniform_f32(rng, -PI, PI);
+            let r = uniform_f32(rng, R_MIN, R_MAX);
+            let z = uniform_f32(rng, Z_MIN, Z_MAX).min(1.0);
+            let yaw = uniform_f32(rng, -PI, PI);
+            row.copy_from_slice(&[r * th.cos(), r * th.sin(), z, 0.0, 0.0, yaw]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,6 +321,24 @@ mod tests {
         assert!(w.decode(&[0.0, 1.0, 0.0, f32::INFINITY, 0.0, 0.0, 0.0]).is_none());
         assert!(w.decode(&[0.0; 3]).is_none());
         assert!(Blocks::new(1).is_none() && Blocks::new(9).is_none());
+    }
+
+    #[test]
+    fn random_configurations_cover_the_placement_region_only() {
+        let w = Blocks::new(3).unwrap();
+        let s = w.start_state(0);
+        let (mut rng, mut obs) = (stream(1, 2), vec![0.0; 18]);
+        let mut heights = (f32::INFINITY, f32::NEG_INFINITY);
+        for _ in 0..2_000 {
+            w.sample_configuration(&s, &mut rng, &mut obs);
+            for row in obs.chunks_exact(6) {
+                let r = row[0].hypot(row[1]);
+                assert!((R_MIN - 1e-5..R_MAX + 1e-5).contains(&r), "radius {r}");
+                assert!((Z_MIN..Z_MAX).contains(&row[2]) && row[5].abs() <= PI, "{row:?}");
+                heights = (heights.0.min(row[2]), heights.1.max(row[2]));
+            }
+        }
+        assert!(heights.0 < Z_MIN + 0.01 && heights.1 > Z_MAX - 0.01, "the whole height range is drawn: {heights:?}");
     }
 
     #[test]
