@@ -237,7 +237,11 @@ fn three_stack_with_the_arm_solves_replays_and_ignores_threads() {
     assert_eq!((run["solved"].as_bool(), run["arm"].as_bool(), run["profile"].as_str()), (Some(true), Some(true), Some("paper")));
     assert!(run["plan"][0]["macro_action"]["pick_place"].is_object());
     let failed: u64 = run["infeasible"].as_object().expect("infeasible counts per reason").values().filter_map(|n| n.as_u64()).sum();
-    assert_eq!(run["feasible_samples"].as_u64().unwrap() + failed, run["samples"].as_u64().unwrap(), "every sample is feasible or has a reason");
+    assert_eq!(
+        run["feasible_samples"].as_u64().unwrap() + failed,
+        run["samples"].as_u64().unwrap(),
+        "every sample is feasible or has a reason"
+    );
     assert!(run["infeasible"]["no_path"].as_u64() > Some(0), "the arm rejects some macro-actions: {}", run["infeasible"]);
     let motion = &run["plan"][0]["motion"];
     assert_eq!(motion["kind"], "pick_place", "the arm's joint trajectories are in the plan");
