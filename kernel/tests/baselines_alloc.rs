@@ -5,47 +5,14 @@
 use curio::alloc_count::{CountingAllocator, allocations_during};
 use curio::nn::world::{RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::nn::{ActorCriticPolicy, Algo, PolicyConfig};
-use curio::rng::{PlanRng, uniform_f32};
-use curio::{DrlAgent, DrlConfig, MaxSamples, Outcome, Rrt, RrtConfig, SampleConfiguration, SimSpec, Simulator, Status};
+use curio::{DrlAgent, DrlConfig, MaxSamples, Rrt, RrtConfig, Simulator, Status};
+
+mod common;
+
+use common::Box4;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-/// A point in a box pushed by the action; pushes off the box's edge are infeasible. No goal.
-#[derive(Clone)]
-struct Box4;
-
-impl Simulator for Box4 {
-    type State = [f32; 4];
-    type MacroAction = [f32; 2];
-    fn spec(&self) -> SimSpec {
-        SimSpec::new(4, 2).with_predict_mask(vec![0, 1])
-    }
-    fn observe(&self, s: &[f32; 4], obs: &mut [f32]) {
-        obs.copy_from_slice(s);
-    }
-    fn decode(&self, raw: &[f32]) -> Option<[f32; 2]> {
-        Some([raw[0], raw[1]])
-    }
-    fn expand(&mut self, s: &[f32; 4], a: &[f32; 2], seed: u64) -> Outcome<[f32; 4]> {
-        let (x, y) = (s[0] + a[0] * 0.3, s[1] + a[1] * 0.3);
-        if x.abs() > 3.0 || y.abs() > 3.0 {
-            return Outcome::Infeasible(curio::Infeasible::OutOfWorld);
-        }
-        Outcome::Child([x, y, a[0], (seed % 13) as f32 * 0.01])
-    }
-    fn is_goal(&self, _s: &[f32; 4]) -> bool {
-        false
-    }
-}
-
-impl SampleConfiguration for Box4 {
-    fn sample_configuration(&self, _reference: &[f32; 4], rng: &mut PlanRng, obs: &mut [f32]) {
-        for v in obs.iter_mut() {
-            *v = uniform_f32(rng, -3.0, 3.0);
-        }
-    }
-}
 
 #[test]
 fn rrt_samples_allocate_nothing() {

@@ -134,3 +134,39 @@ impl curio::Policy for Ledger {
         *self.last_rewards.lock().unwrap() = f.rewards.to_vec();
     }
 }
+
+/// A point in a box pushed by the action; pushes off the box's edge are infeasible. No goal.
+#[derive(Clone)]
+pub struct Box4;
+
+impl Simulator for Box4 {
+    type State = [f32; 4];
+    type MacroAction = [f32; 2];
+    fn spec(&self) -> SimSpec {
+        SimSpec::new(4, 2).with_predict_mask(vec![0, 1])
+    }
+    fn observe(&self, s: &[f32; 4], obs: &mut [f32]) {
+        obs.copy_from_slice(s);
+    }
+    fn decode(&self, raw: &[f32]) -> Option<[f32; 2]> {
+        Some([raw[0], raw[1]])
+    }
+    fn expand(&mut self, s: &[f32; 4], a: &[f32; 2], seed: u64) -> Outcome<[f32; 4]> {
+        let (x, y) = (s[0] + a[0] * 0.3, s[1] + a[1] * 0.3);
+        if x.abs() > 3.0 || y.abs() > 3.0 {
+            return Outcome::Infeasible(Infeasible::OutOfWorld);
+        }
+        Outcome::Child([x, y, a[0], (seed % 13) as f32 * 0.01])
+    }
+    fn is_goal(&self, _s: &[f32; 4]) -> bool {
+        false
+    }
+}
+
+impl SampleConfiguration for Box4 {
+    fn sample_configuration(&self, _reference: &[f32; 4], rng: &mut PlanRng, obs: &mut [f32]) {
+        for v in obs.iter_mut() {
+            *v = curio::rng::uniform_f32(rng, -3.0, 3.0);
+        }
+    }
+}
