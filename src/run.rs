@@ -66,6 +66,10 @@ pub struct PlanArgs {
     /// Start from the networks saved in this folder (e.g. trained on another task).
     #[arg(long)]
     pub load_nets: Option<PathBuf>,
+    /// Which of the networks in `--load-nets` to start from: the paper's transfer conditions
+    /// `curiosity` (the curiosity module only), `policy` (action selection only) or `full`.
+    #[arg(long, value_enum, default_value_t = Transfer::Full, requires = "load_nets")]
+    pub transfer: Transfer,
     /// Physical tasks in the paper profile: teleport objects instead of checking each macro-action
     /// with the arm's IK and motion planning (the reference profile never uses the arm).
     #[arg(long)]
@@ -78,6 +82,36 @@ pub struct PlanArgs {
     /// moves, tip = the chain's last link, home = the zero configuration).
     #[arg(long, conflicts_with = "no_arm")]
     pub robot: Option<PathBuf>,
+}
+
+/// Which saved networks a run starts from: the paper's transfer conditions (§4.4) beyond "none".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+pub enum Transfer {
+    /// The curiosity module only; the policy starts untrained.
+    Curiosity,
+    /// The action-selection policy only; the curiosity module starts untrained.
+    Policy,
+    /// Both networks.
+    Full,
+}
+
+impl Transfer {
+    /// The name on the command line and in records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Transfer::Curiosity => "curiosity",
+            Transfer::Policy => "policy",
+            Transfer::Full => "full",
+        }
+    }
+
+    fn curiosity(self) -> bool {
+        self != Transfer::Policy
+    }
+
+    fn policy(self) -> bool {
+        self != Transfer::Curiosity
+    }
 }
 
 /// Valid `--algo` names.
@@ -223,6 +257,15 @@ pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets
     let mut curiosity = curio::nn::curiosity_by_name(curiosity, spec, args.profile, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
     let mut policy = curio::nn::policy_by_name(policy, spec, args.profile, curio::derive_seed(args.seed, POLICY_STREAM))?;
     if let Some(dir) = &args.load_nets {
+        let (want_curiosity, want_policy) = (args.transfer.curiosity(), args.transfer.policy());
+        // Loading nothing would run a transfer condition that is really "no transfer".
+        if !(want_curiosity && curiosity.has_nets() || want_policy && policy.has_nets()) {
+            let (c, p) = args.parts()?;
+            return Err(CliError::Input(format!(
+                "--load-nets with --transfer {}: the {c} curiosity module and the {p} policy have no such networks to load",
+                args.transfer.name()
+            )));
+        }
         let load = |nets: &mut dyn Nets, file: &str| -> Result<(), CliError> {
             if nets.has_nets() {
                 let path = dir.join(file);
@@ -230,8 +273,12 @@ pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets
             }
             Ok(())
         };
-        load(&mut curiosity, CURIOSITY_FILE)?;
-        load(&mut policy, POLICY_FILE)?;
+        if want_curiosity {
+            load(&mut curiosity, CURIOSITY_FILE)?;
+        }
+        if want_policy {
+            load(&mut policy, POLICY_FILE)?;
+        }
     }
     Ok((curiosity, policy))
 }
@@ -369,6 +416,10 @@ pub(crate) fn finish_run<S: Simulator>(
         threads: args.threads(),
         arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
         robot: args.robot.clone(),
+        loaded_nets: args
+            .load_nets
+            .as_ref()
+            .map(|from| curio_rapier::run::LoadedNets { from: from.clone(), parts: args.transfer.name().into() }),
         config: searched.config,
         start_state,
         plan: steps,

@@ -9,6 +9,7 @@ mod log;
 mod merge;
 mod shard;
 mod summary;
+mod transfer;
 
 pub use log::{Trial, read_finished};
 pub use merge::{merge_trials, rows_of};
@@ -79,6 +80,22 @@ pub struct SweepArgs {
     /// else the whole grid.
     #[arg(long, value_parser = parse_shard)]
     pub shard: Option<Shard>,
+    /// Save each trial's trained networks into DIR/<task>/<configuration>/seed-<seed>/: a run
+    /// set that a later sweep's --transfer-from starts from.
+    #[arg(long)]
+    pub save_nets: Option<PathBuf>,
+    /// Start trials from the networks of a run set written by --save-nets (the paper's
+    /// transfer). The target's k-th seed starts from the set's k-th run (by seed) of the same
+    /// configuration of the source task.
+    #[arg(long)]
+    pub transfer_from: Option<PathBuf>,
+    /// The run set's task to transfer from (default: its only task).
+    #[arg(long, requires = "transfer_from")]
+    pub transfer_task: Option<String>,
+    /// Transfer conditions, each a column of the grid logged as `<configuration>+<condition>`
+    /// (`none` keeps the plain name): none, curiosity, policy, full.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "full", requires = "transfer_from")]
+    pub transfer: Vec<transfer::Condition>,
     /// The shard count for a Kubernetes Indexed Job, whose index is JOB_COMPLETION_INDEX
     /// (default: the CURIO_SHARDS variable).
     #[arg(long, conflicts_with = "shard", value_parser = crate::run::positive_u64)]
@@ -131,27 +148,51 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
     }
     let done = log::read_log(out)?;
+
+    let conditions = if args.transfer_from.is_some() { args.transfer.clone() } else { vec![transfer::Condition::None] };
+    let source_task = args.transfer_from.as_deref().map(|set| transfer::source_task(set, args.transfer_task.as_deref())).transpose()?;
+    let needed = (args.seeds.last - args.seeds.first + 1) as usize;
+    let mut full = 0;
+    let mut grid = Vec::new();
+    for task in &args.tasks {
+        for a in &algos {
+            for &c in &conditions {
+                transfer::check(a, c)?;
+            }
+            // Checked before any trial runs, so a short run set fails the sweep at once.
+            let sources = match (&args.transfer_from, &source_task) {
+                (Some(set), Some(src)) if conditions.iter().any(|c| c.transfer().is_some()) => {
+                    let s = transfer::sources(set, src, a.name)?;
+                    s.seed_for(needed - 1, a.name, needed)?;
+                    Some(s)
+                }
+                _ => None,
+            };
+            for &condition in &conditions {
+                for (i, seed) in (args.seeds.first..=args.seeds.last).enumerate() {
+                    if shard.is_none_or(|s| s.owns(full)) {
+                        let from = match (condition.transfer(), &sources, &args.transfer_from) {
+                            (Some(parts), Some(src), Some(set)) => {
+                                let source_seed = src.seed_for(i, a.name, needed)?;
+                                Some(Source { dir: transfer::run_dir(set, &src.task, a.name, source_seed), parts })
+                            }
+                            _ => None,
+                        };
+                        grid.push(Cell { task: task.clone(), algo: *a, name: condition.trial_name(a.name), seed, from });
+                    }
+                    full += 1;
+                }
+            }
+        }
+    }
+    let have: std::collections::HashSet<_> = done.iter().map(Trial::key).collect();
+    let todo: Vec<_> = grid.iter().filter(|c| !have.contains(&c.key(args.max_samples))).cloned().collect();
+    // Opened only once the grid is valid, so a refused sweep leaves no log behind.
     let file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(out)
         .map_err(|e| CliError::Input(format!("cannot write '{}': {e}", out.display())))?;
-
-    let mut full = 0;
-    let mut grid = Vec::new();
-    for task in &args.tasks {
-        for a in &algos {
-            for seed in args.seeds.first..=args.seeds.last {
-                if shard.is_none_or(|s| s.owns(full)) {
-                    grid.push((task.clone(), *a, seed));
-                }
-                full += 1;
-            }
-        }
-    }
-    let have: std::collections::HashSet<_> = done.iter().map(Trial::key).collect();
-    let todo: Vec<_> =
-        grid.iter().filter(|(t, a, s)| !have.contains(&(t.clone(), a.name.to_string(), *s, args.max_samples))).cloned().collect();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = args.jobs.unwrap_or(cores).min(todo.len().max(1));
     let threads = (cores / jobs).max(1);
@@ -171,8 +212,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
                     if failure.lock().map(|f| f.is_some()).unwrap_or(true) {
                         break;
                     }
-                    let Some((task, a, seed)) = queue.lock().ok().and_then(|mut q| q.next()) else { break };
-                    match run_trial(&task, a, seed, args, threads) {
+                    let Some(cell) = queue.lock().ok().and_then(|mut q| q.next()) else { break };
+                    match run_trial(&cell, args, threads) {
                         Ok(trial) => {
                             let mut line = serde_json::to_string(&trial).expect("trial serialises");
                             line.push('\n');
@@ -212,14 +253,44 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     for t in done.into_iter().chain(fresh) {
         all.insert(t.key(), t);
     }
-    let in_grid: Vec<&Trial> =
-        grid.iter().filter_map(|(t, a, s)| all.get(&(t.clone(), a.name.to_string(), *s, args.max_samples))).collect();
-    let names: Vec<&str> = algos.iter().map(|a| a.name).collect();
+    let in_grid: Vec<&Trial> = grid.iter().filter_map(|c| all.get(&c.key(args.max_samples))).collect();
+    let mut names: Vec<&str> = Vec::new();
+    for c in &grid {
+        if !names.contains(&c.name.as_str()) {
+            names.push(&c.name);
+        }
+    }
     summary::write_summary(out, &summary::summarise(&in_grid, &args.tasks, &names))?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
+/// One trial of the grid.
+#[derive(Debug, Clone)]
+struct Cell {
+    task: String,
+    algo: &'static Algo,
+    /// The name it is logged under: the configuration's, with the transfer condition.
+    name: String,
+    seed: u64,
+    /// The networks it starts from, under a transfer condition.
+    from: Option<Source>,
+}
+
+/// A transfer trial's starting networks.
+#[derive(Debug, Clone)]
+struct Source {
+    dir: PathBuf,
+    parts: crate::run::Transfer,
+}
+
+impl Cell {
+    fn key(&self, budget: u64) -> log::TrialKey {
+        (self.task.clone(), self.name.clone(), self.seed, budget)
+    }
+}
+
+fn run_trial(cell: &Cell, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
+    let (task, a, seed) = (cell.task.as_str(), cell.algo, cell.seed);
     let plan = PlanArgs {
         task: task.to_string(),
         seed,
@@ -233,8 +304,9 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
         threads: Some(threads),
         batch_size: None,
         out: None,
-        save_nets: None,
-        load_nets: None,
+        save_nets: args.save_nets.as_deref().map(|set| transfer::run_dir(set, task, &cell.name, seed)),
+        load_nets: cell.from.as_ref().map(|f| f.dir.clone()),
+        transfer: cell.from.as_ref().map_or(crate::run::Transfer::Full, |f| f.parts),
         no_arm: a.no_arm,
         max_nodes: crate::run::DEFAULT_MAX_NODES,
         robot: None,
@@ -248,10 +320,11 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
         "arm": run.arm,
         "summary": a.summary,
         "planner": run.config,
+        "loaded_nets": run.loaded_nets,
     });
     Ok(Trial {
         task: run.task,
-        algo: a.name.to_string(),
+        algo: cell.name.clone(),
         seed,
         solved: run.solved,
         status: run.status,

@@ -93,6 +93,15 @@ fn csp() -> String {
     "csp".into()
 }
 
+/// Where a run's starting networks came from (`curio plan --load-nets DIR --transfer PARTS`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoadedNets {
+    /// The folder the networks were loaded from.
+    pub from: PathBuf,
+    /// Which were loaded: `curiosity`, `policy` or `full`.
+    pub parts: String,
+}
+
 /// `run.json`: what a planning run was asked to do and what it found.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunFile {
@@ -138,6 +147,9 @@ pub struct RunFile {
     /// The URDF file of the arm, when not the built-in iiwa 14.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<PathBuf>,
+    /// The trained networks the run started from, when it did not start untrained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loaded_nets: Option<LoadedNets>,
     /// The planner's (or the baseline's) configuration.
     pub config: serde_json::Value,
     /// Observation of the start state.

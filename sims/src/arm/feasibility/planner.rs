@@ -134,11 +134,13 @@ impl ArmPlanner {
         }
     }
 
-    /// The fingers as the checks open them for an object `width` wide: the grasp's clearance on
-    /// either side, at most the gripper's widest opening.
+    /// The fingers as the checks open them for an object `width` wide: the check's margin plus
+    /// 2 mm on either side, at most the gripper's widest opening. The fingers are checked
+    /// against the object they close on with that margin, so this is the narrowest opening that
+    /// passes; every millimetre more is a millimetre a neighbour of the object must keep away.
     pub fn fingers(&self, width: f32) -> Fingers {
         let g = self.arm.gripper;
-        let opening = (width + 2.0 * self.grasp_params().clearance).min(g.max_opening);
+        let opening = (width + 2.0 * (self.cfg.margin + 0.002)).min(g.max_opening);
         Fingers { opening, length: g.finger_length, radius: g.finger_radius }
     }
 
