@@ -55,17 +55,15 @@ mod tests {
 
     #[test]
     fn replaces_the_whole_file_and_leaves_no_temporary() {
-        let dir = std::env::temp_dir().join(format!("curio-atomic-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         let path = dir.join("a.jsonl");
         fs::write(&path, "old contents that are longer\n").unwrap();
         write_atomic(&path, b"new\n").unwrap();
         assert_eq!(fs::read_to_string(&path).unwrap(), "new\n");
-        let left: Vec<_> = fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let left: Vec<_> = fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(left.len(), 1, "{left:?}");
         assert!(temp_path(&path).extension().is_some_and(|e| e == "jsonl"));
         assert!(write_atomic(&dir.join("missing").join("b.jsonl"), b"x").is_err());
-        fs::remove_dir_all(&dir).unwrap();
     }
 }

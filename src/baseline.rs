@@ -37,7 +37,8 @@ pub(crate) fn plan_baseline<S: SampleConfiguration>(
             nodes: rrt.tree().len(),
             config: serde_json::json!({ "rrt": config }),
             wall_s,
-            tree: out.map(|_| rrt.export()),
+            tree: out.filter(|_| args.tree.any()).map(|_| rrt.export()),
+            best: crate::run::best_node(rrt.tree(), rrt.simulator()),
         };
         return finish_run(args, out, rrt.simulator(), rrt.tree().root_state(), searched, motions);
     }
@@ -55,7 +56,7 @@ pub(crate) fn plan_baseline<S: SampleConfiguration>(
     let wall_s = started.elapsed().as_secs_f64();
     bar.finish();
     if let Some(dir) = &args.save_nets {
-        save_nets(dir, agent.curiosity(), agent.policy())?;
+        save_nets(args, &agent.simulator().spec(), dir, agent.curiosity(), agent.policy())?;
     }
     let searched = Searched {
         status: &status,
@@ -64,6 +65,7 @@ pub(crate) fn plan_baseline<S: SampleConfiguration>(
         config: serde_json::json!({ "drl": config, "resets": agent.resets() }),
         wall_s,
         tree: None,
+        best: None,
     };
     finish_run(args, out, agent.simulator(), agent.root_state(), searched, motions)
 }

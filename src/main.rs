@@ -1,10 +1,12 @@
 //! The `curio` command line: plan a task, list tasks, replay a saved plan, sweep seeds, report.
 //!
 //! Exit status: 0 when solved (or the command succeeded), 1 when the budget ran out, 2 on bad
-//! input — with one `error:` line on stderr.
+//! input — with one `error:` line on stderr —, 130 when Ctrl-C or SIGTERM stopped `curio plan` or
+//! `curio sweep` (which keep what they finished: `src/interrupt.rs`).
 
 mod atomic;
 mod baseline;
+mod interrupt;
 mod progress;
 mod report;
 mod run;
@@ -55,6 +57,20 @@ impl From<curio::Error> for CliError {
     }
 }
 
+/// The error of a clap message on one line. Most messages are one line followed by usage and
+/// hints; a few ("the following required arguments were not provided:") end their first line
+/// with a colon and list what they mean on the indented lines below it, which must be kept or the
+/// line names nothing.
+fn first_error_line(msg: &str) -> String {
+    let mut lines = msg.lines().skip_while(|l| l.trim().is_empty());
+    let Some(first) = lines.next() else { return "invalid arguments".into() };
+    if !first.trim_end().ends_with(':') {
+        return first.to_string();
+    }
+    let listed: Vec<&str> = lines.take_while(|l| l.starts_with(' ') && !l.trim().is_empty()).map(str::trim).collect();
+    format!("{} {}", first.trim_end(), listed.join(", "))
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -67,8 +83,8 @@ fn main() -> ExitCode {
             }
             // clap's message spans several lines (usage, hints); keep the first, the error itself.
             let msg = e.to_string();
-            let first = msg.lines().find(|l| !l.trim().is_empty()).unwrap_or("invalid arguments");
-            let first = first.strip_prefix("error: ").unwrap_or(first);
+            let first = first_error_line(&msg);
+            let first = first.strip_prefix("error: ").unwrap_or(&first);
             let valid = match e.get(clap::error::ContextKind::ValidValue) {
                 Some(clap::error::ContextValue::Strings(v)) => format!(" (possible values: {})", v.join(", ")),
                 _ => String::new(),

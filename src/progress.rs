@@ -1,15 +1,54 @@
 //! The progress bar of long runs (samples, tree size, curiosity loss, feasible fraction,
-//! samples/s): drawn on a terminal, silent otherwise.
+//! samples/s): drawn on a terminal, silent otherwise; and the warning that a run has found
+//! nothing feasible yet.
 
 use curio::{BatchReport, Observer, Plan, Simulator};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::time::Instant;
 
+/// Batches without a single feasible sample after which `curio plan` warns: at the paper's
+/// B = 128 that is 1,280 samples, where every task that can be planned here has had feasible ones.
+pub const ZERO_FEASIBLE_BATCHES: u64 = 10;
+
+/// Watches batch reports for a run whose feasible fraction stays 0: such a run (a task the
+/// configuration cannot act in) would otherwise spend its whole budget silently.
+#[derive(Debug, Default)]
+pub struct ZeroFeasible {
+    seen_feasible: bool,
+    warned: bool,
+}
+
+impl ZeroFeasible {
+    /// The warning to print after `r`, once, when the first [`ZERO_FEASIBLE_BATCHES`] batches
+    /// held no feasible sample.
+    pub fn observe(&mut self, r: &BatchReport) -> Option<String> {
+        self.seen_feasible |= r.feasible_fraction > 0.0;
+        if self.seen_feasible || self.warned || r.batch + 1 < ZERO_FEASIBLE_BATCHES {
+            return None;
+        }
+        self.warned = true;
+        let worst = r
+            .infeasible
+            .iter()
+            .filter(|&(_, n)| n > 0)
+            .max_by_key(|&(_, n)| n)
+            .map(|(reason, _)| format!(" (the last batch's mostly {})", reason.name()));
+        Some(format!(
+            "warning: no feasible sample in the first {} batches ({} samples){}; this configuration may not be able to act in the task",
+            r.batch + 1,
+            r.samples,
+            worst.unwrap_or_default()
+        ))
+    }
+}
+
 /// An observer that drives an indicatif bar over the sample budget.
 pub struct Bar {
     bar: ProgressBar,
     started: Instant,
+    /// Warns on stderr when shown (`curio plan`, not a sweep's trials).
+    zero_feasible: Option<ZeroFeasible>,
 }
 
 impl Bar {
@@ -24,7 +63,7 @@ impl Bar {
                 .expect("static template")
                 .progress_chars("=> "),
         );
-        Self { bar, started: Instant::now() }
+        Self { bar, started: Instant::now(), zero_feasible: show.then(ZeroFeasible::default) }
     }
 
     /// Removes the bar from the terminal.
@@ -35,6 +74,9 @@ impl Bar {
 
 impl<S: Simulator> Observer<S> for Bar {
     fn batch_trained(&mut self, r: &BatchReport) {
+        if let Some(warning) = self.zero_feasible.as_mut().and_then(|z| z.observe(r)) {
+            self.bar.suspend(|| eprintln!("{warning}"));
+        }
         let rate = r.samples as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
         self.bar.set_position(r.samples);
         self.bar.set_message(format!(
@@ -49,5 +91,30 @@ impl<S: Simulator> Observer<S> for Bar {
 
     fn solution_found(&mut self, plan: &Plan<S>) {
         self.bar.set_position(plan.samples);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(batch: u64, feasible_fraction: f32) -> BatchReport {
+        BatchReport { batch, samples: (batch + 1) * 128, feasible_fraction, ..BatchReport::default() }
+    }
+
+    #[test]
+    fn regression_zero_feasible_runs_warn_once_after_the_first_batches() {
+        let mut z = ZeroFeasible::default();
+        for b in 0..ZERO_FEASIBLE_BATCHES - 1 {
+            assert_eq!(z.observe(&report(b, 0.0)), None, "batch {b}");
+        }
+        let w = z.observe(&report(ZERO_FEASIBLE_BATCHES - 1, 0.0)).expect("warns");
+        assert!(w.starts_with("warning: no feasible sample in the first 10 batches (1280 samples)"), "{w}");
+        assert_eq!(z.observe(&report(ZERO_FEASIBLE_BATCHES, 0.0)), None, "once");
+        let mut ok = ZeroFeasible::default();
+        assert_eq!(ok.observe(&report(0, 0.1)), None);
+        for b in 1..2 * ZERO_FEASIBLE_BATCHES {
+            assert_eq!(ok.observe(&report(b, 0.0)), None, "a run that had feasible samples does not warn");
+        }
     }
 }

@@ -6,7 +6,7 @@ use crate::atomic::write_atomic;
 use crate::progress::Bar;
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
 use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, Status, StepRecord, TerminationExt};
-use curio_rapier::run::{ArmSim, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_with_arm, parse_profile, start_seed};
+use curio_rapier::run::{ArmSim, BestNode, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_with_arm, parse_profile, start_seed};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -54,7 +54,8 @@ pub struct PlanArgs {
     /// 1 for analytic ones (a sub-microsecond expansion gains nothing from a second thread).
     #[arg(long, value_parser = positive_usize)]
     pub threads: Option<usize>,
-    /// Samples per batch step (B).
+    /// Samples per batch step (B); at most the sample budget and [`MAX_BATCH_SIZE`] (the batch's
+    /// buffers are reserved up front).
     #[arg(long, value_parser = positive_usize)]
     pub batch_size: Option<usize>,
     /// Run folder (default runs/<task>-seed<seed>).
@@ -78,7 +79,42 @@ pub struct PlanArgs {
     /// moves, tip = the chain's last link, home = the zero configuration).
     #[arg(long, conflicts_with = "no_arm")]
     pub robot: Option<PathBuf>,
+    /// Which tree files the run folder gets: `both` (tree.graphml and tree.json), `json`,
+    /// `graphml` or `none` (a run of millions of samples writes hundreds of MB of tree).
+    #[arg(long, default_value = "both", value_enum)]
+    pub tree: TreeFiles,
 }
+
+/// The tree files a run folder gets (`--tree`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TreeFiles {
+    /// tree.graphml and tree.json.
+    Both,
+    /// tree.json only.
+    Json,
+    /// tree.graphml only.
+    Graphml,
+    /// No tree files.
+    None,
+}
+
+impl TreeFiles {
+    fn json(self) -> bool {
+        matches!(self, TreeFiles::Both | TreeFiles::Json)
+    }
+    fn graphml(self) -> bool {
+        matches!(self, TreeFiles::Both | TreeFiles::Graphml)
+    }
+    /// Whether any tree file is written (and so the tree is exported at all).
+    pub(crate) fn any(self) -> bool {
+        self != TreeFiles::None
+    }
+}
+
+/// The largest `--batch-size`: 512 times the paper's B = 128. A batch's candidate buffer and
+/// expansion scratch are reserved up front, so an unbounded value would allocate until the
+/// machine runs out of memory before the first sample.
+pub const MAX_BATCH_SIZE: usize = 1 << 16;
 
 /// Valid `--algo` names.
 pub const ALGO_NAMES: [&str; 5] = ["csp", "rrt", "ppo", "a2c", "ppo-rnd"];
@@ -108,6 +144,46 @@ impl PlanArgs {
             )));
         }
         Ok(fixed)
+    }
+
+    /// Refuses, before anything is built or created, a command line whose flags cannot all take
+    /// effect: a flag that would silently do nothing, a batch larger than the budget or
+    /// [`MAX_BATCH_SIZE`], a task the arm cannot act in.
+    pub(crate) fn validate(&self) -> Result<(), CliError> {
+        let fail = |m: String| Err(CliError::Input(m));
+        let task = Task::by_name(&self.task).map_err(CliError::Input)?;
+        if let Some(b) = self.batch_size {
+            let most = (MAX_BATCH_SIZE as u64).min(self.max_samples);
+            if b as u64 > most {
+                return fail(format!(
+                    "--batch-size {b} is above {most}: a batch is at most --max-samples ({}) and {MAX_BATCH_SIZE} samples",
+                    self.max_samples
+                ));
+            }
+        }
+        if let Some(robot) = &self.robot {
+            if !matches!(task, Task::Physical(_)) {
+                return fail(format!("--robot {}: task '{}' is analytic and has no arm", robot.display(), self.task));
+            }
+            if self.profile != Profile::Paper {
+                return fail(format!("--robot {}: the reference profile never uses the arm", robot.display()));
+            }
+        }
+        if let Task::Physical(name) = task
+            && self.arm()
+            && let Some(why) = curio_rapier::run::arm_unreachable(name)
+        {
+            return fail(format!("task '{name}' with the arm: {why}; pass --no-arm or --profile reference"));
+        }
+        let (curiosity, policy) = self.parts()?;
+        if curiosity == "none" && policy == "random" {
+            for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
+                if let Some(dir) = dir {
+                    return fail(format!("{flag} {}: --curiosity none with --policy random has no networks", dir.display()));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Expansion threads: `--threads`, else every available core on a physical task and 1 on an
@@ -156,26 +232,48 @@ pub(crate) fn positive_f64(s: &str) -> Result<f64, String> {
     }
 }
 
-/// Runs `curio plan`: plans, writes the run folder and prints one line.
+/// `n` and `noun`, plural unless `n` is 1 ("1 node", "2 nodes").
+pub(crate) fn count(n: impl Into<u64>, noun: &str) -> String {
+    let n = n.into();
+    if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
+}
+
+/// Runs `curio plan`: plans, writes the run folder and prints one line. A run that fails leaves
+/// no folder behind that it created and left empty; one stopped by Ctrl-C or SIGTERM writes its
+/// folder with status `aborted` and exits with [`crate::interrupt::INTERRUPTED`].
 pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
+    crate::interrupt::install()?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.task, args.seed)));
-    let run = execute(args, Some(&out), true)?;
+    let existed = out.exists();
+    let run = execute(args, Some(&out), true).inspect_err(|_| {
+        if !existed {
+            // remove_dir removes only an empty folder: whatever was written stays.
+            let _ = fs::remove_dir(&out);
+        }
+    })?;
     println!(
-        "{}: {} after {} samples ({} nodes, {:.2} s, {:.0} samples/s) -> {}",
+        "{}: {} after {} ({}, {:.2} s, {:.0} samples/s) -> {}",
         args.task,
-        if run.solved { format!("solved in {} macro-actions", run.plan.len()) } else { run.status.clone() },
-        run.samples,
-        run.nodes,
+        if run.solved { format!("solved in {}", count(run.plan.len() as u64, "macro-action")) } else { run.status.clone() },
+        count(run.samples, "sample"),
+        count(run.nodes as u64, "node"),
         run.wall_s,
         run.samples_per_s,
         out.display()
     );
-    Ok(if run.solved { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if run.solved {
+        ExitCode::SUCCESS
+    } else if run.status == "aborted" {
+        ExitCode::from(crate::interrupt::INTERRUPTED)
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 /// Plans `args` and returns the run record; writes the run folder into `out` when given (checked
 /// for writability before any planning time is spent) and draws a progress bar when `progress`.
 pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
+    args.validate()?;
     let task = Task::by_name(&args.task).map_err(CliError::Input)?;
     if let Some(out) = out {
         ensure_writable(out)?;
@@ -226,7 +324,7 @@ pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets
         let load = |nets: &mut dyn Nets, file: &str| -> Result<(), CliError> {
             if nets.has_nets() {
                 let path = dir.join(file);
-                nets.load(&path).map_err(|e| CliError::Input(format!("cannot load '{}': {e}", path.display())))?;
+                nets.load(&path).map_err(|e| CliError::Input(load_error(args, spec, dir, &path, &e)))?;
             }
             Ok(())
         };
@@ -236,9 +334,116 @@ pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets
     Ok((curiosity, policy))
 }
 
-pub(crate) fn save_nets(dir: &Path, curiosity: &dyn Nets, policy: &dyn Nets) -> Result<(), CliError> {
+/// `nets.json`, written beside saved networks: what they were trained on, so a load that does not
+/// fit can say so in the user's terms (tasks) rather than in tensor shapes.
+const NETS_INFO_FILE: &str = "nets.json";
+
+/// The contents of [`NETS_INFO_FILE`].
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct NetsInfo {
+    task: String,
+    profile: String,
+    curiosity: String,
+    policy: String,
+    obs_dim: usize,
+    action_dim: usize,
+}
+
+impl NetsInfo {
+    fn of(args: &PlanArgs, spec: &curio::SimSpec) -> Result<Self, CliError> {
+        let (curiosity, policy) = args.parts()?;
+        Ok(Self {
+            task: args.task.clone(),
+            profile: args.profile.name().into(),
+            curiosity: curiosity.into(),
+            policy: policy.into(),
+            obs_dim: spec.obs_dim,
+            action_dim: spec.action_dim,
+        })
+    }
+}
+
+/// The simulator description of `task` in `profile`, without the arm: the networks' inputs and
+/// outputs do not depend on it.
+fn spec_of(task: &str, profile: Profile) -> Option<curio::SimSpec> {
+    Some(match Task::by_name(task).ok()? {
+        Task::Simple2d => curio_sims::analytic::Simple2d.spec(),
+        Task::Blocks(b) => b.spec(),
+        Task::Physical(n) => curio_rapier::build(n, &curio_sims::TaskOptions::profile(profile)).ok()?.spec(),
+    })
+}
+
+/// The tasks whose networks have the same inputs and outputs as `spec`'s in `profile` (same state
+/// size and layout, same action size): where networks trained on `spec`'s task can be loaded.
+fn tasks_that_fit(spec: &curio::SimSpec, profile: Profile) -> Vec<&'static str> {
+    curio_rapier::run::task_names()
+        .into_iter()
+        .filter(|name| {
+            spec_of(name, profile)
+                .is_some_and(|o| o.obs_dim == spec.obs_dim && o.action_dim == spec.action_dim && o.predict_mask == spec.predict_mask)
+        })
+        .collect()
+}
+
+/// The one-line message of a failed `--load-nets`: which task the networks were saved from
+/// (from [`NETS_INFO_FILE`]) and which tasks they fit, when they do not fit this one.
+fn load_error(args: &PlanArgs, spec: &curio::SimSpec, dir: &Path, path: &Path, e: &curio::Error) -> String {
+    let saved = fs::read_to_string(dir.join(NETS_INFO_FILE)).ok().and_then(|t| serde_json::from_str::<NetsInfo>(&t).ok());
+    let Some(saved) = saved else {
+        return format!("cannot load '{}': {e}", path.display());
+    };
+    let (curiosity, policy) = args.parts().unwrap_or(("?", "?"));
+    if saved.curiosity != curiosity || saved.policy != policy {
+        return format!(
+            "cannot load the networks in '{}': they are --curiosity {} --policy {} (saved from task '{}'), this run uses --curiosity {curiosity} --policy {policy}",
+            dir.display(),
+            saved.curiosity,
+            saved.policy,
+            saved.task
+        );
+    }
+    if saved.profile != args.profile.name() {
+        return format!(
+            "cannot load the networks in '{}': they were saved from task '{}' in the {} profile, this run is in the {} profile",
+            dir.display(),
+            saved.task,
+            saved.profile,
+            args.profile.name()
+        );
+    }
+    if saved.obs_dim != spec.obs_dim || saved.action_dim != spec.action_dim || saved.task != args.task {
+        let fits = spec_of(&saved.task, args.profile).map(|s| tasks_that_fit(&s, args.profile)).unwrap_or_default();
+        if fits.contains(&args.task.as_str()) {
+            // The layouts agree, so the file itself is at fault: say what is wrong with it.
+            return format!("cannot load '{}': {e}", path.display());
+        }
+        return format!(
+            "cannot load the networks in '{}' into task '{}' (states of {} values, actions of {}): they were saved from task '{}' (states of {}, actions of {}) and fit {}",
+            dir.display(),
+            args.task,
+            spec.obs_dim,
+            spec.action_dim,
+            saved.task,
+            saved.obs_dim,
+            saved.action_dim,
+            if fits.is_empty() { format!("only '{}'", saved.task) } else { fits.join(", ") }
+        );
+    }
+    format!("cannot load '{}': {e}", path.display())
+}
+
+/// Saves the run's networks into `dir`, with [`NETS_INFO_FILE`] saying what they were trained on.
+pub(crate) fn save_nets(
+    args: &PlanArgs,
+    spec: &curio::SimSpec,
+    dir: &Path,
+    curiosity: &dyn Nets,
+    policy: &dyn Nets,
+) -> Result<(), CliError> {
     let fail = |e: String| CliError::Input(format!("cannot save networks to '{}': {e}", dir.display()));
     fs::create_dir_all(dir).map_err(|e| fail(e.to_string()))?;
+    let info = serde_json::to_string_pretty(&NetsInfo::of(args, spec)?).map_err(|e| fail(e.to_string()))?;
+    write_atomic(&dir.join(NETS_INFO_FILE), info.as_bytes())?;
     if curiosity.has_nets() {
         curiosity.save(&dir.join(CURIOSITY_FILE)).map_err(|e| fail(e.to_string()))?;
     }
@@ -292,7 +497,7 @@ where
     let wall_s = started.elapsed().as_secs_f64();
     bar.finish();
     if let Some(dir) = &args.save_nets {
-        save_nets(dir, planner.curiosity(), planner.policy())?;
+        save_nets(args, &planner.simulator().spec(), dir, planner.curiosity(), planner.policy())?;
     }
     let searched = Searched {
         status: &status,
@@ -300,15 +505,44 @@ where
         nodes: planner.tree().len(),
         config: serde_json::to_value(&config).unwrap_or(serde_json::Value::Null),
         wall_s,
-        tree: out.map(|_| planner.export()),
+        tree: out.filter(|_| args.tree.any()).map(|_| planner.export()),
+        best: best_node(planner.tree(), planner.simulator()),
     };
     finish_run(args, out, planner.simulator(), planner.tree().root_state(), searched, motions)
 }
 
-/// The run's termination: `--max-samples`, and `--max-seconds` when given.
+/// The best node of `tree` as [`BestNode`] defines it, with the path to it; `None` for a tree
+/// that holds only its root.
+pub(crate) fn best_node<S: Simulator>(tree: &curio::Tree<S::State>, sim: &S) -> Option<BestNode> {
+    // max_by_key keeps the last of equals; ordering equal depths by reversed id makes that the
+    // earliest inserted.
+    let best = tree.ids().max_by_key(|&id| (tree.depth(id).unwrap_or(0), std::cmp::Reverse(id.0)))?;
+    let depth = tree.depth(best)?;
+    if depth == 0 {
+        return None;
+    }
+    let path = tree.path(best)?[1..]
+        .iter()
+        .filter_map(|&id| {
+            let raw = tree.action(id)?;
+            Some(StepRecord {
+                macro_action: sim.decode(raw).and_then(|m| serde_json::to_value(m).ok()).unwrap_or(serde_json::Value::Null),
+                raw_action: raw.to_vec(),
+                seed: tree.seed(id)?,
+                state: tree.obs(id)?.to_vec(),
+                motion: None,
+            })
+        })
+        .collect();
+    Some(BestNode { node: best.0, depth, path })
+}
+
+/// The run's termination: `--max-samples`, `--max-seconds` when given, and the process's stop
+/// flag (Ctrl-C, SIGTERM: [`crate::interrupt`]).
 pub(crate) fn budget(args: &PlanArgs) -> impl curio::Termination {
-    let wall = MaxWallTime(args.max_seconds.map(Duration::from_secs_f64).unwrap_or(Duration::MAX));
-    MaxSamples(args.max_samples).or(wall)
+    // A limit past what a Duration holds (~5.8e11 years; `1e20` parses) is no limit at all.
+    let wall = MaxWallTime(args.max_seconds.and_then(|s| Duration::try_from_secs_f64(s).ok()).unwrap_or(Duration::MAX));
+    MaxSamples(args.max_samples).or(wall).or(crate::interrupt::flag())
 }
 
 /// What a search (the planner or a baseline) hands to [`finish_run`].
@@ -321,6 +555,8 @@ pub(crate) struct Searched<'a, S: Simulator> {
     pub(crate) wall_s: f64,
     /// The search tree, for a run folder (none for a search without one).
     pub(crate) tree: Option<curio::TreeData>,
+    /// The tree's best node (none for a search without a tree); recorded for an unsolved run.
+    pub(crate) best: Option<BestNode>,
 }
 
 /// Builds the run record of a finished search — the plan's steps with the arm's trajectories
@@ -372,11 +608,16 @@ pub(crate) fn finish_run<S: Simulator>(
         config: searched.config,
         start_state,
         plan: steps,
+        best: if solved { None } else { searched.best },
     };
     if let Some(out) = out {
         if let Some(tree) = &searched.tree {
-            write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
-            write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
+            if args.tree.graphml() {
+                write_atomic(&out.join("tree.graphml"), tree.to_graphml().as_bytes())?;
+            }
+            if args.tree.json() {
+                write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
+            }
         }
         write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
     }
@@ -413,6 +654,6 @@ pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
         serde_json::from_str(&text).map_err(|e| CliError::Input(format!("'{}' is not a curio run file: {e}", path.display())))?;
     let done = curio_rapier::run::replay_run(&run).map_err(|e| CliError::Input(format!("'{}': {e}", path.display())))?;
     let holds = if done.goal_reached { "holds" } else { "does not hold" };
-    println!("{}: replayed {} macro-actions; the goal {holds}", run.task, done.steps);
+    println!("{}: replayed {}; the goal {holds}", run.task, count(done.steps as u64, "macro-action"));
     Ok(if done.goal_reached { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

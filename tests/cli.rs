@@ -1,6 +1,8 @@
 //! The `curio` command line end to end: exit codes, run folders, determinism across runs and
 //! thread counts, replay, and one-line errors on bad input.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -8,10 +10,9 @@ fn curio(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("curio-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> common::Tmp {
+    let t = common::tmp_in("curio-cli-", name);
+    t
 }
 
 fn run_json(dir: &Path) -> serde_json::Value {

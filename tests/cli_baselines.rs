@@ -2,6 +2,8 @@
 //! writes a run folder `curio replay` accepts, spends exactly `--max-samples` when it does not,
 //! repeats itself from a seed, and bad flags are one-line errors.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -9,10 +11,9 @@ fn curio(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("curio-cli-baselines-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> common::Tmp {
+    let t = common::tmp_in("curio-cli-baselines-", name);
+    t
 }
 
 fn run_json(dir: &Path) -> serde_json::Value {

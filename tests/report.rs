@@ -3,6 +3,8 @@
 //! equals a direct computation from the log, the output is the same bytes on a second run, and
 //! bad input is one error line that leaves an earlier report alone.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -17,10 +19,9 @@ fn curio(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("curio-report-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> common::Tmp {
+    let t = common::tmp_in("curio-report-", name);
+    t
 }
 
 fn png_size(path: &Path) -> (u32, u32) {

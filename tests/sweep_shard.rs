@@ -2,6 +2,8 @@
 //! merged, hold exactly the trials of one unsharded process; shard sources (flag, Slurm,
 //! Kubernetes) and their bad values; merges that must refuse and leave the output alone.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -27,11 +29,10 @@ fn curio(args: &[&str], env: &[(&str, &str)]) -> Output {
     curio_cmd(args, env).output().expect("run curio")
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("curio-shard-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> common::Tmp {
+    let t = common::tmp_in("curio-shard-", name);
+    std::fs::create_dir_all(&*t).unwrap();
+    t
 }
 
 fn stderr(o: &Output) -> String {

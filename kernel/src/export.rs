@@ -22,7 +22,8 @@ pub struct NodeData {
     pub probability: f64,
     /// The batch step that inserted it.
     pub batch: u32,
-    /// Expansion seed of its incoming edge.
+    /// Expansion seed of its incoming edge (a string above 2^53: [`crate::json_u64`]).
+    #[serde(with = "crate::json_u64")]
     pub seed: u64,
     /// Whether it can still be sampled.
     pub live: bool,

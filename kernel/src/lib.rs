@@ -36,6 +36,7 @@ pub mod baselines;
 pub mod curiosity;
 pub mod error;
 pub mod export;
+pub mod json_u64;
 pub mod motion;
 #[cfg(feature = "nn")]
 pub mod nn;

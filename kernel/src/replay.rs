@@ -13,7 +13,8 @@ pub struct StepRecord {
     pub macro_action: serde_json::Value,
     /// The policy's raw action.
     pub raw_action: Vec<f32>,
-    /// The per-sample expansion seed.
+    /// The per-sample expansion seed (a string above 2^53: [`crate::json_u64`]).
+    #[serde(with = "crate::json_u64")]
     pub seed: u64,
     /// Observation of the state reached; a replay must reach it bit for bit.
     pub state: Vec<f32>,

@@ -5,11 +5,11 @@ use curio::nn::{Nets, curiosity_by_name, policy_by_name};
 use curio::rng::{stream, uniform_f32};
 use curio::{Error, Feedback, Samples, SimSpec};
 use std::path::PathBuf;
+use tempfile::TempDir;
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("curio-nn-io-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+/// A file in the test's own temporary folder, which is removed with `dir`.
+fn tmp(dir: &TempDir, name: &str) -> PathBuf {
+    dir.path().join(name)
 }
 
 fn data(n: usize, seed: u64) -> Vec<f32> {
@@ -27,6 +27,7 @@ fn samples<'a>(s: &SimSpec, p: &'a [f32], a: &'a [f32], c: &'a [f32], f: &'a [bo
 
 #[test]
 fn curiosity_round_trip_and_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
     let s = spec();
     let n = 300;
     let (p, a, c) = (data(n * 8, 1), data(n * 5, 2), data(n * 8, 3));
@@ -38,7 +39,7 @@ fn curiosity_round_trip_and_mismatch() {
         trained.train(samples(&s, &p, &a, &c, &f), &mut rng);
         let mut want = vec![0.0; n];
         trained.score(samples(&s, &p, &a, &c, &f), &mut want, &mut rng);
-        let path = tmp(&format!("{name}.safetensors"));
+        let path = tmp(&dir, &format!("{name}.safetensors"));
         trained.save(&path).unwrap();
 
         // A fresh module from another seed (other weights and permutation) loads them.
@@ -65,14 +66,29 @@ fn curiosity_round_trip_and_mismatch() {
     }
     // Kind mismatch: RND weights into FD.
     let mut fd = curiosity_by_name("fd", &s, curio::Profile::Paper, 1).unwrap();
-    match fd.load(&tmp("rnd.safetensors")) {
+    match fd.load(&tmp(&dir, "rnd.safetensors")) {
         Err(Error::Weights(msg)) => assert!(msg.contains("rnd"), "{msg}"),
         other => panic!("expected a kind error, got {other:?}"),
     }
 }
 
 #[test]
+fn regression_weights_kind_error_names_the_kinds_without_debug_syntax() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = spec();
+    let path = tmp(&dir, "rnd.safetensors");
+    curiosity_by_name("rnd", &s, curio::Profile::Paper, 1).unwrap().save(&path).unwrap();
+    let mut fd = curiosity_by_name("fd", &s, curio::Profile::Paper, 1).unwrap();
+    match fd.load(&path) {
+        // It read `weights are for Some("rnd"), loading into "fd"`.
+        Err(Error::Weights(msg)) => assert_eq!(msg, "the file holds 'rnd' networks, not 'fd' ones"),
+        other => panic!("expected a kind error, got {other:?}"),
+    }
+}
+
+#[test]
 fn policy_round_trip_and_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
     let s = spec();
     let rows = 64;
     let obs = data(rows * 8, 4);
@@ -88,7 +104,7 @@ fn policy_round_trip_and_mismatch() {
             pol.act(&obs, &mut act, &mut rng);
             pol.feedback(Feedback { obs_dim: 8, rewards: &rewards, next_obs: &obs, feasible: &feasible }, &mut rng);
         }
-        let path = tmp(&format!("{name}.safetensors"));
+        let path = tmp(&dir, &format!("{name}.safetensors"));
         pol.save(&path).unwrap();
         let mut want = vec![0.0; rows * 5];
         pol.act(&obs, &mut want, &mut stream(5, 9));
@@ -107,9 +123,10 @@ fn policy_round_trip_and_mismatch() {
 
 #[test]
 fn corrupt_and_missing_files_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
     let s = spec();
     let mut rnd = curiosity_by_name("rnd", &s, curio::Profile::Paper, 1).unwrap();
-    let path = tmp("good.safetensors");
+    let path = tmp(&dir, "good.safetensors");
     rnd.save(&path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     // Truncated, garbage header, flipped length prefix.
@@ -124,11 +141,11 @@ fn corrupt_and_missing_files_are_errors() {
         vec![],
     ];
     for (i, case) in cases.iter().enumerate() {
-        let p = tmp(&format!("bad{i}.safetensors"));
+        let p = tmp(&dir, &format!("bad{i}.safetensors"));
         std::fs::write(&p, case).unwrap();
         assert!(matches!(rnd.load(&p), Err(Error::Weights(_))), "case {i}");
     }
-    assert!(matches!(rnd.load(&tmp("does-not-exist.safetensors")), Err(Error::Io(_))));
+    assert!(matches!(rnd.load(&tmp(&dir, "does-not-exist.safetensors")), Err(Error::Io(_))));
     // The module still works after failed loads.
     rnd.load(&path).unwrap();
 }

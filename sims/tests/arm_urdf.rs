@@ -11,18 +11,18 @@ fn same_rotation(a: DQuat, b: DQuat) -> bool {
     (a - b).length().min((a + b).length()) < 1e-9
 }
 
-fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("curio-arm-urdf-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
+/// `text` in a file of a fresh temporary folder, removed when the returned guard drops.
+fn temp_file(name: &str, text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
     std::fs::write(&path, text).unwrap();
-    path
+    (dir, path)
 }
 
 #[test]
 fn iiwa_preset_round_trips_through_a_urdf_file() {
     let preset = Chain::iiwa14(1.2).unwrap();
-    let path = temp_file("iiwa14.urdf", &preset.to_urdf("iiwa14"));
+    let (_dir, path) = temp_file("iiwa14.urdf", &preset.to_urdf("iiwa14"));
     let text = std::fs::read_to_string(&path).unwrap();
     let loaded = Chain::from_urdf(&text, "iiwa_link_0", "iiwa_link_ee").unwrap();
     assert_eq!(loaded.dof(), 7);
@@ -80,7 +80,7 @@ const TOY: &str = r#"<?xml version="1.0"?>
 
 #[test]
 fn hand_written_urdf_matches_hand_computed_fk() {
-    let path = temp_file("toy.urdf", TOY);
+    let (_dir, path) = temp_file("toy.urdf", TOY);
     let chain = Chain::from_urdf(&std::fs::read_to_string(&path).unwrap(), "world", "tip").unwrap();
     assert_eq!(chain.dof(), 2);
     let (lo, hi): (Vec<f64>, Vec<f64>) = (chain.lower().collect(), chain.upper().collect());

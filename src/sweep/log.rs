@@ -15,7 +15,8 @@ pub struct Trial {
     pub task: String,
     /// Configuration name.
     pub algo: String,
-    /// Master seed.
+    /// Master seed (a string above 2^53: `curio::json_u64`).
+    #[serde(with = "curio::json_u64")]
     pub seed: u64,
     /// Whether a plan was found.
     pub solved: bool,

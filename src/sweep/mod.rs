@@ -119,13 +119,26 @@ pub fn command(cmd: &SweepCommand) -> Result<ExitCode, CliError> {
     }
 }
 
-/// Runs `curio sweep`.
+/// Runs `curio sweep`. Ctrl-C or SIGTERM stops the running trials at their next sample boundary
+/// and drops them (an interrupted trial is not a finished one); every trial finished before is in
+/// the log already, the summary is written over them, and the exit status is
+/// [`crate::interrupt::INTERRUPTED`]. Running the same command again resumes.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     let out = args.out.as_deref().ok_or_else(|| CliError::Input("the sweep needs --out LOG".into()))?;
+    crate::interrupt::install()?;
     for t in &args.tasks {
         curio_rapier::run::Task::by_name(t).map_err(CliError::Input)?;
     }
     let algos = args.algos.iter().map(|a| algo(a)).collect::<Result<Vec<_>, _>>()?;
+    // A combination `curio plan` refuses (the arm on a task it cannot act in) is refused before
+    // any trial runs, not hours into the sweep when its turn comes.
+    for task in &args.tasks {
+        for a in &algos {
+            plan_args(task, a, args.seeds.first, args, 1)
+                .validate()
+                .map_err(|CliError::Input(e)| CliError::Input(format!("{}: {e}", a.name)))?;
+        }
+    }
     let shard = shard::resolve(args.shard, args.shards, &|k| std::env::var(k).ok())?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
@@ -168,11 +181,13 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         for _ in 0..jobs {
             scope.spawn(|| {
                 loop {
-                    if failure.lock().map(|f| f.is_some()).unwrap_or(true) {
+                    if failure.lock().map(|f| f.is_some()).unwrap_or(true) || crate::interrupt::raised() {
                         break;
                     }
                     let Some((task, a, seed)) = queue.lock().ok().and_then(|mut q| q.next()) else { break };
                     match run_trial(&task, a, seed, args, threads) {
+                        // Stopped by the signal, not by its budget: rerun on resume, never logged.
+                        Ok(trial) if trial.status == "aborted" => break,
                         Ok(trial) => {
                             let mut line = serde_json::to_string(&trial).expect("trial serialises");
                             line.push('\n');
@@ -216,11 +231,16 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         grid.iter().filter_map(|(t, a, s)| all.get(&(t.clone(), a.name.to_string(), *s, args.max_samples))).collect();
     let names: Vec<&str> = algos.iter().map(|a| a.name).collect();
     summary::write_summary(out, &summary::summarise(&in_grid, &args.tasks, &names))?;
+    if crate::interrupt::raised() {
+        eprintln!("sweep: interrupted; {} trials of this grid are in {} (run the same command to resume)", in_grid.len(), out.display());
+        return Ok(ExitCode::from(crate::interrupt::INTERRUPTED));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
-    let plan = PlanArgs {
+/// The `curio plan` arguments of one trial.
+fn plan_args(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) -> PlanArgs {
+    PlanArgs {
         task: task.to_string(),
         seed,
         algo: a.algo.to_string(),
@@ -238,8 +258,12 @@ fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) 
         no_arm: a.no_arm,
         max_nodes: crate::run::DEFAULT_MAX_NODES,
         robot: None,
-    };
-    let run = execute(&plan, None, false)?;
+        tree: crate::run::TreeFiles::None,
+    }
+}
+
+fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
+    let run = execute(&plan_args(task, a, seed, args, threads), None, false)?;
     let config = serde_json::json!({
         "algo": run.algo,
         "profile": run.profile,

@@ -69,6 +69,19 @@ pub fn task_names() -> Vec<&'static str> {
     curio_sims::tasks().iter().map(|t| t.name).chain(ANALYTIC.iter().map(|(n, _)| *n)).collect()
 }
 
+/// Tasks the arm cannot act in, with the reason: planning them with the arm would spend the
+/// whole budget on infeasible samples, so `curio plan` refuses the combination.
+const ARM_UNREACHABLE: &[(&str, &str)] = &[(
+    "launch-block-reference",
+    "the released fixed-cup world was laid out for teleporting and the arm finds no feasible macro-action in it (0 of 30,000 samples)",
+)];
+
+/// Why the arm cannot act in `task`, when it cannot (see `ARM_UNREACHABLE`); `None` for a task
+/// the arm can plan.
+pub fn arm_unreachable(task: &str) -> Option<&'static str> {
+    ARM_UNREACHABLE.iter().find(|(t, _)| *t == task).map(|(_, why)| *why)
+}
+
 /// Capsule radius of every link of an arm loaded from a URDF file (m): the URDF's collision
 /// geometry is not read. 0.05 m clears a grasped 0.1 m cube with the default gripper; 0.06 m does not.
 const URDF_LINK_RADIUS: f32 = 0.05;
@@ -108,7 +121,9 @@ pub struct RunFile {
     pub curiosity: String,
     /// Policy name.
     pub policy: String,
-    /// Master seed: the start state ([`start_seed`]), the networks and the search derive from it.
+    /// Master seed: the start state ([`start_seed`]), the networks and the search derive from it
+    /// (a string above 2^53, which double-based JSON readers round: [`curio::json_u64`]).
+    #[serde(with = "curio::json_u64")]
     pub seed: u64,
     /// Whether a plan was found.
     pub solved: bool,
@@ -144,6 +159,25 @@ pub struct RunFile {
     pub start_state: Vec<f32>,
     /// The plan (empty when not solved).
     pub plan: Vec<StepRecord>,
+    /// For a search that kept a tree and stopped without a plan (a spent budget, or `aborted` by
+    /// Ctrl-C): its best node so far and the path to it. Absent otherwise and in older files.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best: Option<BestNode>,
+}
+
+/// The best node of an unsolved search: the deepest one (most macro-actions from the start),
+/// the earliest inserted among equals. CSP has no distance to the goal to rank nodes by; depth is
+/// what the search has built on (on the stacking tasks, the tallest structure found) and what the
+/// paper's Fig. 4a follows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestNode {
+    /// Its id in the tree (tree.json's `id`).
+    pub node: u32,
+    /// Macro-actions from the start state.
+    pub depth: u32,
+    /// The path from the start state to it, as a plan records its steps (no arm motions: they
+    /// are derived only for a found plan).
+    pub path: Vec<StepRecord>,
 }
 
 /// Why a run file does not replay.
@@ -158,6 +192,18 @@ pub enum RunError {
     NoPlan {
         /// The run's status.
         status: String,
+    },
+    /// The file contradicts itself (`solved` against `status`, `arm` against the recorded
+    /// motions): it was edited, so nothing it records is trusted.
+    #[error("the run file contradicts itself: {0}")]
+    Inconsistent(String),
+    /// A step's recorded arm motion is not the one the arm plans for it on replay.
+    #[error("step {step}'s recorded arm motion {what}")]
+    Motion {
+        /// The step (0-based).
+        step: usize,
+        /// What is wrong with it.
+        what: &'static str,
     },
     /// The start state drawn from the file's seed is not the one the file records.
     #[error("the recorded start state does not match task '{task}' with seed {seed}")]
@@ -188,14 +234,25 @@ pub fn parse_profile(s: &str) -> Result<curio::Profile, String> {
 
 /// Re-simulates `run`'s plan on a fresh world built as the run was (task, profile, arm or
 /// teleport, robot): the start state from the run's master seed must be the recorded one, every
-/// step must decode to its recorded macro-action and reach its recorded state bit for bit.
-/// `Ok` says whether the goal holds at the end.
+/// step must decode to its recorded macro-action and reach its recorded state bit for bit. When
+/// the run used the arm, every step must also be feasible for the arm again and carry the joint
+/// trajectory the arm plans for it (a deleted or edited motion is refused); when it did not, no
+/// step may carry one. `Ok` says whether the goal holds at the end.
 pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
+    if run.solved != (run.status == "solved") {
+        return Err(RunError::Inconsistent(format!("solved is {} but status is '{}'", run.solved, run.status)));
+    }
     if !run.solved || run.plan.is_empty() {
         return Err(RunError::NoPlan { status: run.status.clone() });
     }
+    if !run.arm && run.plan.iter().any(|s| s.motion.is_some()) {
+        return Err(RunError::Inconsistent("the plan records arm motions but arm is false".into()));
+    }
     let seed = start_seed(run.seed);
     let goal_reached = match Task::by_name(&run.task).map_err(RunError::Task)? {
+        Task::Simple2d | Task::Blocks(_) if run.arm => {
+            return Err(RunError::Inconsistent(format!("arm is true but task '{}' is analytic", run.task)));
+        }
         Task::Simple2d => replay_on(Simple2d, Simple2d.start_state(), run)?,
         Task::Blocks(sim) => {
             let root = sim.start_state(seed);
@@ -207,7 +264,9 @@ pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
             if run.arm {
                 let mut sim = build_with_arm(name, &options, run.robot.as_deref()).map_err(RunError::Task)?;
                 let root = sim.start_state(seed).map_err(task_error)?;
-                replay_on(sim, root, run)?
+                let goal = replay_on(sim.clone(), root.clone(), run)?;
+                check_motions(&mut sim, &root, run)?;
+                goal
             } else {
                 let mut sim = crate::build(name, &options).map_err(task_error)?;
                 let root = sim.start_state(seed).map_err(task_error)?;
@@ -216,6 +275,23 @@ pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
         }
     };
     Ok(RunReplay { steps: run.plan.len(), goal_reached })
+}
+
+/// Re-plans the arm's motion of every step of `run` from `root` (which re-checks each step's
+/// feasibility for the arm) and compares it with the recorded one.
+fn check_motions(sim: &mut ArmSim, root: &<ArmSim as Simulator>::State, run: &RunFile) -> Result<(), RunError> {
+    let planned = curio_sims::arm::plan_trajectories(sim, root, &run.plan)?;
+    for (step, (record, motion)) in run.plan.iter().zip(planned).enumerate() {
+        let motion = motion.map(|m| serde_json::to_value(m).unwrap_or(serde_json::Value::Null));
+        let what = match (&record.motion, &motion) {
+            (None, Some(_)) => "is missing",
+            (Some(_), None) => "is recorded for a step the arm does not make",
+            (Some(a), Some(b)) if a != b => "differs from the one the arm plans",
+            _ => continue,
+        };
+        return Err(RunError::Motion { step, what });
+    }
+    Ok(())
 }
 
 fn replay_on<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Result<bool, RunError> {

@@ -104,12 +104,15 @@ impl<'a> TensorReader<'a> {
         let st = SafeTensors::deserialize(bytes).map_err(|e| Error::Weights(format!("not a valid safetensors file: {e}")))?;
         let (_, md) = SafeTensors::read_metadata(bytes).map_err(|e| Error::Weights(format!("not a valid safetensors file: {e}")))?;
         let meta = md.metadata().clone().unwrap_or_default();
-        if meta.get("format").map(String::as_str) != Some(FORMAT) {
-            return Err(Error::Weights(format!("not a curio weights file (format {:?}, expected {FORMAT:?})", meta.get("format"))));
+        match meta.get("format") {
+            Some(f) if f == FORMAT => {}
+            Some(f) => return Err(Error::Weights(format!("not a curio weights file (format '{f}', expected '{FORMAT}')"))),
+            None => return Err(Error::Weights(format!("not a curio weights file (no format, expected '{FORMAT}')"))),
         }
         match meta.get("kind") {
             Some(k) if k == kind => {}
-            other => return Err(Error::Weights(format!("weights are for {other:?}, loading into {kind:?}"))),
+            Some(k) => return Err(Error::Weights(format!("the file holds '{k}' networks, not '{kind}' ones"))),
+            None => return Err(Error::Weights(format!("the file names no network kind, expected '{kind}'"))),
         }
         Ok(Self { st, meta })
     }
