@@ -264,7 +264,7 @@ fn regression_sigint_during_plan_writes_an_aborted_run_and_exits_130() {
     let nodes = run["nodes"].as_u64().unwrap();
     match &run["best"] {
         serde_json::Value::Null => assert_eq!(nodes, 1, "a tree beyond its root has a best node"),
-        best => assert_eq!(best["path"].as_array().map(Vec::len) as Option<usize>, best["depth"].as_u64().map(|d| d as usize)),
+        best => assert_eq!(best["path"].as_array().map(|p| p.len() as u64), best["depth"].as_u64()),
     }
     assert!(String::from_utf8_lossy(&o.stdout).contains("aborted"));
 }
@@ -293,4 +293,20 @@ fn regression_sigterm_during_sweep_keeps_finished_trials_and_exits_130() {
     assert_eq!(trials.len(), 2, "the finished trials are kept, the interrupted one is not logged: {text}");
     assert!(trials.iter().all(|t| t["task"] == "blocks-3" && t["status"] != "aborted"));
     assert!(log.with_file_name("sweep.summary.md").exists());
+}
+
+/// Everything the README and docs/ link to is in the repository: a clone has no `../shared/`.
+#[test]
+fn readme_and_docs_link_nothing_outside_the_repository() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = vec![root.join("README.md")];
+    files.extend(
+        std::fs::read_dir(root.join("docs")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "md")),
+    );
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        for bad in ["](../", "../shared/"] {
+            assert!(!text.contains(bad), "{} links outside the repository ({bad})", f.display());
+        }
+    }
 }
