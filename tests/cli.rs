@@ -11,8 +11,7 @@ fn curio(args: &[&str]) -> Output {
 }
 
 fn tmp(name: &str) -> common::Tmp {
-    let t = common::tmp_in("curio-cli-", name);
-    t
+    common::tmp_in("curio-cli-", name)
 }
 
 fn run_json(dir: &Path) -> serde_json::Value {

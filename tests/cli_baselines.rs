@@ -12,8 +12,7 @@ fn curio(args: &[&str]) -> Output {
 }
 
 fn tmp(name: &str) -> common::Tmp {
-    let t = common::tmp_in("curio-cli-baselines-", name);
-    t
+    common::tmp_in("curio-cli-baselines-", name)
 }
 
 fn run_json(dir: &Path) -> serde_json::Value {

@@ -20,8 +20,7 @@ fn curio(args: &[&str]) -> Output {
 }
 
 fn tmp(name: &str) -> common::Tmp {
-    let t = common::tmp_in("curio-report-", name);
-    t
+    common::tmp_in("curio-report-", name)
 }
 
 fn png_size(path: &Path) -> (u32, u32) {
