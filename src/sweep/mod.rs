@@ -136,17 +136,27 @@ pub fn command(cmd: &SweepCommand) -> Result<ExitCode, CliError> {
     }
 }
 
-/// Runs `curio sweep`.
+/// Runs `curio sweep`. Ctrl-C or SIGTERM stops the running trials at their next sample boundary
+/// and drops them (an interrupted trial is not a finished one); every trial finished before is in
+/// the log already, the summary is written over them, and the exit status is
+/// [`crate::interrupt::INTERRUPTED`]. Running the same command again resumes.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     let out = args.out.as_deref().ok_or_else(|| CliError::Input("the sweep needs --out LOG".into()))?;
+    crate::interrupt::install()?;
     for t in &args.tasks {
         curio_rapier::run::Task::by_name(t).map_err(CliError::Input)?;
     }
     let algos = args.algos.iter().map(|a| algo(a)).collect::<Result<Vec<_>, _>>()?;
-    let shard = shard::resolve(args.shard, args.shards, &|k| std::env::var(k).ok())?;
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
+    // A combination `curio plan` refuses (the arm on a task it cannot act in) is refused before
+    // any trial runs, not hours into the sweep when its turn comes.
+    for task in &args.tasks {
+        for a in &algos {
+            plan_args(task, a, a.name, args.seeds.first, args, 1)
+                .validate()
+                .map_err(|CliError::Input(e)| CliError::Input(format!("{}: {e}", a.name)))?;
+        }
     }
+    let shard = shard::resolve(args.shard, args.shards, &|k| std::env::var(k).ok())?;
     let done = log::read_log(out)?;
 
     let conditions = if args.transfer_from.is_some() { args.transfer.clone() } else { vec![transfer::Condition::None] };
@@ -187,7 +197,10 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     }
     let have: std::collections::HashSet<_> = done.iter().map(Trial::key).collect();
     let todo: Vec<_> = grid.iter().filter(|c| !have.contains(&c.key(args.max_samples))).cloned().collect();
-    // Opened only once the grid is valid, so a refused sweep leaves no log behind.
+    // Created only once the grid is valid, so a refused sweep leaves no log behind.
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
+    }
     let file = OpenOptions::new()
         .create(true)
         .append(true)
@@ -209,11 +222,13 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         for _ in 0..jobs {
             scope.spawn(|| {
                 loop {
-                    if failure.lock().map(|f| f.is_some()).unwrap_or(true) {
+                    if failure.lock().map(|f| f.is_some()).unwrap_or(true) || crate::interrupt::raised() {
                         break;
                     }
                     let Some(cell) = queue.lock().ok().and_then(|mut q| q.next()) else { break };
                     match run_trial(&cell, args, threads) {
+                        // Stopped by the signal, not by its budget: rerun on resume, never logged.
+                        Ok(trial) if trial.status == "aborted" => break,
                         Ok(trial) => {
                             let mut line = serde_json::to_string(&trial).expect("trial serialises");
                             line.push('\n');
@@ -261,6 +276,10 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         }
     }
     summary::write_summary(out, &summary::summarise(&in_grid, &args.tasks, &names))?;
+    if crate::interrupt::raised() {
+        eprintln!("sweep: interrupted; {} trials of this grid are in {} (run the same command to resume)", in_grid.len(), out.display());
+        return Ok(ExitCode::from(crate::interrupt::INTERRUPTED));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -289,9 +308,11 @@ impl Cell {
     }
 }
 
-fn run_trial(cell: &Cell, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
-    let (task, a, seed) = (cell.task.as_str(), cell.algo, cell.seed);
-    let plan = PlanArgs {
+/// The `curio plan` arguments of one trial (`cell.from` aside): the configuration's, saving
+/// its networks into the run set when `--save-nets` asks and it has any.
+fn plan_args(task: &str, a: &Algo, name: &str, seed: u64, args: &SweepArgs, threads: usize) -> PlanArgs {
+    let has_nets = a.algo == "csp" && (a.curiosity != Some("none") || a.policy != Some("random"));
+    PlanArgs {
         task: task.to_string(),
         seed,
         algo: a.algo.to_string(),
@@ -304,13 +325,23 @@ fn run_trial(cell: &Cell, args: &SweepArgs, threads: usize) -> Result<Trial, Cli
         threads: Some(threads),
         batch_size: None,
         out: None,
-        save_nets: args.save_nets.as_deref().map(|set| transfer::run_dir(set, task, &cell.name, seed)),
-        load_nets: cell.from.as_ref().map(|f| f.dir.clone()),
-        transfer: cell.from.as_ref().map_or(crate::run::Transfer::Full, |f| f.parts),
+        save_nets: args.save_nets.as_deref().filter(|_| has_nets).map(|set| transfer::run_dir(set, task, name, seed)),
+        load_nets: None,
+        transfer: crate::run::Transfer::Full,
         no_arm: a.no_arm,
         max_nodes: crate::run::DEFAULT_MAX_NODES,
         robot: None,
-    };
+        tree: crate::run::TreeFiles::None,
+    }
+}
+
+fn run_trial(cell: &Cell, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
+    let (a, seed) = (cell.algo, cell.seed);
+    let mut plan = plan_args(&cell.task, a, &cell.name, seed, args, threads);
+    if let Some(from) = &cell.from {
+        plan.load_nets = Some(from.dir.clone());
+        plan.transfer = from.parts;
+    }
     let run = execute(&plan, None, false)?;
     let config = serde_json::json!({
         "algo": run.algo,
