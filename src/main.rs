@@ -8,6 +8,7 @@ mod baseline;
 mod progress;
 mod report;
 mod run;
+mod scene;
 mod sweep;
 mod tasks;
 
@@ -29,6 +30,9 @@ enum Command {
     Plan(Box<run::PlanArgs>),
     /// List the tasks with their state and action dimensions.
     Tasks,
+    /// Scene files: `scene check FILE` validates one, `scene show NAME` prints a built-in task's.
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
     /// Run tasks × configurations × seeds, append one JSON line per trial, resume, summarise
     /// (`--shard I/N` runs one shard); `sweep merge` joins shard logs.
     Sweep(Box<sweep::SweepCommand>),
@@ -78,7 +82,8 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
-        Command::Plan(args) => run::plan(&args),
+        Command::Plan(mut args) => scene::resolve(&mut args).and_then(|()| run::plan(&args)),
+        Command::Scene(cmd) => scene::command(&cmd),
         Command::Tasks => {
             tasks::print_tasks();
             Ok(ExitCode::SUCCESS)

@@ -6,7 +6,7 @@ use crate::atomic::write_atomic;
 use crate::progress::Bar;
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
 use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, Status, StepRecord, TerminationExt};
-use curio_rapier::run::{ArmSim, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_with_arm, parse_profile, start_seed};
+use curio_rapier::run::{ArmSim, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_spec_with_arm, parse_profile, start_seed};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -19,8 +19,16 @@ pub const DEFAULT_MAX_NODES: usize = 1 << 20;
 /// Arguments of `curio plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// Task name (see `curio tasks`).
+    /// Task name (see `curio tasks`); with `--scene`, the file's task instead.
+    #[arg(required_unless_present = "scene", default_value = "")]
     pub task: String,
+    /// Plan the task a scene file describes (`curio scene show NAME` prints a built-in one to
+    /// start from; docs/scene-files.md describes the format).
+    #[arg(long, conflicts_with = "task")]
+    pub scene: Option<PathBuf>,
+    /// The scene file's content, read once (`crate::scene::resolve`).
+    #[arg(skip)]
+    pub scene_source: Option<curio_rapier::run::SceneSource>,
     /// Master seed: start state, networks and search all derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -118,6 +126,7 @@ impl PlanArgs {
             return 1;
         }
         self.threads.unwrap_or_else(|| match Task::by_name(&self.task) {
+            _ if self.scene_source.is_some() => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_DEFAULT_THREADS)),
             Ok(Task::Physical(_)) => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_DEFAULT_THREADS)),
             _ => 1,
         })
@@ -176,6 +185,14 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
 /// Plans `args` and returns the run record; writes the run folder into `out` when given (checked
 /// for writability before any planning time is spent) and draws a progress bar when `progress`.
 pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
+    let options = curio_sims::TaskOptions::profile(args.profile);
+    if let Some(scene) = &args.scene_source {
+        let spec = scene.load(&options).map_err(CliError::Input)?;
+        if let Some(out) = out {
+            ensure_writable(out)?;
+        }
+        return plan_physical(args, out, progress, spec);
+    }
     let task = Task::by_name(&args.task).map_err(CliError::Input)?;
     if let Some(out) = out {
         ensure_writable(out)?;
@@ -192,17 +209,23 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
             plan_with(args, out, progress, sim, root, &no_motions)
         }
         Task::Physical(name) => {
-            let options = curio_sims::TaskOptions::profile(args.profile);
-            if args.arm() {
-                let mut sim = build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
-                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, out, progress, sim, root, &arm_motions)
-            } else {
-                let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
-                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, out, progress, sim, root, &no_motions)
-            }
+            let spec = curio_sims::task_spec(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
+            plan_physical(args, out, progress, spec)
         }
+    }
+}
+
+/// Plans a physical task on rapier, with the arm or teleporting.
+fn plan_physical(args: &PlanArgs, out: Option<&Path>, progress: bool, spec: curio_sims::TaskSpec) -> Result<RunFile, CliError> {
+    let start_seed = start_seed(args.seed);
+    if args.arm() {
+        let mut sim = build_spec_with_arm(spec, args.robot.as_deref()).map_err(CliError::Input)?;
+        let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+        plan_with(args, out, progress, sim, root, &arm_motions)
+    } else {
+        let mut sim = curio_rapier::RapierSim::new(spec).map_err(|e| CliError::Input(e.to_string()))?;
+        let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+        plan_with(args, out, progress, sim, root, &no_motions)
     }
 }
 
@@ -367,8 +390,9 @@ pub(crate) fn finish_run<S: Simulator>(
         wall_s: searched.wall_s,
         samples_per_s: p.samples as f64 / searched.wall_s.max(1e-9),
         threads: args.threads(),
-        arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
+        arm: (args.scene_source.is_some() || matches!(Task::by_name(&args.task), Ok(Task::Physical(_)))) && args.arm(),
         robot: args.robot.clone(),
+        scene: args.scene_source.clone(),
         config: searched.config,
         start_state,
         plan: steps,

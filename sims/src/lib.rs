@@ -9,6 +9,7 @@ pub mod arm;
 pub mod manip;
 pub mod physics;
 pub mod scene;
+pub mod scene_file;
 pub mod tasks;
 
 pub use manip::{

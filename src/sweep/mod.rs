@@ -222,6 +222,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
 fn run_trial(task: &str, a: &Algo, seed: u64, args: &SweepArgs, threads: usize) -> Result<Trial, CliError> {
     let plan = PlanArgs {
         task: task.to_string(),
+        scene: None,
+        scene_source: None,
         seed,
         algo: a.algo.to_string(),
         alpha: a.alpha,

@@ -7,7 +7,7 @@ use crate::RapierWorld;
 use curio::{ReplayError, Simulator, StepRecord};
 use curio_sims::analytic::{Blocks, Simple2d};
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
-use curio_sims::{ManipSim, TaskOptions};
+use curio_sims::{ManipSim, TaskOptions, TaskSpec};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -76,7 +76,11 @@ const URDF_LINK_RADIUS: f32 = 0.05;
 /// Builds `task` on rapier with the arm deciding feasibility: the iiwa 14 as the task mounts it,
 /// or the serial arm described by the URDF file `robot`.
 pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -> Result<ArmSim, String> {
-    let spec = curio_sims::task_spec(task, options).map_err(|e| e.to_string())?;
+    build_spec_with_arm(curio_sims::task_spec(task, options).map_err(|e| e.to_string())?, robot)
+}
+
+/// [`build_with_arm`] for a task already described (a scene file's, a hand-built one).
+pub fn build_spec_with_arm(spec: TaskSpec, robot: Option<&Path>) -> Result<ArmSim, String> {
     let arm = match robot {
         None => Arm::iiwa14_mounted(&spec.robot).map_err(|e| e.to_string())?,
         Some(path) => {
@@ -87,6 +91,29 @@ pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -
     let planner = ArmPlanner::new(arm, FeasibilityConfig::default()).map_err(|e| e.to_string())?;
     let expander = ArmExpander::new(planner, &spec).map_err(|e| e.to_string())?;
     ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())
+}
+
+/// A user's scene file as a run records it: where it was read from (mesh paths resolve against
+/// it) and its whole text, so the run replays without the file and whatever became of it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SceneSource {
+    /// The file's path as given.
+    pub path: PathBuf,
+    /// Its content.
+    pub text: String,
+}
+
+impl SceneSource {
+    /// Reads the scene file at `path`.
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read scene '{}': {e}", path.display()))?;
+        Ok(Self { path: path.to_path_buf(), text })
+    }
+
+    /// The task the file describes under `options` (`curio_sims::scene_file::load_scene`).
+    pub fn load(&self, options: &TaskOptions) -> Result<TaskSpec, String> {
+        curio_sims::scene_file::load_scene(&self.text, &self.path, options).map_err(|e| e.to_string())
+    }
 }
 
 fn csp() -> String {
@@ -138,6 +165,10 @@ pub struct RunFile {
     /// The URDF file of the arm, when not the built-in iiwa 14.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<PathBuf>,
+    /// The scene file of a task planned from one (`curio plan --scene`); absent for built-in
+    /// tasks, which `task` names.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<SceneSource>,
     /// The planner's (or the baseline's) configuration.
     pub config: serde_json::Value,
     /// Observation of the start state.
@@ -195,6 +226,12 @@ pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
         return Err(RunError::NoPlan { status: run.status.clone() });
     }
     let seed = start_seed(run.seed);
+    if let Some(scene) = &run.scene {
+        let options = TaskOptions::profile(parse_profile(&run.profile).map_err(RunError::Task)?);
+        let spec = scene.load(&options).map_err(RunError::Task)?;
+        let goal_reached = replay_spec(spec, run, seed)?;
+        return Ok(RunReplay { steps: run.plan.len(), goal_reached });
+    }
     let goal_reached = match Task::by_name(&run.task).map_err(RunError::Task)? {
         Task::Simple2d => replay_on(Simple2d, Simple2d.start_state(), run)?,
         Task::Blocks(sim) => {
@@ -203,19 +240,24 @@ pub fn replay_run(run: &RunFile) -> Result<RunReplay, RunError> {
         }
         Task::Physical(name) => {
             let options = TaskOptions::profile(parse_profile(&run.profile).map_err(RunError::Task)?);
-            let task_error = |e: curio_sims::TaskError| RunError::Task(e.to_string());
-            if run.arm {
-                let mut sim = build_with_arm(name, &options, run.robot.as_deref()).map_err(RunError::Task)?;
-                let root = sim.start_state(seed).map_err(task_error)?;
-                replay_on(sim, root, run)?
-            } else {
-                let mut sim = crate::build(name, &options).map_err(task_error)?;
-                let root = sim.start_state(seed).map_err(task_error)?;
-                replay_on(sim, root, run)?
-            }
+            let spec = curio_sims::task_spec(name, &options).map_err(|e| RunError::Task(e.to_string()))?;
+            replay_spec(spec, run, seed)?
         }
     };
     Ok(RunReplay { steps: run.plan.len(), goal_reached })
+}
+
+fn replay_spec(spec: TaskSpec, run: &RunFile, seed: u64) -> Result<bool, RunError> {
+    let task_error = |e: curio_sims::TaskError| RunError::Task(e.to_string());
+    if run.arm {
+        let mut sim = build_spec_with_arm(spec, run.robot.as_deref()).map_err(RunError::Task)?;
+        let root = sim.start_state(seed).map_err(task_error)?;
+        replay_on(sim, root, run)
+    } else {
+        let mut sim = crate::RapierSim::new(spec).map_err(task_error)?;
+        let root = sim.start_state(seed).map_err(task_error)?;
+        replay_on(sim, root, run)
+    }
 }
 
 fn replay_on<S: Simulator>(mut sim: S, root: S::State, run: &RunFile) -> Result<bool, RunError> {

@@ -90,10 +90,10 @@ impl Orientation {
 }
 
 /// Everything that defines a task, independent of the engine.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TaskSpec {
-    /// Catalogue name.
-    pub name: &'static str,
+    /// Task name (the catalogue's, or a scene file's `name`).
+    pub name: String,
     /// Which description it follows.
     pub profile: Profile,
     /// The world.

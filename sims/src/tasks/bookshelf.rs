@@ -55,7 +55,7 @@ pub fn bookshelf(name: &'static str, options: &TaskOptions) -> TaskSpec {
         Pose::from_translation(Vec3::from_array(BOOK_AT)),
     ));
     let spec = TaskSpec {
-        name,
+        name: name.to_string(),
         profile: options.profile,
         scene,
         objects: vec![r1, r2],

@@ -214,7 +214,7 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
     });
     let objects: Vec<_> = CUBES.iter().map(|n| scene.add_body(cube(n, CUBE, p.cube_mass, Pose::IDENTITY))).collect();
     let spec = TaskSpec {
-        name,
+        name: name.to_string(),
         profile: options.profile,
         scene,
         objects,
@@ -281,7 +281,7 @@ pub fn launch_block_reference(name: &'static str, options: &TaskOptions) -> Task
     let cup = scene.add_body(cup);
     let objects: Vec<_> = CUBES.iter().map(|n| scene.add_body(cube(n, CUBE, CUBE_MASS, Pose::IDENTITY))).collect();
     let spec = TaskSpec {
-        name,
+        name: name.to_string(),
         profile: options.profile,
         scene,
         objects,

@@ -1,16 +1,27 @@
 //! The paper's task suite as engine-independent [`TaskSpec`]s, and the catalogue the CLI lists:
 //! Block-Stack (2–5), Push-Away (cube, sphere, sticky), Bookshelf, Launch-Block, and the
-//! 5-object transfer variants.
+//! 5-object transfer variants. Each is a scene file in `sims/tasks/` embedded in the crate
+//! ([`crate::scene_file::BUILTIN`]), read by [`task_spec`].
+//!
+//! The Rust builders the files were written from (`stack`, `push`, `bookshelf`, `launch`) are the
+//! test oracle: compiled for this crate's tests and with the `coded-tasks` feature, where a test
+//! checks that every file loads to exactly the task its builder makes, under both profiles.
 
+#[cfg(any(test, feature = "coded-tasks"))]
 pub mod bookshelf;
+#[cfg(any(test, feature = "coded-tasks"))]
 pub mod launch;
+#[cfg(any(test, feature = "coded-tasks"))]
 pub mod push;
+#[cfg(any(test, feature = "coded-tasks"))]
 pub mod stack;
 
 use crate::manip::{Carry, Codec, Orientation, Profile, Settle, TaskSpec};
 use crate::physics::PhysicsError;
-use crate::scene::{BodyDesc, Pose, Shape};
+use crate::scene::{BodyDesc, Shape};
+use crate::scene_file::{BUILTIN, SceneFileError};
 use serde::{Deserialize, Serialize};
+use std::sync::OnceLock;
 
 /// How to build a task.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -95,6 +106,9 @@ pub enum TaskError {
     /// A task has no movable object, so no macro-action can change it.
     #[error("the task has no movable objects")]
     NoObjects,
+    /// A built-in task's scene file does not load (a broken build; the tests load every one).
+    #[error("{0}")]
+    Scene(SceneFileError),
 }
 
 /// A catalogue entry.
@@ -116,34 +130,39 @@ impl TaskInfo {
     }
 }
 
-const TASKS: &[TaskInfo] = &[
-    TaskInfo { name: "two-stack", summary: "stack 2 cubes (0.1 m) so one rests above 0.1 m", objects: 2 },
-    TaskInfo { name: "three-stack", summary: "stack 3 cubes into a tower above 0.2 m", objects: 3 },
-    TaskInfo { name: "four-stack", summary: "stack 4 cubes into a tower above 0.3 m", objects: 4 },
-    TaskInfo { name: "five-stack", summary: "stack 5 cubes into a tower above 0.4 m", objects: 5 },
-    TaskInfo { name: "three-stack-5obj", summary: "3-Stack with 5 cubes in the world (transfer variant)", objects: 5 },
-    TaskInfo { name: "push-away", summary: "push a 0.05 m cube beyond 0.95 m using cubes and a plank", objects: 4 },
-    TaskInfo { name: "push-away-sphere", summary: "Push-Away with a low-friction sphere as the target", objects: 4 },
-    TaskInfo { name: "push-away-sticky", summary: "Push-Away with a high-friction cube as the target", objects: 4 },
-    TaskInfo { name: "push-away-5obj", summary: "Push-Away with a third large cube (transfer variant)", objects: 5 },
-    TaskInfo { name: "bookshelf", summary: "knock a book off a far shelf with two linkable rods", objects: 2 },
-    TaskInfo {
-        name: "launch-block",
-        summary: "fill a hanging bucket with 5 cubes and untie it to launch a block off a seesaw",
-        objects: 5,
-    },
-    TaskInfo { name: "launch-block-reference", summary: "the released world: put all 5 cubes into a fixed cup", objects: 5 },
-];
-
-/// Every task in the catalogue.
+/// Every task in the catalogue: the built-in scene files, in [`BUILTIN`] order, each with the
+/// summary and object count its file gives.
 pub fn tasks() -> &'static [TaskInfo] {
-    TASKS
+    static CATALOGUE: OnceLock<Vec<TaskInfo>> = OnceLock::new();
+    CATALOGUE.get_or_init(|| {
+        BUILTIN
+            .iter()
+            .map(|&(name, text)| {
+                let origin = crate::scene_file::builtin_origin(name);
+                let (summary, objects): (&'static str, usize) = match crate::scene_file::parse_scene(text, origin.as_ref()) {
+                    // Once per built-in task per process: the catalogue lives as long as the program.
+                    Ok(f) => (String::leak(f.summary), f.objects.get_ref().len()),
+                    Err(_) => ("(its built-in scene file does not parse)", 0),
+                };
+                TaskInfo { name, summary, objects }
+            })
+            .collect()
+    })
 }
 
-/// The task named `name` under `options`.
+/// The task named `name` under `options`, from its built-in scene file.
 pub fn task_spec(name: &str, options: &TaskOptions) -> Result<TaskSpec, TaskError> {
+    match crate::scene_file::load_builtin(name, options) {
+        Some(r) => r.map_err(TaskError::Scene),
+        None => Err(TaskError::Unknown { name: name.to_string(), valid: BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ") }),
+    }
+}
+
+/// The task named `name` built by its Rust builder: the oracle the scene files are tested against.
+#[cfg(any(test, feature = "coded-tasks"))]
+pub fn coded_task_spec(name: &str, options: &TaskOptions) -> Option<TaskSpec> {
     use push::Target;
-    Ok(match name {
+    Some(match name {
         "two-stack" => stack::stack("two-stack", 2, 2, options),
         "three-stack" => stack::stack("three-stack", 3, 3, options),
         "four-stack" => stack::stack("four-stack", 4, 4, options),
@@ -156,14 +175,13 @@ pub fn task_spec(name: &str, options: &TaskOptions) -> Result<TaskSpec, TaskErro
         "bookshelf" => bookshelf::bookshelf("bookshelf", options),
         "launch-block" => launch::launch_block("launch-block", options),
         "launch-block-reference" => launch::launch_block_reference("launch-block-reference", options),
-        _ => {
-            return Err(TaskError::Unknown { name: name.to_string(), valid: TASKS.iter().map(|t| t.name).collect::<Vec<_>>().join(", ") });
-        }
+        _ => return None,
     })
 }
 
 /// A dynamic cube with Bullet's default surface.
-pub(crate) fn cube(name: &str, side: f32, mass: f32, pose: Pose) -> BodyDesc {
+#[cfg(any(test, feature = "coded-tasks"))]
+pub(crate) fn cube(name: &str, side: f32, mass: f32, pose: crate::scene::Pose) -> BodyDesc {
     BodyDesc::dynamic(name, Shape::cuboid(side, side, side), mass, pose)
 }
 

@@ -59,7 +59,7 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
         z.iter_mut().for_each(|v| *v = 0.05);
     }
     let spec = TaskSpec {
-        name,
+        name: name.to_string(),
         profile: options.profile,
         scene,
         objects: ids,

@@ -37,7 +37,7 @@ pub fn stack(name: &'static str, tower: usize, cubes: usize, options: &TaskOptio
         Profile::Paper => Goal::Tower { height: (tower - 1) as f32 * BLOCK, hold: 2.0 },
     };
     let spec = TaskSpec {
-        name,
+        name: name.to_string(),
         profile: options.profile,
         scene,
         objects,

@@ -1,0 +1,606 @@
+//! From the file's tables to a [`TaskSpec`]: names resolved to handles, units and ranges
+//! checked, meshes read, the profile's overrides chosen, then [`apply_profile`] — the one place
+//! profile differences live — and the checks the engine would otherwise trip over.
+
+use super::error::{Locator, SceneFileError};
+use super::format::{BodyFile, GoalFile, JointFile, OverrideFile, PoseFile, SceneFile, ShapeFile};
+use super::mesh;
+use crate::manip::{Codec, Goal, HingeObs, Profile, Reach, RobotMount, TaskSpec};
+use crate::scene::{BodyDesc, BodyId, BodyKind, FrictionCombine, JointDesc, JointId, JointKind, Material, Part, Pose, Scene, Shape};
+use crate::tasks::{TaskOptions, apply_profile};
+use glam::{EulerRot, Quat, Vec3};
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+/// Deepest overlap two bodies placed by the file may have at the start (m): a resting contact
+/// solved a little into its support is not an error, a body inside another is.
+pub const MAX_START_OVERLAP: f32 = 0.015;
+
+type R<T> = Result<T, SceneFileError>;
+
+struct Ctx<'a> {
+    loc: Locator<'a>,
+    dir: &'a Path,
+    bodies: HashMap<String, BodyId>,
+    joints: HashMap<String, JointId>,
+}
+
+fn v3(a: [f64; 3]) -> Vec3 {
+    Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+impl Ctx<'_> {
+    fn err(&self, span: Range<usize>, key: impl Into<String>, msg: impl Into<String>) -> SceneFileError {
+        self.loc.at(span, key, msg)
+    }
+
+    fn body(&self, name: &Spanned<String>, key: &str) -> R<BodyId> {
+        self.bodies.get(name.get_ref()).copied().ok_or_else(|| self.err(name.span(), key, format!("no body is named '{}'", name.get_ref())))
+    }
+
+    fn finite(&self, v: &Spanned<f64>, key: &str, min: f64, inclusive: bool) -> R<f32> {
+        let x = *v.get_ref();
+        let ok = x.is_finite() && if inclusive { x >= min } else { x > min };
+        if !ok {
+            let rel = if inclusive { "at least" } else { "greater than" };
+            return Err(self.err(v.span(), key, format!("must be a finite number {rel} {min}, got {x}")));
+        }
+        Ok(x as f32)
+    }
+
+    fn pose(&self, p: &PoseFile, span: Range<usize>, key: &str) -> R<Pose> {
+        let t = v3(p.at);
+        let rotation = match (p.quat, p.rpy) {
+            (Some(_), Some(_)) => return Err(self.err(span, key, "give `quat` or `rpy`, not both")),
+            (Some(q), None) => {
+                let q = Quat::from_xyzw(q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32);
+                if !q.is_finite() || (q.length() - 1.0).abs() > 1e-3 {
+                    return Err(self.err(span, key, "`quat` must be a finite unit quaternion [x, y, z, w]"));
+                }
+                q
+            }
+            (None, Some(r)) => Quat::from_euler(EulerRot::ZYX, r[2] as f32, r[1] as f32, r[0] as f32),
+            (None, None) => Quat::IDENTITY,
+        };
+        let pose = Pose::from_parts(t, rotation);
+        if !pose.is_finite() {
+            return Err(self.err(span, key, "non-finite pose"));
+        }
+        Ok(pose)
+    }
+
+    fn opt_pose(&self, p: &Option<Spanned<PoseFile>>, key: &str) -> R<Pose> {
+        p.as_ref().map_or(Ok(Pose::IDENTITY), |p| self.pose(p.get_ref(), p.span(), key))
+    }
+
+    fn shape(&self, s: &Spanned<ShapeFile>, key: &str) -> R<Shape> {
+        let f = s.get_ref();
+        let span = s.span();
+        let given = [f.cuboid.is_some(), f.sphere.is_some(), f.capsule.is_some(), f.cylinder.is_some(), f.hull.is_some(), f.mesh.is_some()];
+        if given.iter().filter(|&&g| g).count() != 1 {
+            return Err(self.err(span, key, "a shape has exactly one of `box`, `sphere`, `capsule`, `cylinder`, `hull`, `mesh`"));
+        }
+        if f.scale.is_some() && f.mesh.is_none() {
+            return Err(self.err(span, format!("{key}.scale"), "`scale` applies to `mesh` only"));
+        }
+        let shape = if let Some(h) = f.cuboid {
+            Shape::Cuboid { half_extents: v3(h) }
+        } else if let Some(r) = f.sphere {
+            Shape::Ball { radius: r as f32 }
+        } else if let Some([h, r]) = f.capsule {
+            Shape::Capsule { half_height: h as f32, radius: r as f32 }
+        } else if let Some([h, r]) = f.cylinder {
+            Shape::Cylinder { half_height: h as f32, radius: r as f32 }
+        } else if let Some(points) = &f.hull {
+            Shape::ConvexHull { points: points.iter().map(|&p| v3(p)).collect() }
+        } else {
+            let rel = f.mesh.as_deref().unwrap_or_default();
+            let path = self.dir.join(rel);
+            let scale = f.scale.unwrap_or(1.0);
+            if !(scale.is_finite() && scale > 0.0) {
+                return Err(self.err(span, format!("{key}.scale"), "must be a positive finite number"));
+            }
+            let points = mesh::read_points(&path)
+                .map_err(|e| self.err(span.clone(), format!("{key}.mesh"), format!("'{}': {e}", path.display())))?;
+            Shape::ConvexHull { points: points.into_iter().map(|p| p * scale as f32).collect() }
+        };
+        let flat = matches!(shape, Shape::ConvexHull { .. }) && !(shape.volume() > 1e-9);
+        if flat || shape.to_parry().is_none() {
+            let what = if matches!(shape, Shape::ConvexHull { .. }) {
+                "degenerate convex hull (needs at least 4 finite points not all in one plane)"
+            } else {
+                "every size must be a positive finite number"
+            };
+            return Err(self.err(span, key, what));
+        }
+        Ok(shape)
+    }
+
+    fn body_desc(&self, i: usize, b: &Spanned<BodyFile>) -> R<BodyDesc> {
+        let f = b.get_ref();
+        let key = format!("bodies.{}", f.name.get_ref());
+        let k = |s: &str| format!("{key}.{s}");
+        let parts = match (&f.shape, f.parts.is_empty()) {
+            (Some(s), true) => vec![Part::new(self.shape(s, &k("shape"))?)],
+            (None, false) => f
+                .parts
+                .iter()
+                .enumerate()
+                .map(|(j, p)| {
+                    let pk = format!("{key}.parts[{j}]");
+                    Ok(Part {
+                        shape: self.shape(&p.get_ref().shape, &format!("{pk}.shape"))?,
+                        local: self.opt_pose(&p.get_ref().pose, &format!("{pk}.pose"))?,
+                    })
+                })
+                .collect::<R<_>>()?,
+            _ => return Err(self.err(b.span(), key, "a body has either `shape` or `parts`")),
+        };
+        let material = Material {
+            friction: f.friction.as_ref().map_or(Ok(Material::BULLET_DEFAULT.friction), |v| self.finite(v, &k("friction"), 0.0, true))?,
+            restitution: f.restitution.as_ref().map_or(Ok(0.0), |v| self.finite(v, &k("restitution"), 0.0, true))?,
+        };
+        if material.restitution > 1.0 {
+            return Err(self.err(f.restitution.as_ref().map_or(b.span(), |r| r.span()), k("restitution"), "must be in [0, 1]"));
+        }
+        let kind = if f.fixed { BodyKind::Fixed } else { BodyKind::Dynamic };
+        let mass = match (&f.mass, &f.density, kind) {
+            (Some(_), Some(d), _) => return Err(self.err(d.span(), k("density"), "give `mass` or `density`, not both")),
+            (Some(m), None, BodyKind::Dynamic) => self.finite(m, &k("mass"), 0.0, false)?,
+            (None, Some(d), BodyKind::Dynamic) => {
+                self.finite(d, &k("density"), 0.0, false)? * parts.iter().map(|p| p.shape.volume()).sum::<f32>()
+            }
+            (None, None, BodyKind::Dynamic) => return Err(self.err(b.span(), key, "a dynamic body needs `mass` or `density`")),
+            (Some(m), _, BodyKind::Fixed) | (_, Some(m), BodyKind::Fixed) => {
+                return Err(self.err(m.span(), key, "a fixed body has no mass"));
+            }
+            (None, None, BodyKind::Fixed) => 0.0,
+        };
+        let _ = i;
+        Ok(BodyDesc {
+            name: f.name.get_ref().clone(),
+            kind,
+            parts,
+            mass,
+            material,
+            pose: self.opt_pose(&f.pose, &k("pose"))?,
+            damping: f.damping.as_ref().map_or(Ok(0.0), |v| self.finite(v, &k("damping"), 0.0, true))?,
+        })
+    }
+
+    fn joint_desc(&self, j: &Spanned<JointFile>) -> R<JointDesc> {
+        let f = j.get_ref();
+        let key = format!("joints.{}", f.name.get_ref());
+        let k = |s: &str| format!("{key}.{s}");
+        let (a, b) = (self.body(&f.a, &k("a"))?, self.body(&f.b, &k("b"))?);
+        if a == b {
+            return Err(self.err(f.b.span(), k("b"), "a joint joins two different bodies"));
+        }
+        let need = |v: Option<[f64; 3]>, name: &str| {
+            v.map(v3).ok_or_else(|| self.err(j.span(), k(name), format!("a {} joint needs `{name}`", f.kind.get_ref())))
+        };
+        let unused = |present: bool, name: &str| {
+            if present { Err(self.err(j.span(), k(name), format!("a {} joint has no `{name}`", f.kind.get_ref()))) } else { Ok(()) }
+        };
+        let kind = match f.kind.get_ref().as_str() {
+            "hinge" => {
+                unused(f.length.is_some(), "length")?;
+                unused(f.frame_a.is_some() || f.frame_b.is_some(), "frame_a")?;
+                let axis = f.axis.as_ref().ok_or_else(|| self.err(j.span(), k("axis"), "a hinge joint needs `axis`"))?;
+                let ax = v3(*axis.get_ref());
+                if !ax.is_finite() || (ax.length() - 1.0).abs() > 1e-3 {
+                    return Err(self.err(axis.span(), k("axis"), "must be a unit vector"));
+                }
+                let limits = match &f.limits {
+                    Some(l) => {
+                        let [lo, hi] = *l.get_ref();
+                        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                            return Err(self.err(l.span(), k("limits"), "must be [lo, hi] with lo ≤ hi"));
+                        }
+                        Some([lo as f32, hi as f32])
+                    }
+                    None => None,
+                };
+                let friction_torque = f.friction_torque.as_ref().map_or(Ok(0.0), |v| self.finite(v, &k("friction_torque"), 0.0, true))?;
+                JointKind::Hinge {
+                    axis: ax,
+                    anchor_a: need(f.anchor_a, "anchor_a")?,
+                    anchor_b: need(f.anchor_b, "anchor_b")?,
+                    limits,
+                    friction_torque,
+                }
+            }
+            "rope" => {
+                unused(f.axis.is_some(), "axis")?;
+                unused(f.limits.is_some(), "limits")?;
+                unused(f.friction_torque.is_some(), "friction_torque")?;
+                unused(f.frame_a.is_some() || f.frame_b.is_some(), "frame_a")?;
+                let length = f.length.as_ref().ok_or_else(|| self.err(j.span(), k("length"), "a rope joint needs `length`"))?;
+                JointKind::Rope {
+                    anchor_a: need(f.anchor_a, "anchor_a")?,
+                    anchor_b: need(f.anchor_b, "anchor_b")?,
+                    length: self.finite(length, &k("length"), 0.0, false)?,
+                }
+            }
+            "fixed" => {
+                unused(f.axis.is_some(), "axis")?;
+                unused(f.limits.is_some(), "limits")?;
+                unused(f.friction_torque.is_some(), "friction_torque")?;
+                unused(f.length.is_some(), "length")?;
+                unused(f.anchor_a.is_some() || f.anchor_b.is_some(), "anchor_a")?;
+                let frame = |p: &Option<PoseFile>, n: &str| p.as_ref().map_or(Ok(Pose::IDENTITY), |p| self.pose(p, j.span(), &k(n)));
+                JointKind::Fixed { frame_a: frame(&f.frame_a, "frame_a")?, frame_b: frame(&f.frame_b, "frame_b")? }
+            }
+            other => return Err(self.err(f.kind.span(), k("type"), format!("unknown joint type '{other}' (hinge, rope or fixed)"))),
+        };
+        Ok(JointDesc { name: f.name.get_ref().clone(), a, b, kind })
+    }
+}
+
+/// Converts a parsed file into the task it describes under `options`.
+pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options: &TaskOptions) -> R<TaskSpec> {
+    let dir = origin.parent().unwrap_or(Path::new(""));
+    let mut cx = Ctx { loc, dir, bodies: HashMap::new(), joints: HashMap::new() };
+    if file.format.get_ref() != super::format::FORMAT_V1 {
+        return Err(cx.err(
+            file.format.span(),
+            "format",
+            format!("unsupported format '{}'; this build reads '{}'", file.format.get_ref(), super::format::FORMAT_V1),
+        ));
+    }
+    if file.name.get_ref().is_empty() {
+        return Err(cx.err(file.name.span(), "name", "a task needs a name"));
+    }
+    for (i, b) in file.bodies.iter().enumerate() {
+        if cx.bodies.insert(b.get_ref().name.get_ref().clone(), BodyId(i as u32)).is_some() {
+            return Err(cx.err(b.get_ref().name.span(), "bodies.name", format!("two bodies are named '{}'", b.get_ref().name.get_ref())));
+        }
+    }
+    for (i, j) in file.joints.iter().enumerate() {
+        if cx.joints.insert(j.get_ref().name.get_ref().clone(), JointId(i as u32)).is_some() {
+            return Err(cx.err(j.get_ref().name.span(), "joints.name", format!("two joints are named '{}'", j.get_ref().name.get_ref())));
+        }
+    }
+    let mut scene = Scene::new();
+    scene.gravity = v3(*file.gravity.get_ref());
+    if !scene.gravity.is_finite() {
+        return Err(cx.err(file.gravity.span(), "gravity", "must be finite"));
+    }
+    if let Some(fc) = &file.friction_combine {
+        scene.friction_combine = match fc.get_ref().as_str() {
+            "multiply" => FrictionCombine::Multiply,
+            "average" => FrictionCombine::Average,
+            other => return Err(cx.err(fc.span(), "friction_combine", format!("unknown rule '{other}' (multiply or average)"))),
+        };
+    }
+    for (i, b) in file.bodies.iter().enumerate() {
+        let desc = cx.body_desc(i, b)?;
+        scene.add_body(desc);
+    }
+    for j in &file.joints {
+        let desc = cx.joint_desc(j)?;
+        scene.add_joint(desc);
+    }
+    let names = |list: &[Spanned<String>], key: &str| list.iter().map(|n| cx.body(n, key)).collect::<R<Vec<_>>>();
+    let objects = names(file.objects.get_ref(), "objects")?;
+    let observed = names(&file.observed, "observed")?;
+    if objects.is_empty() {
+        return Err(cx.err(file.objects.span(), "objects", "a task needs at least one movable object"));
+    }
+    let mut seen = std::collections::HashSet::new();
+    for (name, id) in file.objects.get_ref().iter().chain(&file.observed).zip(objects.iter().chain(&observed)) {
+        if !seen.insert(*id) {
+            return Err(cx.err(name.span(), "objects", format!("'{}' is listed twice among objects and observed", name.get_ref())));
+        }
+    }
+    for (name, &id) in file.objects.get_ref().iter().zip(&objects) {
+        if scene.bodies[id.index()].kind == BodyKind::Fixed {
+            return Err(cx.err(name.span(), "objects", format!("'{}' is fixed; PickPlace moves dynamic bodies", name.get_ref())));
+        }
+    }
+    let slots: Vec<BodyId> = objects.iter().chain(&observed).copied().collect();
+    let over: Option<&OverrideFile> = file.profiles.as_ref().and_then(|p| match options.profile {
+        Profile::Paper => p.get_ref().paper.as_ref(),
+        Profile::Reference => p.get_ref().reference.as_ref(),
+    });
+    let goal_file = over.and_then(|o| o.goal.as_ref()).unwrap_or(&file.goal);
+    let goal = goal(&cx, goal_file, &slots, &objects, &scene)?;
+    let start_z = over.and_then(|o| o.start_z.as_ref()).unwrap_or(&file.start.get_ref().z);
+    if start_z.get_ref().len() != objects.len() {
+        return Err(cx.err(
+            start_z.span(),
+            "start.z",
+            format!("one height per object: {} objects, {} heights", objects.len(), start_z.get_ref().len()),
+        ));
+    }
+    if start_z.get_ref().iter().any(|z| !z.is_finite()) {
+        return Err(cx.err(start_z.span(), "start.z", "heights must be finite"));
+    }
+    let reset = names(over.and_then(|o| o.reset_each_expand.as_deref()).unwrap_or(&file.reset_each_expand), "reset_each_expand")?;
+    let reach = match &file.placement {
+        None => Reach::RELEASED,
+        Some(p) => {
+            let f = p.get_ref();
+            let r = Reach {
+                radius: [f.radius[0] as f32, f.radius[1] as f32],
+                height: [f.height[0] as f32, f.height[1] as f32],
+                z_clip: f.z_clip as f32,
+            };
+            let ok = r.radius.iter().chain(&r.height).all(|v| v.is_finite())
+                && r.z_clip.is_finite()
+                && 0.0 <= r.radius[0]
+                && r.radius[0] < r.radius[1]
+                && r.height[0] < r.height[1];
+            if !ok {
+                return Err(cx.err(p.span(), "placement", "radius and height are finite [min, max) ranges with min < max, radius ≥ 0"));
+            }
+            r
+        }
+    };
+    let (linking, knots) = match &file.actions {
+        None => (false, vec![]),
+        Some(a) => {
+            let knots = a
+                .get_ref()
+                .untie
+                .iter()
+                .map(|n| {
+                    cx.joints
+                        .get(n.get_ref())
+                        .copied()
+                        .ok_or_else(|| cx.err(n.span(), "actions.untie", format!("no joint is named '{}'", n.get_ref())))
+                })
+                .collect::<R<Vec<_>>>()?;
+            (a.get_ref().link, knots)
+        }
+    };
+    let robot = match &file.robot {
+        None => RobotMount::UNSCALED,
+        Some(r) => {
+            let f = r.get_ref();
+            if let Some(arm) = &f.arm
+                && arm.get_ref() != "iiwa14"
+            {
+                return Err(cx.err(
+                    arm.span(),
+                    "robot.arm",
+                    format!("unknown arm '{}'; the built-in is iiwa14 (`curio plan --robot URDF` loads another)", arm.get_ref()),
+                ));
+            }
+            if !(f.scale.is_finite() && f.scale > 0.0 && f.home_bearing.is_finite()) {
+                return Err(cx.err(r.span(), "robot", "`scale` must be positive and `home_bearing` finite"));
+            }
+            RobotMount { scale: f.scale, home_bearing: f.home_bearing }
+        }
+    };
+    let hinge = match &file.hinge_observation {
+        None => None,
+        Some(h) => {
+            let axis = v3(h.get_ref().axis);
+            if !axis.is_finite() || (axis.length() - 1.0).abs() > 1e-3 {
+                return Err(cx.err(h.span(), "hinge_observation.axis", "must be a unit vector"));
+            }
+            Some(HingeObs { body: cx.body(&h.get_ref().body, "hinge_observation.body")?, axis })
+        }
+    };
+    let spec = TaskSpec {
+        name: file.name.get_ref().clone(),
+        profile: options.profile,
+        scene,
+        objects,
+        observed,
+        linking,
+        knots,
+        hinge,
+        orientation: crate::manip::Orientation::Euler,
+        start_z: start_z.get_ref().iter().map(|&z| z as f32).collect(),
+        settle_start: false,
+        reach,
+        robot,
+        goal,
+        settle: crate::manip::Settle::FAST,
+        carry: crate::manip::Carry::Component,
+        codec: Codec::Paper,
+        reset_each_expand: reset,
+    };
+    let mut spec = apply_profile(spec, options);
+    if let Some(c) = over.and_then(|o| o.codec.as_ref()) {
+        spec.codec = match c.get_ref().as_str() {
+            "paper" => Codec::Paper,
+            "released" => Codec::Released,
+            other => return Err(cx.err(c.span(), "profiles.codec", format!("unknown codec '{other}' (paper or released)"))),
+        };
+    }
+    if let Some(s) = file.start.get_ref().settle {
+        spec.settle_start = s;
+    }
+    check_overlaps(&cx, file, &spec)?;
+    let whole = 0..0;
+    spec.validate().map_err(|e| cx.err(whole.clone(), "", e.to_string()))?;
+    spec.scene.validate().map_err(|e| cx.err(whole, "", e.to_string()))?;
+    Ok(spec)
+}
+
+fn goal(cx: &Ctx<'_>, g: &Spanned<GoalFile>, slots: &[BodyId], objects: &[BodyId], scene: &Scene) -> R<Goal> {
+    let f = g.get_ref();
+    let kind = f.kind.get_ref().as_str();
+    let key = |s: &str| format!("goal.{s}");
+    let missing = |name: &str| cx.err(g.span(), key(name), format!("a `{kind}` goal needs `{name}`"));
+    let slot = |n: &Spanned<String>, k: &str| {
+        let id = cx.body(n, &key(k))?;
+        slots.iter().position(|&s| s == id).ok_or_else(|| {
+            cx.err(n.span(), key(k), format!("'{}' is neither an object nor observed, so the state does not hold it", n.get_ref()))
+        })
+    };
+    let num = |v: &Option<Spanned<f64>>, name: &str, min: f64, inclusive: bool| {
+        v.as_ref().ok_or_else(|| missing(name)).and_then(|v| cx.finite(v, &key(name), min, inclusive))
+    };
+    let height = |v: &Option<Spanned<f64>>, name: &str| {
+        let v = v.as_ref().ok_or_else(|| missing(name))?;
+        if !v.get_ref().is_finite() {
+            return Err(cx.err(v.span(), key(name), "must be finite"));
+        }
+        Ok(*v.get_ref() as f32)
+    };
+    // Every key a goal type does not read is an error, so a misplaced key is not silently ignored.
+    let allowed: &[&str] = match kind {
+        "above" => &["height", "hold"],
+        "tower" => &["count", "hold"],
+        "sorted-bands" => &["bands"],
+        "beyond" => &["object", "distance"],
+        "below" => &["object", "height"],
+        "near" => &["objects", "point", "radius"],
+        "launched" => &["object", "surface", "gap"],
+        other => {
+            return Err(cx.err(
+                f.kind.span(),
+                key("type"),
+                format!("unknown goal type '{other}' (above, tower, sorted-bands, beyond, below, near, launched)"),
+            ));
+        }
+    };
+    let present = [
+        ("height", f.height.is_some()),
+        ("hold", f.hold.is_some()),
+        ("count", f.count.is_some()),
+        ("bands", f.bands.is_some()),
+        ("object", f.object.is_some()),
+        ("objects", f.objects.is_some()),
+        ("distance", f.distance.is_some()),
+        ("point", f.point.is_some()),
+        ("radius", f.radius.is_some()),
+        ("surface", f.surface.is_some()),
+        ("gap", f.gap.is_some()),
+    ];
+    if let Some((name, _)) = present.iter().find(|(n, p)| *p && !allowed.contains(n)) {
+        return Err(cx.err(g.span(), key(name), format!("a `{kind}` goal has no `{name}`")));
+    }
+    Ok(match kind {
+        "above" => Goal::Tower { height: height(&f.height, "height")?, hold: num(&f.hold, "hold", 0.0, true)? },
+        "tower" => {
+            let count = f.count.as_ref().ok_or_else(|| missing("count"))?;
+            let k = *count.get_ref();
+            if k < 2 || k as usize > objects.len() {
+                return Err(cx.err(
+                    count.span(),
+                    key("count"),
+                    format!("a tower has 2 to {} (the objects) blocks, got {k}", objects.len()),
+                ));
+            }
+            let height = tower_height(scene, objects, k as usize).ok_or_else(|| {
+                cx.err(
+                    count.span(),
+                    key("count"),
+                    format!(
+                        "with these objects' heights no height threshold tells a {k}-tower from a {}-tower; use an `above` goal",
+                        k - 1
+                    ),
+                )
+            })?;
+            Goal::Tower { height, hold: num(&f.hold, "hold", 0.0, true)? }
+        }
+        "sorted-bands" => {
+            let bands = f.bands.as_ref().ok_or_else(|| missing("bands"))?;
+            if bands.is_empty() || bands.len() > objects.len() || bands.iter().any(|[lo, hi]| lo.is_nan() || hi.is_nan() || lo >= hi) {
+                return Err(cx.err(g.span(), key("bands"), "1 to k bands, each [lo, hi] with lo < hi (±inf allowed)"));
+            }
+            Goal::SortedBands { bands: bands.iter().map(|&[lo, hi]| (lo as f32, hi as f32)).collect() }
+        }
+        "beyond" => Goal::Outside {
+            slot: slot(f.object.as_ref().ok_or_else(|| missing("object"))?, "object")?,
+            radius: num(&f.distance, "distance", 0.0, false)?,
+        },
+        "below" => {
+            Goal::Below { slot: slot(f.object.as_ref().ok_or_else(|| missing("object"))?, "object")?, z: height(&f.height, "height")? }
+        }
+        "near" => {
+            let list = f.objects.as_ref().ok_or_else(|| missing("objects"))?;
+            if list.is_empty() {
+                return Err(cx.err(g.span(), key("objects"), "name at least one object"));
+            }
+            let point = v3(f.point.ok_or_else(|| missing("point"))?);
+            if !point.is_finite() {
+                return Err(cx.err(g.span(), key("point"), "must be finite"));
+            }
+            Goal::AllNear {
+                slots: list.iter().map(|n| slot(n, "objects")).collect::<R<_>>()?,
+                point,
+                radius: num(&f.radius, "radius", 0.0, false)?,
+            }
+        }
+        _ => {
+            let target = cx.body(f.object.as_ref().ok_or_else(|| missing("object"))?, &key("object"))?;
+            let surface = cx.body(f.surface.as_ref().ok_or_else(|| missing("surface"))?, &key("surface"))?;
+            Goal::Launched { target, surface, gap: num(&f.gap, "gap", 0.0, false)? }
+        }
+    })
+}
+
+/// The height threshold of a `count`-tower: above the highest top-object centre any tower of
+/// `count − 1` objects can reach (the tallest objects, the shortest of them on top), below the
+/// lowest one a `count`-tower can have (the shortest objects, the tallest on top), halfway
+/// between; `None` when the first is not below the second.
+pub fn tower_height(scene: &Scene, objects: &[BodyId], count: usize) -> Option<f32> {
+    let mut h: Vec<f32> = objects.iter().map(|&b| body_height(&scene.bodies[b.index()])).collect();
+    h.sort_by(f32::total_cmp);
+    let tallest: Vec<f32> = h.iter().rev().take(count - 1).copied().collect();
+    let below_max = tallest.iter().sum::<f32>() - tallest.last()? / 2.0;
+    let shortest = &h[..count];
+    let above_min = shortest.iter().sum::<f32>() - shortest.last()? / 2.0;
+    (below_max < above_min).then_some((below_max + above_min) / 2.0)
+}
+
+fn body_height(b: &BodyDesc) -> f32 {
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for p in &b.parts {
+        if let Some(s) = p.shape.to_parry() {
+            let aabb = s.compute_aabb(&p.engine_local());
+            lo = lo.min(aabb.mins.z);
+            hi = hi.max(aabb.maxs.z);
+        }
+    }
+    (hi - lo).max(0.0)
+}
+
+/// Bodies the file places (not the objects, which the start sampler places) must not sit inside
+/// one another, except where a joint holds them together.
+fn check_overlaps(cx: &Ctx<'_>, file: &SceneFile, spec: &TaskSpec) -> R<()> {
+    let scene = &spec.scene;
+    let Ok(shapes) = scene.shapes() else { return Ok(()) };
+    let placed: Vec<usize> = (0..scene.bodies.len()).filter(|&i| !spec.objects.contains(&BodyId(i as u32))).collect();
+    for (n, &i) in placed.iter().enumerate() {
+        for &j in &placed[n + 1..] {
+            let (a, b) = (&scene.bodies[i], &scene.bodies[j]);
+            if a.kind == BodyKind::Fixed && b.kind == BodyKind::Fixed {
+                continue;
+            }
+            if scene.joints.iter().any(|jt| (jt.a.index(), jt.b.index()) == (i, j) || (jt.a.index(), jt.b.index()) == (j, i)) {
+                continue;
+            }
+            let depth = penetration(&shapes[i], &a.pose, &shapes[j], &b.pose);
+            if depth > MAX_START_OVERLAP {
+                let at = &file.bodies[j];
+                return Err(cx.err(
+                    at.span(),
+                    format!("bodies.{}.pose", b.name),
+                    format!("'{}' starts {depth:.3} m inside '{}'", b.name, a.name),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn penetration(a: &crate::scene::BodyParts, pa: &Pose, b: &crate::scene::BodyParts, pb: &Pose) -> f32 {
+    let mut deepest = 0.0f32;
+    for (sa, la) in a {
+        for (sb, lb) in b {
+            if let Ok(Some(c)) = parry3d::query::contact(&(*pa * *la), sa.as_ref(), &(*pb * *lb), sb.as_ref(), 0.0) {
+                deepest = deepest.max(-c.dist);
+            }
+        }
+    }
+    deepest
+}

@@ -1,0 +1,96 @@
+//! Tasks as data: the versioned TOML scene format (`curio-scene/1`) that describes a task — bodies,
+//! joints, start sampler, placement region, macro-actions, goal, arm mount, profile differences —
+//! so a user plans on their own world without writing Rust, and the built-in tasks, shipped as
+//! such files in `sims/tasks/`, are read the same way.
+//!
+//! [`load_scene`] parses and validates a file into a [`TaskSpec`] under a profile, returning a
+//! [`SceneFileError`] naming file, line, column and key for any bad input; [`to_toml`] writes a
+//! task back. `docs/scene-files.md` describes the format.
+
+mod convert;
+mod emit;
+mod error;
+pub mod format;
+pub mod mesh;
+
+pub use convert::{MAX_START_OVERLAP, tower_height};
+pub use emit::{NotExpressible, to_toml, to_toml_profiles};
+pub use error::SceneFileError;
+pub use format::{FORMAT_V1, SceneFile};
+
+use crate::manip::TaskSpec;
+use crate::tasks::TaskOptions;
+use error::Locator;
+use std::path::Path;
+
+/// The built-in tasks' files, by name, embedded in the binary.
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("two-stack", include_str!("../../tasks/two-stack.toml")),
+    ("three-stack", include_str!("../../tasks/three-stack.toml")),
+    ("four-stack", include_str!("../../tasks/four-stack.toml")),
+    ("five-stack", include_str!("../../tasks/five-stack.toml")),
+    ("three-stack-5obj", include_str!("../../tasks/three-stack-5obj.toml")),
+    ("push-away", include_str!("../../tasks/push-away.toml")),
+    ("push-away-sphere", include_str!("../../tasks/push-away-sphere.toml")),
+    ("push-away-sticky", include_str!("../../tasks/push-away-sticky.toml")),
+    ("push-away-5obj", include_str!("../../tasks/push-away-5obj.toml")),
+    ("bookshelf", include_str!("../../tasks/bookshelf.toml")),
+    ("launch-block", include_str!("../../tasks/launch-block.toml")),
+    ("launch-block-reference", include_str!("../../tasks/launch-block-reference.toml")),
+];
+
+/// The file of built-in task `name`.
+pub fn builtin_file(name: &str) -> Option<&'static str> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, text)| *text)
+}
+
+/// The file name errors in built-in task `name` are reported against.
+pub fn builtin_origin(name: &str) -> String {
+    format!("<builtin>/{name}.toml")
+}
+
+/// Parses `text` without checking what it means (names, sizes, goal): the tables as written.
+/// `origin` names the file in errors.
+pub fn parse_scene(text: &str, origin: &Path) -> Result<SceneFile, SceneFileError> {
+    let file = origin.display().to_string();
+    let loc = Locator::new(&file, text);
+    toml::from_str::<SceneFile>(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let key = key_at(text, span.start);
+        let mut err = loc.at(span, key, e.message());
+        if e.span().is_none() {
+            err.line = 0;
+        }
+        err
+    })
+}
+
+/// The key named on the line of `offset`, for toml errors whose message does not name it.
+fn key_at(text: &str, offset: usize) -> String {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("");
+    match line.split_once('=') {
+        Some((k, _)) if !k.trim().is_empty() && !k.contains(['{', '[', '"']) => k.trim().to_string(),
+        _ => String::new(),
+    }
+}
+
+/// Loads the scene file `text` (read from `origin`, against which mesh paths resolve and which
+/// errors name) as the task it describes under `options`.
+pub fn load_scene(text: &str, origin: &Path, options: &TaskOptions) -> Result<TaskSpec, SceneFileError> {
+    let file = parse_scene(text, origin)?;
+    let name = origin.display().to_string();
+    convert::to_spec(&file, Locator::new(&name, text), origin, options)
+}
+
+/// Loads built-in task `name` from its embedded file.
+pub fn load_builtin(name: &str, options: &TaskOptions) -> Option<Result<TaskSpec, SceneFileError>> {
+    builtin_file(name).map(|text| load_scene(text, Path::new(&builtin_origin(name)), options))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,76 @@
+//! `curio scene check FILE` and `curio scene show NAME`, and reading `curio plan --scene FILE`:
+//! the command-line face of scene files (`curio_sims::scene_file`).
+
+use crate::CliError;
+use crate::run::PlanArgs;
+use curio::Profile;
+use curio_rapier::run::{SceneSource, start_seed};
+use curio_sims::TaskOptions;
+use curio_sims::scene_file::{BUILTIN, builtin_file};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `curio scene …`.
+#[derive(Debug, clap::Subcommand)]
+pub enum SceneCommand {
+    /// Validate a scene file and print its task's dimensions under both profiles.
+    Check {
+        /// The scene file (TOML).
+        file: PathBuf,
+    },
+    /// Print a built-in task's scene file, a starting point for one's own.
+    Show {
+        /// Built-in task name (see `curio tasks`).
+        name: String,
+    },
+}
+
+/// Runs `curio scene …`.
+pub fn command(cmd: &SceneCommand) -> Result<ExitCode, CliError> {
+    match cmd {
+        SceneCommand::Show { name } => {
+            let text = builtin_file(name).ok_or_else(|| {
+                CliError::Input(format!(
+                    "no built-in scene '{name}'; built-in scenes: {}",
+                    BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                ))
+            })?;
+            print!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
+        SceneCommand::Check { file } => {
+            let source = SceneSource::read(file).map_err(CliError::Input)?;
+            for profile in [Profile::Paper, Profile::Reference] {
+                let spec = source.load(&TaskOptions::profile(profile)).map_err(CliError::Input)?;
+                // The engine builds it and the sampler finds a start state: what `curio plan` needs first.
+                let mut sim =
+                    curio_rapier::RapierSim::new(spec.clone()).map_err(|e| CliError::Input(format!("{}: {e}", file.display())))?;
+                sim.start_state(start_seed(0)).map_err(|e| CliError::Input(format!("{}: start state: {e}", file.display())))?;
+                if profile == Profile::Paper {
+                    println!(
+                        "{}: task '{}': {} bodies, {} joints, {} objects, {} observed",
+                        file.display(),
+                        spec.name,
+                        spec.scene.bodies.len(),
+                        spec.scene.joints.len(),
+                        spec.k(),
+                        spec.observed.len()
+                    );
+                }
+                println!("  {:<9} state {:>4}  action {:>3}", profile.name(), spec.obs_dim(), spec.action_dim());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// For `curio plan --scene FILE`: reads the file once into `args.scene_source` and names the run
+/// after its task (run folder `runs/<name>-seed<seed>`, run.json's `task`).
+pub fn resolve(args: &mut PlanArgs) -> Result<(), CliError> {
+    let Some(path) = &args.scene else { return Ok(()) };
+    let source = SceneSource::read(path).map_err(CliError::Input)?;
+    let spec = source.load(&TaskOptions::profile(args.profile)).map_err(CliError::Input)?;
+    args.task = spec.name;
+    args.scene_source = Some(source);
+    Ok(())
+}
