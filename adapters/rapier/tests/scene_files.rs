@@ -8,6 +8,8 @@ use curio_sims::tasks::coded_task_spec;
 use curio_sims::{Profile, TaskOptions};
 use std::path::PathBuf;
 
+// The helpers are shared with the other scripted-plan tests; this one needs two of them.
+#[allow(dead_code)]
 mod common;
 use common::{pp, run};
 
