@@ -106,7 +106,7 @@ impl Ctx<'_> {
                 .map_err(|e| self.err(span.clone(), format!("{key}.mesh"), format!("'{}': {e}", path.display())))?;
             Shape::ConvexHull { points: points.into_iter().map(|p| p * scale as f32).collect() }
         };
-        let flat = matches!(shape, Shape::ConvexHull { .. }) && !(shape.volume() > 1e-9);
+        let flat = matches!(shape, Shape::ConvexHull { .. }) && shape.volume().partial_cmp(&1e-9) != Some(std::cmp::Ordering::Greater);
         if flat || shape.to_parry().is_none() {
             let what = if matches!(shape, Shape::ConvexHull { .. }) {
                 "degenerate convex hull (needs at least 4 finite points not all in one plane)"

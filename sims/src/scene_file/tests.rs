@@ -169,7 +169,7 @@ fn shape() -> impl Strategy<Value = Shape> {
 prop_compose! {
     fn scene_task()(
         objects in prop::collection::vec((shape(), f32s(0.01, 5.0), f32s(0.0, 1.5), f32s(0.0, 1.0), f32s(0.02, 0.3)), 1..5),
-        fixed in prop::collection::vec((shape(), f32s(-3.0, 3.0), f32s(-3.0, 3.0), f32s(-3.14, 3.14)), 0..3),
+        fixed in prop::collection::vec((shape(), f32s(-3.0, 3.0), f32s(-3.0, 3.0), f32s(-std::f32::consts::PI, std::f32::consts::PI)), 0..3),
         goal_kind in 0..4usize,
         height in f32s(0.0, 1.0),
         profile in prop_oneof![Just(Profile::Paper), Just(Profile::Reference)],
