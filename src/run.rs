@@ -6,7 +6,7 @@ use crate::atomic::write_atomic;
 use crate::progress::Bar;
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
 use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, Status, StepRecord, TerminationExt};
-use curio_rapier::run::{ArmSim, BestNode, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_with_arm, parse_profile, start_seed};
+use curio_rapier::run::{ArmSim, BestNode, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_spec_with_arm, parse_profile, start_seed};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -19,8 +19,16 @@ pub const DEFAULT_MAX_NODES: usize = 1 << 20;
 /// Arguments of `curio plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// Task name (see `curio tasks`).
+    /// Task name (see `curio tasks`); with `--scene`, the file's task instead.
+    #[arg(required_unless_present = "scene", default_value = "")]
     pub task: String,
+    /// Plan the task a scene file describes (`curio scene show NAME` prints a built-in one to
+    /// start from; docs/scene-files.md describes the format).
+    #[arg(long, conflicts_with = "task")]
+    pub scene: Option<PathBuf>,
+    /// The scene file's content, read once (`crate::scene::resolve`).
+    #[arg(skip)]
+    pub scene_source: Option<curio_rapier::run::SceneSource>,
     /// Master seed: start state, networks and search all derive from it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -185,7 +193,12 @@ impl PlanArgs {
     /// [`MAX_BATCH_SIZE`], a task the arm cannot act in.
     pub(crate) fn validate(&self) -> Result<(), CliError> {
         let fail = |m: String| Err(CliError::Input(m));
-        let task = Task::by_name(&self.task).map_err(CliError::Input)?;
+        // A scene file's task is physical and not in the catalogue.
+        let task = match self.scene_source {
+            Some(_) => None,
+            None => Some(Task::by_name(&self.task).map_err(CliError::Input)?),
+        };
+        let physical = task.is_none() || matches!(task, Some(Task::Physical(_)));
         if let Some(b) = self.batch_size {
             let most = (MAX_BATCH_SIZE as u64).min(self.max_samples);
             if b as u64 > most {
@@ -196,14 +209,14 @@ impl PlanArgs {
             }
         }
         if let Some(robot) = &self.robot {
-            if !matches!(task, Task::Physical(_)) {
+            if !physical {
                 return fail(format!("--robot {}: task '{}' is analytic and has no arm", robot.display(), self.task));
             }
             if self.profile != Profile::Paper {
                 return fail(format!("--robot {}: the reference profile never uses the arm", robot.display()));
             }
         }
-        if let Task::Physical(name) = task
+        if let Some(Task::Physical(name)) = task
             && self.arm()
             && let Some(why) = curio_rapier::run::arm_unreachable(name)
         {
@@ -228,6 +241,7 @@ impl PlanArgs {
             return 1;
         }
         self.threads.unwrap_or_else(|| match Task::by_name(&self.task) {
+            _ if self.scene_source.is_some() => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_DEFAULT_THREADS)),
             Ok(Task::Physical(_)) => std::thread::available_parallelism().map_or(1, |n| n.get().min(MAX_DEFAULT_THREADS)),
             _ => 1,
         })
@@ -308,6 +322,14 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
 /// for writability before any planning time is spent) and draws a progress bar when `progress`.
 pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
     args.validate()?;
+    let options = curio_sims::TaskOptions::profile(args.profile);
+    if let Some(scene) = &args.scene_source {
+        let spec = scene.load(&options).map_err(CliError::Input)?;
+        if let Some(out) = out {
+            ensure_writable(out)?;
+        }
+        return plan_physical(args, out, progress, spec);
+    }
     let task = Task::by_name(&args.task).map_err(CliError::Input)?;
     if let Some(out) = out {
         ensure_writable(out)?;
@@ -324,17 +346,23 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
             plan_with(args, out, progress, sim, root, &no_motions)
         }
         Task::Physical(name) => {
-            let options = curio_sims::TaskOptions::profile(args.profile);
-            if args.arm() {
-                let mut sim = build_with_arm(name, &options, args.robot.as_deref()).map_err(CliError::Input)?;
-                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, out, progress, sim, root, &arm_motions)
-            } else {
-                let mut sim = curio_rapier::build(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
-                let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-                plan_with(args, out, progress, sim, root, &no_motions)
-            }
+            let spec = curio_sims::task_spec(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
+            plan_physical(args, out, progress, spec)
         }
+    }
+}
+
+/// Plans a physical task on rapier, with the arm or teleporting.
+fn plan_physical(args: &PlanArgs, out: Option<&Path>, progress: bool, spec: curio_sims::TaskSpec) -> Result<RunFile, CliError> {
+    let start_seed = start_seed(args.seed);
+    if args.arm() {
+        let mut sim = build_spec_with_arm(spec, args.robot.as_deref()).map_err(CliError::Input)?;
+        let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+        plan_with(args, out, progress, sim, root, &arm_motions)
+    } else {
+        let mut sim = curio_rapier::RapierSim::new(spec).map_err(|e| CliError::Input(e.to_string()))?;
+        let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
+        plan_with(args, out, progress, sim, root, &no_motions)
     }
 }
 
@@ -650,12 +678,13 @@ pub(crate) fn finish_run<S: Simulator>(
         wall_s: searched.wall_s,
         samples_per_s: p.samples as f64 / searched.wall_s.max(1e-9),
         threads: args.threads(),
-        arm: matches!(Task::by_name(&args.task), Ok(Task::Physical(_))) && args.arm(),
+        arm: (args.scene_source.is_some() || matches!(Task::by_name(&args.task), Ok(Task::Physical(_)))) && args.arm(),
         robot: args.robot.clone(),
         loaded_nets: args
             .load_nets
             .as_ref()
             .map(|from| curio_rapier::run::LoadedNets { from: from.clone(), parts: args.transfer.name().into() }),
+        scene: args.scene_source.clone(),
         config: searched.config,
         start_state,
         plan: steps,

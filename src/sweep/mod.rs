@@ -314,6 +314,8 @@ fn plan_args(task: &str, a: &Algo, name: &str, seed: u64, args: &SweepArgs, thre
     let has_nets = a.algo == "csp" && (a.curiosity != Some("none") || a.policy != Some("random"));
     PlanArgs {
         task: task.to_string(),
+        scene: None,
+        scene_source: None,
         seed,
         algo: a.algo.to_string(),
         alpha: a.alpha,
