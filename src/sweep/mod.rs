@@ -188,7 +188,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
                             }
                             _ => None,
                         };
-                        grid.push(Cell { task: task.clone(), algo: *a, name: condition.trial_name(a.name), seed, from });
+                        grid.push(Cell { task: task.clone(), algo: a, name: condition.trial_name(a.name), seed, from });
                     }
                     full += 1;
                 }
