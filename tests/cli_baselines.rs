@@ -4,19 +4,10 @@
 
 mod common;
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn curio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
-}
+use common::{curio, run_json};
 
 fn tmp(name: &str) -> common::Tmp {
     common::tmp_in("curio-cli-baselines-", name)
-}
-
-fn run_json(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
 }
 
 const BASELINES: [&str; 4] = ["rrt", "ppo", "a2c", "ppo-rnd"];

@@ -4,28 +4,13 @@
 
 mod common;
 
+use common::{curio, one_error_line, run_json};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn curio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
-}
 
 fn tmp(name: &str) -> common::Tmp {
     common::tmp_in("curio-cli-robust-", name)
-}
-
-fn run_json(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
-}
-
-fn one_error_line(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(lines.len(), 1, "expected one error line, got {err:?}");
-    assert!(lines[0].starts_with("error: "), "{err:?}");
-    lines[0].to_string()
 }
 
 /// Exit 2 with one error line containing `want`, and no output folder left behind.

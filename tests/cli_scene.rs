@@ -1,16 +1,15 @@
 //! `curio plan --scene`, `curio scene check`/`show` end to end: a user's scene file plans, its run
 //! replays from run.json alone, and a bad file is one located error line with exit 2.
 
+mod common;
+
+use common::curio;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn curio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("curio-cli-scene-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+/// A fresh, existing folder called `name`, removed when the test ends.
+fn tmp(name: &str) -> common::Tmp {
+    let d = common::tmp_in("curio-cli-scene-", name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -19,13 +18,10 @@ fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/scenes").join(name)
 }
 
+/// The one error line of a refused command, which exits 2.
 fn one_error_line(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(lines.len(), 1, "expected one error line, got {err:?}");
-    assert!(lines[0].starts_with("error: "), "{err:?}");
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    lines[0].to_string()
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    common::one_error_line(o)
 }
 
 #[test]

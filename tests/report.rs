@@ -5,19 +5,15 @@
 
 mod common;
 
+use common::curio;
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::{Command, Output};
 
 /// The committed log; how it was made is in tests/data/README.md.
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sweep-small.jsonl");
 /// The sizes report.md's figures are drawn at (src/report/plots.rs).
 const SAMPLES_SIZE: (u32, u32) = (900, 540);
 const WELCH_SIZE: (u32, u32) = (680, 620);
-
-fn curio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
-}
 
 fn tmp(name: &str) -> common::Tmp {
     common::tmp_in("curio-report-", name)

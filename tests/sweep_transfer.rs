@@ -2,46 +2,25 @@
 //! the paper's four transfer conditions of another, each target seed paired with one source run,
 //! and every way to ask for a transfer that cannot happen is refused before a trial runs.
 
+mod common;
+
+use common::curio;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-fn curio(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).output().expect("run curio")
-}
-
-/// A folder of this test's own, removed when the test ends however it ends.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("curio-transfer-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Scratch(d)
-    }
-
-    fn join(&self, p: &str) -> PathBuf {
-        self.0.join(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+fn tmp(name: &str) -> common::Tmp {
+    common::tmp_in("curio-transfer-", name)
 }
 
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// The one error line of a refused command, which exits 2.
 fn one_error_line(o: &Output) -> String {
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(lines.len(), 1, "expected one error line, got {err:?}");
-    lines[0].to_string()
+    common::one_error_line(o)
 }
 
 fn trials(log: &Path) -> Vec<Value> {
@@ -57,7 +36,7 @@ fn sweep(seeds: &str, out: &Path, extra: &[&str]) -> Output {
 
 #[test]
 fn a_saved_run_set_feeds_every_transfer_condition_seed_by_seed() {
-    let dir = Scratch::new("conditions");
+    let dir = tmp("conditions");
     let set = dir.join("set");
     ok(&sweep("0..2", &dir.join("source.jsonl"), &["--save-nets", set.to_str().unwrap()]));
     for s in 0..3 {
@@ -100,7 +79,7 @@ fn a_saved_run_set_feeds_every_transfer_condition_seed_by_seed() {
 
 #[test]
 fn transfers_that_cannot_happen_are_refused_before_any_trial() {
-    let dir = Scratch::new("refused");
+    let dir = tmp("refused");
     let set = dir.join("set");
     ok(&sweep("0..1", &dir.join("source.jsonl"), &["--save-nets", set.to_str().unwrap()]));
     let set = set.to_str().unwrap();

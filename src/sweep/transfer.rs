@@ -147,28 +147,6 @@ fn list(names: &[String]) -> String {
 mod tests {
     use super::*;
 
-    /// A folder of this test's own, removed when the test ends however it ends.
-    struct Scratch(PathBuf);
-
-    impl Scratch {
-        fn new(name: &str) -> Self {
-            let p = std::env::temp_dir().join(format!("curio-test-{name}-{}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&p);
-            std::fs::create_dir_all(&p).unwrap();
-            Scratch(p)
-        }
-
-        fn path(&self) -> &Path {
-            &self.0
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
     #[test]
     fn trial_names_keep_the_plain_name_for_no_transfer() {
         assert_eq!(Condition::None.trial_name("csp"), "csp");
@@ -191,7 +169,7 @@ mod tests {
 
     #[test]
     fn sources_pair_in_seed_order_and_refuse_running_out() {
-        let set = Scratch::new("transfer-sources");
+        let set = tempfile::tempdir().unwrap();
         for s in [7, 3, 12] {
             std::fs::create_dir_all(run_dir(set.path(), "three-stack", "csp", s)).unwrap();
         }
