@@ -4,14 +4,14 @@
 
 mod common;
 
-use common::Reasons;
+use common::{Line, Reasons};
 use curio::nn::world::{RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::nn::{ActorCriticPolicy, Algo, PolicyConfig};
 use curio::{
     Curiosity, DrlAgent, DrlConfig, MaxSamples, NoCuriosity, Plan, Rrt, RrtConfig, SampleConfiguration, Simulator, Status, StepRecord,
     StopReason, replay_records,
 };
-use curio::{Infeasible, Outcome, PlanRng, SimSpec};
+use curio::{Outcome, PlanRng, SimSpec};
 
 /// The line walk of `common::Line` between walls at ±3: a policy that drifts away from the
 /// goal comes back to it, as a physical task's placement region bounds where objects go.
@@ -22,22 +22,22 @@ impl Simulator for Segment {
     type State = f32;
     type MacroAction = f32;
     fn spec(&self) -> SimSpec {
-        SimSpec::new(1, 1)
+        Line.spec()
     }
     fn observe(&self, s: &f32, obs: &mut [f32]) {
-        obs[0] = *s;
+        Line.observe(s, obs)
     }
     fn decode(&self, raw: &[f32]) -> Option<f32> {
-        Some(raw[0])
+        Line.decode(raw)
     }
     fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
-        if a.abs() > 0.9 {
-            return Outcome::Infeasible(Infeasible::Unreachable);
+        match Line.expand(s, a, seed) {
+            Outcome::Child(x) => Outcome::Child(x.clamp(-3.0, 3.0)),
+            infeasible => infeasible,
         }
-        Outcome::Child((s + a * 0.5 + (seed % 7) as f32 * 1e-3).clamp(-3.0, 3.0))
     }
     fn is_goal(&self, s: &f32) -> bool {
-        *s > 2.5
+        Line.is_goal(s)
     }
 }
 
