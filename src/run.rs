@@ -58,6 +58,11 @@ pub struct PlanArgs {
     /// Wall-time budget in seconds.
     #[arg(long, value_parser = positive_f64)]
     pub max_seconds: Option<f64>,
+    /// Resident-memory limit of the process: bytes, or a number with K, M, G or T (powers of
+    /// 1024), e.g. `8G`. A run that reaches it stops with status `budget:memory` and writes its
+    /// folder as any exhausted run does, instead of being killed by the operating system. Linux only.
+    #[arg(long, value_parser = byte_size)]
+    pub max_memory: Option<u64>,
     /// Expansion threads; results do not depend on it. Default: every core for physical tasks,
     /// 1 for analytic ones (a sub-microsecond expansion gains nothing from a second thread).
     #[arg(long, value_parser = positive_usize)]
@@ -208,6 +213,11 @@ impl PlanArgs {
                 ));
             }
         }
+        if let Some(bytes) = self.max_memory
+            && let Err(e) = curio::MaxMemory::new(bytes)
+        {
+            return fail(format!("--max-memory: {e}"));
+        }
         if let Some(robot) = &self.robot {
             if !physical {
                 return fail(format!("--robot {}: task '{}' is analytic and has no arm", robot.display(), self.task));
@@ -262,6 +272,31 @@ pub(crate) fn positive_u64(s: &str) -> Result<u64, String> {
 
 pub(crate) fn positive_usize(s: &str) -> Result<usize, String> {
     positive_u64(s).and_then(|v| usize::try_from(v).map_err(|_| format!("{v} is too large")))
+}
+
+/// A byte count: digits with an optional K, M, G or T suffix (powers of 1024, `B`/`iB` allowed
+/// after it), more than zero.
+pub(crate) fn byte_size(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let t = t.strip_suffix("iB").or_else(|| t.strip_suffix('B')).unwrap_or(t);
+    let (digits, shift) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => {
+            let shift = match c.to_ascii_uppercase() {
+                'K' => 10,
+                'M' => 20,
+                'G' => 30,
+                'T' => 40,
+                _ => return Err(format!("'{s}' is not a size: the unit must be K, M, G or T")),
+            };
+            (&t[..i], shift)
+        }
+        _ => (t, 0),
+    };
+    let v: u64 = digits.trim().parse().map_err(|_| format!("'{s}' is not a size (e.g. 1073741824, 512M, 8G)"))?;
+    if v == 0 {
+        return Err("must be more than 0".into());
+    }
+    v.checked_mul(1 << shift).ok_or_else(|| format!("'{s}' is too large"))
 }
 
 fn unit_interval(s: &str) -> Result<f32, String> {
@@ -614,10 +649,16 @@ pub(crate) fn best_node<S: Simulator>(tree: &curio::Tree<S::State>, sim: &S) -> 
 
 /// The run's termination: `--max-samples`, `--max-seconds` when given, and the process's stop
 /// flag (Ctrl-C, SIGTERM: [`crate::interrupt`]).
+/// The `--max-memory` condition. [`PlanArgs::validate`] has already refused the flag where the
+/// platform cannot read the resident set, so the `None` of a failed `new` is never reached.
+fn memory_limit(bytes: Option<u64>) -> Option<curio::MaxMemory> {
+    bytes.and_then(|b| curio::MaxMemory::new(b).ok())
+}
+
 pub(crate) fn budget(args: &PlanArgs) -> impl curio::Termination {
     // A limit past what a Duration holds (~5.8e11 years; `1e20` parses) is no limit at all.
     let wall = MaxWallTime(args.max_seconds.and_then(|s| Duration::try_from_secs_f64(s).ok()).unwrap_or(Duration::MAX));
-    MaxSamples(args.max_samples).or(wall).or(crate::interrupt::flag())
+    MaxSamples(args.max_samples).or(wall).or(crate::interrupt::flag()).or(memory_limit(args.max_memory))
 }
 
 /// What a search (the planner or a baseline) hands to [`finish_run`].
@@ -712,6 +753,7 @@ fn reason_name(r: curio::StopReason) -> &'static str {
         curio::StopReason::External => "external",
         curio::StopReason::Condition => "condition",
         curio::StopReason::TreeFull => "tree-full",
+        curio::StopReason::Memory => "memory",
     }
 }
 

@@ -65,5 +65,5 @@ pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, StepRecord, 
 pub use rng::{PlanRng, derive_seed};
 pub use sampler::{Expansions, Selection};
 pub use sim::{Infeasible, InfeasibleCounts, Outcome, SampleConfiguration, SimSpec, Simulator};
-pub use termination::{FromFn, MaxNodes, MaxSamples, MaxWallTime, StopFlag, StopReason, Termination, TerminationExt, from_fn};
+pub use termination::{FromFn, MaxMemory, MaxNodes, MaxSamples, MaxWallTime, StopFlag, StopReason, Termination, TerminationExt, from_fn};
 pub use tree::{NodeId, Tree};

@@ -8,7 +8,7 @@
 //! described on [`crate::Planner::solve`].
 
 use crate::progress::Progress;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -29,6 +29,8 @@ pub enum StopReason {
     /// The tree holds [`crate::PlannerConfig::node_capacity`] nodes: it never grows past the
     /// room reserved for it (growing would allocate on the search path).
     TreeFull,
+    /// The process's resident memory reached the [`MaxMemory`] limit.
+    Memory,
 }
 
 /// A condition checked before every planner batch and at sample boundaries inside one (see the
@@ -83,6 +85,85 @@ impl Termination for MaxNodes {
     }
 }
 
+/// Stop once the process's resident memory (RSS, what the operating system's out-of-memory
+/// killer looks at) reaches a limit, so that a long search ends as exhausted, with its results
+/// written, instead of being killed with nothing written.
+///
+/// The whole process counts — tree, snapshots, networks, buffers and whatever else the caller
+/// holds — because that is what runs a machine out of memory. Reading it costs a few
+/// microseconds, so it is read at most once per [`MaxMemory::EVERY`] of planning time; a search
+/// can overshoot the limit by what it allocates in that time (the tree and buffers are reserved
+/// up front, so after warm-up that is mostly the states of inserted nodes). Like
+/// [`MaxWallTime`], a run it stops is not reproducible.
+#[derive(Debug, Clone)]
+pub struct MaxMemory {
+    limit: u64,
+    /// When the last reading was taken, and whether it was at or over the limit.
+    last: Cell<Option<(Duration, bool)>>,
+}
+
+impl MaxMemory {
+    /// How often, in planning time, the resident memory is read.
+    pub const EVERY: Duration = Duration::from_millis(20);
+
+    /// A limit of `bytes` of resident memory, or an error where this platform gives no
+    /// reading ([`resident_bytes`]).
+    pub fn new(bytes: u64) -> Result<Self, crate::Error> {
+        if resident_bytes().is_none() {
+            return Err(crate::Error::InvalidConfig("a memory limit needs the resident set size from /proc/self/status (Linux)".into()));
+        }
+        Ok(Self { limit: bytes, last: Cell::new(None) })
+    }
+
+    /// The limit in bytes.
+    pub fn limit(&self) -> u64 {
+        self.limit
+    }
+}
+
+impl Termination for MaxMemory {
+    fn check(&self, p: &Progress) -> Option<StopReason> {
+        let over = match self.last.get() {
+            Some((at, over)) if over || p.elapsed < at + Self::EVERY => over,
+            _ => {
+                // A reading that fails after `new` succeeded (procfs unmounted mid-run) stops
+                // nothing: the limit is a safety net, not a reason to end a healthy search.
+                let over = resident_bytes().is_some_and(|b| b >= self.limit);
+                self.last.set(Some((p.elapsed, over)));
+                over
+            }
+        };
+        over.then_some(StopReason::Memory)
+    }
+}
+
+/// The process's resident set size in bytes (`VmRSS` of `/proc/self/status`), or `None` where
+/// there is no such file (platforms other than Linux). Allocates nothing: the file is read into
+/// a buffer on the stack.
+pub fn resident_bytes() -> Option<u64> {
+    use std::io::Read;
+    let mut buf = [0u8; 4096];
+    let mut file = std::fs::File::open("/proc/self/status").ok()?;
+    let mut len = 0;
+    while len < buf.len() {
+        match file.read(&mut buf[len..]) {
+            Ok(0) => break,
+            Ok(n) => len += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(_) => return None,
+        }
+    }
+    parse_vm_rss(&buf[..len])
+}
+
+/// `VmRSS` in bytes from the text of a `/proc/<pid>/status` file (reported there in kB).
+fn parse_vm_rss(status: &[u8]) -> Option<u64> {
+    let line = status.split(|&b| b == b'\n').find(|l| l.starts_with(b"VmRSS:"))?;
+    let text = std::str::from_utf8(&line[b"VmRSS:".len()..]).ok()?.trim();
+    let kib = text.strip_suffix("kB")?.trim().parse::<u64>().ok()?;
+    kib.checked_mul(1024)
+}
+
 /// Stop when another thread raises the flag (e.g. on Ctrl-C).
 #[derive(Debug, Clone, Default)]
 pub struct StopFlag(pub Arc<AtomicBool>);
@@ -127,6 +208,17 @@ impl<F: FnMut(&Progress) -> bool> Termination for FromFn<F> {
 impl<F> std::fmt::Debug for FromFn<F> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("FromFn")
+    }
+}
+
+/// A condition that may be absent: `None` never stops and allows every sample, so an optional
+/// limit (a flag the user may leave out) composes like the others.
+impl<T: Termination> Termination for Option<T> {
+    fn check(&self, p: &Progress) -> Option<StopReason> {
+        self.as_ref().and_then(|t| t.check(p))
+    }
+    fn sample_allowance(&self, p: &Progress) -> u64 {
+        self.as_ref().map_or(u64::MAX, |t| t.sample_allowance(p))
     }
 }
 
@@ -186,6 +278,28 @@ mod tests {
 
     fn at(samples: u64, nodes: usize, secs: u64) -> Progress {
         Progress { samples, nodes, elapsed: Duration::from_secs(secs), ..Progress::default() }
+    }
+
+    #[test]
+    fn vm_rss_is_read_in_bytes_and_garbage_is_none() {
+        let status = b"Name:\tcurio\nVmPeak:\t  99999 kB\nVmRSS:\t   12345 kB\nThreads:\t2\n";
+        assert_eq!(parse_vm_rss(status), Some(12345 * 1024));
+        assert_eq!(parse_vm_rss(b"Name:\tcurio\n"), None);
+        assert_eq!(parse_vm_rss(b"VmRSS:\t lots kB\n"), None);
+        assert_eq!(parse_vm_rss(b"VmRSS:\t 12 MB\n"), None, "an unknown unit is not guessed");
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_memory_limit_below_the_resident_set_stops_and_one_above_does_not() {
+        let rss = resident_bytes().expect("Linux has /proc/self/status");
+        assert!(rss > 1 << 20, "a test process holds more than 1 MiB ({rss} bytes)");
+        let low = MaxMemory::new(rss / 2).unwrap();
+        assert_eq!(low.check(&at(0, 0, 0)), Some(StopReason::Memory));
+        assert_eq!(low.check(&at(0, 0, 0)), Some(StopReason::Memory), "once over, it stays over");
+        let high = MaxMemory::new(u64::MAX).unwrap();
+        assert_eq!(high.check(&at(0, 0, 0)), None);
+        assert_eq!(high.check(&at(5, 0, 1)), None);
     }
 
     #[test]

@@ -66,6 +66,12 @@ pub struct SweepArgs {
     /// Wall-time budget of each trial, in seconds.
     #[arg(long, value_parser = crate::run::positive_f64)]
     pub max_seconds: Option<f64>,
+    /// Resident-memory limit of the sweep process (all trials running at once), as for `curio
+    /// plan --max-memory` (e.g. `8G`). A trial it stops is not logged (the machine stopped it, not
+    /// its budget); the sweep then stops with exit status 1, keeping every finished trial, and the
+    /// same command with a higher limit or fewer --jobs resumes. Linux only.
+    #[arg(long, value_parser = crate::run::byte_size)]
+    pub max_memory: Option<u64>,
     /// Trial log (JSON lines); appended to, and trials already in it are skipped. Each shard
     /// needs a log of its own.
     #[arg(long, required = true)]
@@ -217,18 +223,27 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     let queue = Mutex::new(todo.into_iter());
     let log = Mutex::new((file, Vec::<Trial>::new()));
     let failure = Mutex::new(None::<CliError>);
+    let out_of_memory = std::sync::atomic::AtomicBool::new(false);
     let started = Instant::now();
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
                 loop {
-                    if failure.lock().map(|f| f.is_some()).unwrap_or(true) || crate::interrupt::raised() {
+                    if failure.lock().map(|f| f.is_some()).unwrap_or(true)
+                        || crate::interrupt::raised()
+                        || out_of_memory.load(std::sync::atomic::Ordering::Relaxed)
+                    {
                         break;
                     }
                     let Some(cell) = queue.lock().ok().and_then(|mut q| q.next()) else { break };
                     match run_trial(&cell, args, threads) {
                         // Stopped by the signal, not by its budget: rerun on resume, never logged.
                         Ok(trial) if trial.status == "aborted" => break,
+                        // Stopped by the machine's memory, not by its budget: the same.
+                        Ok(trial) if trial.status == "budget:memory" => {
+                            out_of_memory.store(true, std::sync::atomic::Ordering::Relaxed);
+                            break;
+                        }
                         Ok(trial) => {
                             let mut line = serde_json::to_string(&trial).expect("trial serialises");
                             line.push('\n');
@@ -276,6 +291,14 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         }
     }
     summary::write_summary(out, &summary::summarise(&in_grid, &args.tasks, &names))?;
+    if out_of_memory.into_inner() {
+        eprintln!(
+            "sweep: stopped at the --max-memory limit; {} trials of this grid are in {} (rerun with a higher limit or fewer --jobs to resume)",
+            in_grid.len(),
+            out.display()
+        );
+        return Ok(ExitCode::from(1));
+    }
     if crate::interrupt::raised() {
         eprintln!("sweep: interrupted; {} trials of this grid are in {} (run the same command to resume)", in_grid.len(), out.display());
         return Ok(ExitCode::from(crate::interrupt::INTERRUPTED));
@@ -324,6 +347,7 @@ fn plan_args(task: &str, a: &Algo, name: &str, seed: u64, args: &SweepArgs, thre
         profile: a.profile,
         max_samples: args.max_samples,
         max_seconds: args.max_seconds,
+        max_memory: args.max_memory,
         threads: Some(threads),
         batch_size: None,
         out: None,
