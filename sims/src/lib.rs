@@ -8,6 +8,7 @@ pub mod analytic;
 pub mod arm;
 pub mod manip;
 pub mod physics;
+pub mod render;
 pub mod scene;
 pub mod scene_file;
 pub mod tasks;

@@ -1,0 +1,253 @@
+//! The renderer curio uses: a scanline-free triangle rasteriser with a depth buffer, which at the
+//! scenes' few hundred triangles beats a ray per pixel at every image size measured.
+
+use super::{CHANNELS, Camera, GROUND_EXTENT, Model, NEAR, RenderError, Rgb, SKY, ground_colour, image_bytes, shade};
+use glam::{Vec2, Vec3};
+use parry3d::math::Pose;
+
+/// Per-pixel flag: the pixel shows a ground face (or nothing), so the grid pass colours it.
+const GROUND_PIXEL: u8 = 1;
+
+/// A vertex in camera coordinates: right, up, depth along the view direction.
+type CamVertex = Vec3;
+
+/// Draws a [`Model`] into RGB buffers of one size, reusing its depth buffer and scratch space
+/// between frames (no allocation per frame once warm).
+#[derive(Debug, Clone)]
+pub struct Rasterizer {
+    width: usize,
+    height: usize,
+    /// 1 / depth of the nearest surface drawn so far per pixel (0 = nothing).
+    inv_depth: Vec<f32>,
+    flags: Vec<u8>,
+    /// Scratch: the current part's vertices in camera coordinates.
+    cam: Vec<CamVertex>,
+}
+
+impl Rasterizer {
+    /// A rasteriser for `width × height` images.
+    pub fn new(width: usize, height: usize) -> Result<Rasterizer, RenderError> {
+        let n = image_bytes(width, height)? / CHANNELS;
+        Ok(Rasterizer { width, height, inv_depth: vec![0.0; n], flags: vec![0; n], cam: Vec::new() })
+    }
+
+    /// Image width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Image height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Bytes of one image (`width × height × 3`).
+    pub fn image_len(&self) -> usize {
+        self.width * self.height * CHANNELS
+    }
+
+    /// Draws `model` with group `g` at `poses[g]` as `camera` sees it into `out` (HWC RGB,
+    /// [`Rasterizer::image_len`] bytes). Every byte of `out` is written.
+    pub fn render(&mut self, model: &Model, poses: &[Pose], camera: &Camera, out: &mut [u8]) -> Result<(), RenderError> {
+        if out.len() != self.image_len() {
+            return Err(RenderError::BufferSize { expected: self.image_len(), got: out.len() });
+        }
+        if poses.len() != model.len() {
+            return Err(RenderError::PoseCount { expected: model.len(), got: poses.len() });
+        }
+        self.inv_depth.fill(0.0);
+        self.flags.fill(GROUND_PIXEL);
+        for px in out.chunks_exact_mut(CHANNELS) {
+            px.copy_from_slice(&SKY);
+        }
+        let (w, h) = (self.width as f32, self.height as f32);
+        let f = h * 0.5 / camera.tan_half_fov;
+        let view = View { camera: *camera, f, cx: w * 0.5, cy: h * 0.5, half_w: w * 0.5 / f, half_h: camera.tan_half_fov };
+        for (group, pose) in model.groups().iter().zip(poses) {
+            if !pose.is_finite() {
+                // A blown-up body is not drawn rather than drawn anywhere.
+                continue;
+            }
+            for part in &group.parts {
+                let world = *pose * part.local;
+                let centre = view.to_cam(world.transform_point(part.mesh.centre));
+                if !view.sphere_visible(centre, part.mesh.radius) {
+                    continue;
+                }
+                self.cam.clear();
+                self.cam.extend(part.mesh.vertices.iter().map(|&v| view.to_cam(world.transform_point(v))));
+                for (tri, &n_local) in part.mesh.triangles.iter().zip(&part.mesh.normals) {
+                    let n = world.rotation * n_local;
+                    let [a, b, c] = tri.map(|i| self.cam[i as usize]);
+                    // Back faces of a closed mesh are hidden by its front faces.
+                    let n_cam = Vec3::new(n.dot(camera.right), n.dot(camera.up), n.dot(camera.forward));
+                    if n_cam.dot(a) >= 0.0 {
+                        continue;
+                    }
+                    let colour = shade(group.colour, n);
+                    // A ground face: an upward face of a grid group lying on z = 0.
+                    let ground = group.ground && n.z > 0.999 && world.transform_point(part.mesh.vertices[tri[0] as usize]).z.abs() < 1e-3;
+                    self.clipped_triangle(&view, [a, b, c], colour, ground, out);
+                }
+            }
+        }
+        self.ground_pass(&view, out);
+        Ok(())
+    }
+
+    /// Clips a camera-space triangle against the near plane and draws what is left.
+    fn clipped_triangle(&mut self, view: &View, tri: [CamVertex; 3], colour: Rgb, ground: bool, out: &mut [u8]) {
+        let inside = tri.map(|v| v.z >= NEAR);
+        if inside.iter().all(|&i| i) {
+            self.triangle(view, tri, colour, ground, out);
+            return;
+        }
+        if !inside.iter().any(|&i| i) {
+            return;
+        }
+        // Sutherland–Hodgman against z = NEAR: at most four vertices remain.
+        let mut poly = [Vec3::ZERO; 4];
+        let mut n = 0;
+        for i in 0..3 {
+            let (p, q) = (tri[i], tri[(i + 1) % 3]);
+            let (pin, qin) = (inside[i], inside[(i + 1) % 3]);
+            if pin {
+                poly[n] = p;
+                n += 1;
+            }
+            if pin != qin {
+                let t = (NEAR - p.z) / (q.z - p.z);
+                poly[n] = p + (q - p) * t;
+                n += 1;
+            }
+        }
+        for k in 1..n.saturating_sub(1) {
+            self.triangle(view, [poly[0], poly[k], poly[k + 1]], colour, ground, out);
+        }
+    }
+
+    /// Fills the pixels whose centres lie in the projected triangle and are nearer than what the
+    /// depth buffer holds.
+    fn triangle(&mut self, view: &View, tri: [CamVertex; 3], colour: Rgb, ground: bool, out: &mut [u8]) {
+        let s = tri.map(|v| view.project(v));
+        let iz = tri.map(|v| 1.0 / v.z);
+        let area = edge(s[0], s[1], s[2]);
+        if area.is_nan() || area.abs() <= 1e-12 {
+            return;
+        }
+        let (w, h) = (self.width as f32, self.height as f32);
+        let lo = s[0].min(s[1]).min(s[2]);
+        let hi = s[0].max(s[1]).max(s[2]);
+        // Pixel centres sit at +0.5: columns x0..=x1 are those with a centre in [lo, hi].
+        let x0 = (lo.x - 0.5).ceil().max(0.0);
+        let x1 = (hi.x - 0.5).floor().min(w - 1.0);
+        let y0 = (lo.y - 0.5).ceil().max(0.0);
+        let y1 = (hi.y - 0.5).floor().min(h - 1.0);
+        if x0 > x1 || y0 > y1 {
+            return;
+        }
+        let inv_area = 1.0 / area;
+        // Barycentric weights are affine in the pixel position: start values and steps.
+        let p0 = Vec2::new(x0 + 0.5, y0 + 0.5);
+        let e = [edge(s[1], s[2], p0) * inv_area, edge(s[2], s[0], p0) * inv_area, edge(s[0], s[1], p0) * inv_area];
+        let dx = [(s[1].y - s[2].y) * inv_area, (s[2].y - s[0].y) * inv_area, (s[0].y - s[1].y) * inv_area];
+        let dy = [(s[2].x - s[1].x) * inv_area, (s[0].x - s[2].x) * inv_area, (s[1].x - s[0].x) * inv_area];
+        let (x0, x1, y0, y1) = (x0 as usize, x1 as usize, y0 as usize, y1 as usize);
+        let flag = if ground { GROUND_PIXEL } else { 0 };
+        let mut row = e;
+        for y in y0..=y1 {
+            let mut b = row;
+            let base = y * self.width;
+            for x in x0..=x1 {
+                if b[0] >= 0.0 && b[1] >= 0.0 && b[2] >= 0.0 {
+                    let z = b[0] * iz[0] + b[1] * iz[1] + b[2] * iz[2];
+                    let i = base + x;
+                    if z > self.inv_depth[i] {
+                        self.inv_depth[i] = z;
+                        self.flags[i] = flag;
+                        out[i * CHANNELS..i * CHANNELS + CHANNELS].copy_from_slice(&colour);
+                    }
+                }
+                for (bk, d) in b.iter_mut().zip(&dx) {
+                    *bk += d;
+                }
+            }
+            for (rk, d) in row.iter_mut().zip(&dy) {
+                *rk += d;
+            }
+        }
+    }
+
+    /// Colours the ground: pixels showing a ground face, and pixels showing nothing whose ray
+    /// meets z = 0 within [`GROUND_EXTENT`] of the origin.
+    fn ground_pass(&mut self, view: &View, out: &mut [u8]) {
+        let cam = &view.camera;
+        let eye = cam.eye;
+        let pixel_angle = 1.0 / view.f;
+        for y in 0..self.height {
+            let row_dir = cam.forward + cam.up * ((view.cy - (y as f32 + 0.5)) / view.f);
+            for x in 0..self.width {
+                let i = y * self.width + x;
+                if self.flags[i] != GROUND_PIXEL {
+                    continue;
+                }
+                let dir = row_dir + cam.right * ((x as f32 + 0.5 - view.cx) / view.f);
+                if dir.z >= 0.0 || eye.z <= 0.0 {
+                    continue;
+                }
+                let t = -eye.z / dir.z;
+                let p = eye + dir * t;
+                let empty = self.inv_depth[i] == 0.0;
+                if empty && (p.x.abs() > GROUND_EXTENT || p.y.abs() > GROUND_EXTENT) {
+                    continue;
+                }
+                // `t` is in units of the forward component of `dir`; the distance along the ray
+                // sets how wide one pixel is on the ground.
+                let colour = ground_colour(p, t * dir.length(), pixel_angle);
+                out[i * CHANNELS..i * CHANNELS + CHANNELS].copy_from_slice(&colour);
+            }
+        }
+    }
+}
+
+/// A camera and image size, as the rasteriser projects with them.
+struct View {
+    camera: Camera,
+    /// Focal length in pixels.
+    f: f32,
+    cx: f32,
+    cy: f32,
+    /// Half the image's width and height over the focal length (the frustum's side slopes).
+    half_w: f32,
+    half_h: f32,
+}
+
+impl View {
+    #[inline]
+    fn to_cam(&self, p: Vec3) -> CamVertex {
+        let d = p - self.camera.eye;
+        Vec3::new(d.dot(self.camera.right), d.dot(self.camera.up), d.dot(self.camera.forward))
+    }
+
+    #[inline]
+    fn project(&self, v: CamVertex) -> Vec2 {
+        Vec2::new(self.cx + self.f * v.x / v.z, self.cy - self.f * v.y / v.z)
+    }
+
+    /// Whether a sphere (camera coordinates) may reach into the view frustum.
+    fn sphere_visible(&self, c: CamVertex, r: f32) -> bool {
+        if c.z + r < NEAR {
+            return false;
+        }
+        // Distance to each side plane through the eye, whose inward normal is (∓1, 0, s) or
+        // (0, ∓1, s) normalised.
+        let side = |v: f32, s: f32| (v.abs() - s * c.z) / (1.0 + s * s).sqrt() <= r;
+        side(c.x, self.half_w) && side(c.y, self.half_h)
+    }
+}
+
+/// Twice the signed area of triangle (a, b, p).
+#[inline]
+fn edge(a: Vec2, b: Vec2, p: Vec2) -> f32 {
+    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
