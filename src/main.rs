@@ -1,4 +1,4 @@
-//! The `curio` command line: plan a task, list tasks, replay a saved plan, sweep seeds, report.
+//! The `curio` command line: plan a task, list tasks, replay or render a saved plan, sweep seeds, report.
 //!
 //! Exit status: 0 when solved (or the command succeeded), 1 when the budget ran out, 2 on bad
 //! input — with one `error:` line on stderr —, 130 when Ctrl-C or SIGTERM stopped `curio plan` or
@@ -8,6 +8,7 @@ mod atomic;
 mod baseline;
 mod interrupt;
 mod progress;
+mod render;
 mod report;
 mod run;
 mod scene;
@@ -40,6 +41,9 @@ enum Command {
     Sweep(Box<sweep::SweepCommand>),
     /// Draw figures and a report.md (samples to goal, Welch t-tests, tables) from trial logs.
     Report(Box<report::ReportArgs>),
+    /// Pictures of a solved run: strip.png (its states), solution.gif (the re-simulated
+    /// solution) and, with --tree, its search tree.
+    Render(Box<render::RenderArgs>),
     /// Re-simulate the plan saved in a run folder from its start state; exit 0 only if the goal holds.
     Replay {
         /// The run folder (holding run.json).
@@ -105,6 +109,7 @@ fn main() -> ExitCode {
             Ok(ExitCode::SUCCESS)
         }
         Command::Replay { dir } => run::replay(&dir),
+        Command::Render(args) => render::render(&args),
         Command::Sweep(args) => sweep::command(&args),
         Command::Report(args) => report::report(&args),
     };

@@ -8,6 +8,7 @@ mod stats;
 use crate::CliError;
 use crate::sweep::{Trial, merge_trials, read_finished, rows_of};
 use plots::{Bar, fmt_p};
+pub(crate) use plots::{encode_png, tree_figure};
 use stats::{GroupStats, Welch, group_stats, samples_at_cap, welch};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -110,7 +111,7 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode, CliError> {
     }
     if let (Some(dir), Some(depths)) = (&args.run, &tree) {
         let title = format!("search tree of {}", dir.display());
-        plots::tree_figure(&args.out.join("tree"), &title, depths)?;
+        plots::tree_figure(&args.out.join("tree"), &title, depths, None)?;
         figures += 2;
         let deepest = depths.iter().max().copied().unwrap_or(0);
         let _ = writeln!(

@@ -66,7 +66,8 @@ fn render(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<(), CliErr
     crate::atomic::write_atomic(&stem.with_extension("png"), &png)
 }
 
-fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
+/// PNG bytes of an RGB image (`w × h × 3` bytes, row-major).
+pub(crate) fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
     let mut enc = png::Encoder::new(&mut out, w, h);
     enc.set_color(png::ColorType::Rgb);
@@ -242,20 +243,35 @@ fn draw_welch<DB: DrawingBackend>(
 }
 
 /// The search tree of a run (the paper's Fig. 4a) into `<stem>.png` / `.svg`: each node's depth
-/// against its insertion order (its id), with the deepest node so far as a line.
-pub fn tree_figure(stem: &Path, title: &str, depths: &[u32]) -> Result<(), CliError> {
-    render(stem, TREE_SIZE, &TreeFig { title, depths })
+/// against its insertion order (its id), with the deepest node so far as a line; with `heights`
+/// (one per node), each dot coloured by it from blue (lowest) to yellow (highest), with the range
+/// in the legend.
+pub fn tree_figure(stem: &Path, title: &str, depths: &[u32], heights: Option<&[f32]>) -> Result<(), CliError> {
+    render(stem, TREE_SIZE, &TreeFig { title, depths, heights })
 }
 
 struct TreeFig<'a> {
     title: &'a str,
     depths: &'a [u32],
+    heights: Option<&'a [f32]>,
 }
 
 impl Figure for TreeFig<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        draw_tree(root, self.title, self.depths)
+        draw_tree(root, self.title, self.depths, self.heights)
     }
+}
+
+/// A blue-to-yellow ramp through teal and green (readable on white, ordered in lightness) at
+/// `t` in [0, 1].
+fn ramp(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 4] = [(33.0, 102.0, 172.0), (32.0, 160.0, 160.0), (90.0, 180.0, 60.0), (235.0, 200.0, 20.0)];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (STOPS.len() - 1) as f64;
+    let i = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let mix = |x: f64, y: f64| (x + (y - x) * f).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
 /// The marks of a tree figure: (insertion index, depth) with at most one per column and depth.
@@ -265,7 +281,12 @@ fn tree_marks(depths: &[u32]) -> Vec<(usize, u32)> {
     depths.iter().enumerate().filter(|(i, d)| seen.insert((i / per_column, **d))).map(|(i, d)| (i, *d)).collect()
 }
 
-fn draw_tree<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, depths: &[u32]) -> Result<(), String> {
+fn draw_tree<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    depths: &[u32],
+    heights: Option<&[f32]>,
+) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
     let n = depths.len().max(1) as f64;
@@ -287,7 +308,34 @@ fn draw_tree<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, dep
         .draw()
         .map_err(err)?;
     let dot = RGBColor(33, 102, 172);
-    chart.draw_series(tree_marks(depths).into_iter().map(|(i, d)| Circle::new((i as f64, d as f64), 2, dot.filled()))).map_err(err)?;
+    let finite = |h: &&f32| h.is_finite();
+    let lo = heights.map_or(0.0, |h| h.iter().filter(finite).fold(f32::INFINITY, |a, &b| a.min(b)));
+    let hi = heights.map_or(0.0, |h| h.iter().filter(finite).fold(f32::NEG_INFINITY, |a, &b| a.max(b)));
+    let colour = |i: usize| match heights.and_then(|h| h.get(i)) {
+        Some(&h) if hi > lo => ramp(f64::from((h - lo) / (hi - lo))),
+        _ => dot,
+    };
+    chart
+        .draw_series(tree_marks(depths).into_iter().map(|(i, d)| Circle::new((i as f64, d as f64), 2, colour(i).filled())))
+        .map_err(err)?;
+    if heights.is_some() && hi >= lo {
+        // The legend: the two ends of the colour ramp.
+        for (t, label) in [(0.0, format!("lowest {lo:.2} m")), (1.0, format!("highest {hi:.2} m"))] {
+            chart
+                .draw_series([Circle::new((0.0, top), 0, ramp(t).filled())])
+                .map_err(err)?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x, y), 4, ramp(t).filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+    }
     let mut deepest = 0;
     let mut front = Vec::new();
     for (i, &d) in depths.iter().enumerate() {

@@ -94,6 +94,14 @@ pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -
 
 /// [`build_with_arm`] for a task already described (a scene file's, a hand-built one).
 pub fn build_spec_with_arm(spec: TaskSpec, robot: Option<&Path>) -> Result<ArmSim, String> {
+    let expander = arm_expander(&spec, robot)?;
+    ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())
+}
+
+/// The arm's feasibility checks for `spec` as [`build_spec_with_arm`] plugs them in, for a caller
+/// that runs the task on another engine or on a wrapper of this one (`curio render` records the
+/// physics steps).
+pub fn arm_expander(spec: &TaskSpec, robot: Option<&Path>) -> Result<ArmExpander, String> {
     let arm = match robot {
         None => Arm::iiwa14_mounted(&spec.robot).map_err(|e| e.to_string())?,
         Some(path) => {
@@ -102,8 +110,7 @@ pub fn build_spec_with_arm(spec: TaskSpec, robot: Option<&Path>) -> Result<ArmSi
         }
     };
     let planner = ArmPlanner::new(arm, FeasibilityConfig::default()).map_err(|e| e.to_string())?;
-    let expander = ArmExpander::new(planner, &spec).map_err(|e| e.to_string())?;
-    ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())
+    ArmExpander::new(planner, spec).map_err(|e| e.to_string())
 }
 
 /// A user's scene file as a run records it: where it was read from (mesh paths resolve against

@@ -176,16 +176,8 @@ pub const GROUND_EXTENT: f32 = 20.0;
 /// Colour of fixed bodies other than the floor (shelves, walls, pulleys).
 pub const FIXED: Rgb = [150, 150, 160];
 /// Colours of the dynamic bodies, in body order (repeating): distinct at a glance, none grey.
-pub const PALETTE: [Rgb; 8] = [
-    [31, 119, 180],
-    [255, 127, 14],
-    [44, 160, 44],
-    [214, 39, 40],
-    [148, 103, 189],
-    [140, 86, 75],
-    [227, 119, 194],
-    [23, 190, 207],
-];
+pub const PALETTE: [Rgb; 8] =
+    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75], [227, 119, 194], [23, 190, 207]];
 
 /// The ground's colour at world point `p` on z = 0 seen from `distance` away, where one pixel
 /// spans `pixel_angle` radians: the grid lines are about one pixel wide at any distance.

@@ -85,7 +85,13 @@ fn a_body_outside_the_frustum_leaves_the_frame_empty() {
     let empty = draw(&Model::new(), &[], &cam, 80, 60);
     let mut model = Model::new();
     model.push(cube_group(0.3, RED));
-    for p in [Vec3::new(4.0, -4.0, 2.0), Vec3::new(3.0, 3.0, 0.5), Vec3::new(-2.0, -3.0, 0.3), Vec3::new(0.0, 0.0, 10.0), Vec3::new(9.0, 0.0, 0.0)] {
+    for p in [
+        Vec3::new(4.0, -4.0, 2.0),
+        Vec3::new(3.0, 3.0, 0.5),
+        Vec3::new(-2.0, -3.0, 0.3),
+        Vec3::new(0.0, 0.0, 10.0),
+        Vec3::new(9.0, 0.0, 0.0),
+    ] {
         assert_eq!(draw(&model, &[Pose::from_translation(p)], &cam, 80, 60), empty, "box at {p}");
     }
     assert_ne!(draw(&model, &[Pose::IDENTITY], &cam, 80, 60), empty, "in view it shows");
@@ -120,9 +126,8 @@ fn frames_are_deterministic_and_reuse_needs_no_clearing() {
     assert_eq!(first, again);
     assert_eq!(first, draw(&model, &poses, &cam, 96, 72));
     // Every object shows in its palette colour somewhere.
-    for k in 0..5 {
-        let c = PALETTE[k];
-        assert!(first.chunks(3).any(|p| (0..3).all(|i| p[i] <= c[i]) && p != [0, 0, 0] && hue_of(p) == hue_of(&c)), "object {k}");
+    for (k, c) in PALETTE.iter().enumerate().take(5) {
+        assert!(first.chunks(3).any(|p| p.iter().zip(c).all(|(a, b)| a <= b) && p != [0, 0, 0] && hue_of(p) == hue_of(c)), "object {k}");
     }
 }
 
