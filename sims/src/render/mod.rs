@@ -8,8 +8,8 @@
 //! the same bytes every time.
 //!
 //! [`ray::render`] draws the same pictures by casting one parry ray per pixel. It is kept as the
-//! rasteriser's reference (the tests compare the two) and its baseline in `bench/benches/render.rs`:
-//! the rasteriser was faster at both 84×84 and 640×480 (README, "Rendering").
+//! rasteriser's reference (the tests compare the two) and as its baseline in
+//! `bench/benches/render.rs`, which times both at 84×84 and 640×480.
 //!
 //! Frames: z up, metres. The camera looks along `target − eye`; image x grows to the right, image
 //! y downwards.

@@ -1,5 +1,6 @@
-//! The renderer curio uses: a scanline-free triangle rasteriser with a depth buffer, which at the
-//! scenes' few hundred triangles beats a ray per pixel at every image size measured.
+//! The renderer curio uses: a triangle rasteriser with a depth buffer, whose cost grows with the
+//! scene's few hundred triangles and the pixels they cover rather than with pixels × parts, as a
+//! ray per pixel's does.
 
 use super::{CHANNELS, Camera, GROUND_EXTENT, Model, NEAR, RenderError, Rgb, SKY, ground_colour, image_bytes, shade};
 use glam::{Vec2, Vec3};

@@ -1,6 +1,6 @@
 //! The same pictures as [`super::Rasterizer`] by casting one parry ray per pixel against the
-//! exact shapes: the reference the rasteriser's tests compare against, and the baseline it was
-//! measured against (it is slower at every size curio renders, see the module docs above).
+//! exact shapes: the reference the rasteriser's tests compare against, and the baseline
+//! `bench/benches/render.rs` times it against.
 
 use super::{CHANNELS, Camera, GROUND_EXTENT, Model, RenderError, SKY, ground_colour, image_bytes, shade};
 use parry3d::math::Pose;
