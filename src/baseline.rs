@@ -1,17 +1,17 @@
-//! `curio plan --algo rrt|ppo|a2c|ppo-rnd`: the paper's baselines on the same tasks, budgets,
+//! `curio plan --algo rrt|ppo|a2c|ppo-rnd|her`: the paper's baselines on the same tasks, budgets,
 //! start states and run folder as the planner, so `curio sweep` and `curio replay` treat them
 //! alike.
 
 use crate::CliError;
 use crate::progress::Bar;
 use crate::run::{Motions, PlanArgs, Searched, budget, ensure_writable, finish_run, nets_for, save_nets};
-use curio::{DrlAgent, DrlConfig, Rrt, RrtConfig, SampleConfiguration};
+use curio::{DrlAgent, DrlConfig, GoalConditioned, Her, HerConfig, Rrt, RrtConfig, SampleConfiguration};
 use curio_rapier::run::RunFile;
 use std::path::Path;
 use std::time::Instant;
 
 /// Runs the baseline `args.algo` from `root` and returns (and, into `out`, writes) its run.
-pub(crate) fn plan_baseline<S: SampleConfiguration>(
+pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned>(
     args: &PlanArgs,
     out: Option<&Path>,
     progress: bool,
@@ -41,6 +41,30 @@ pub(crate) fn plan_baseline<S: SampleConfiguration>(
             best: crate::run::best_node(rrt.tree(), rrt.simulator()),
         };
         return finish_run(args, out, rrt.simulator(), rrt.tree().root_state(), searched, motions);
+    }
+    if args.algo == "her" {
+        if args.save_nets.is_some() || args.load_nets.is_some() {
+            return Err(CliError::Input("--algo her does not save or load its networks".into()));
+        }
+        let mut config = HerConfig::paper();
+        if let Some(b) = args.batch_size {
+            config.batch_size = b;
+        }
+        let mut her = Her::new(sim, root, config, args.seed)?;
+        let started = Instant::now();
+        let status = her.solve(&budget(args), &mut bar)?;
+        let wall_s = started.elapsed().as_secs_f64();
+        bar.finish();
+        let searched = Searched {
+            status: &status,
+            progress: her.progress(),
+            nodes: 0,
+            config: serde_json::json!({ "her": her.config(), "episodes": her.episodes() }),
+            wall_s,
+            tree: None,
+            best: None,
+        };
+        return finish_run(args, out, her.simulator(), her.root_state(), searched, motions);
     }
     if let Some(dir) = &args.save_nets {
         ensure_writable(dir)?;

@@ -33,7 +33,8 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The search: `csp` (the planner) or a baseline of the paper's: `rrt`, `ppo`, `a2c` (an
-    /// actor-critic acting in the environment) or `ppo-rnd` (PPO rewarded by RND novelty too).
+    /// actor-critic acting in the environment), `ppo-rnd` (PPO rewarded by RND novelty too) or
+    /// `her` (DDPG with hindsight experience replay in the task's goal space).
     #[arg(long, default_value = "csp", value_parser = clap::builder::PossibleValuesParser::new(ALGO_NAMES))]
     pub algo: String,
     /// `ppo-rnd`'s weight of the environment reward: reward = alpha · extrinsic + (1 − alpha) ·
@@ -63,7 +64,7 @@ pub struct PlanArgs {
     #[arg(long, value_parser = positive_usize)]
     pub threads: Option<usize>,
     /// Samples per batch step (B); at most the sample budget and [`MAX_BATCH_SIZE`] (the batch's
-    /// buffers are reserved up front).
+    /// buffers are reserved up front). For `--algo her`, transitions per gradient step.
     #[arg(long, value_parser = positive_usize)]
     pub batch_size: Option<usize>,
     /// Run folder (default runs/<task>-seed<seed>).
@@ -159,7 +160,7 @@ impl TreeFiles {
 pub const MAX_BATCH_SIZE: usize = 1 << 16;
 
 /// Valid `--algo` names.
-pub const ALGO_NAMES: [&str; 5] = ["csp", "rrt", "ppo", "a2c", "ppo-rnd"];
+pub const ALGO_NAMES: [&str; 6] = ["csp", "rrt", "ppo", "a2c", "ppo-rnd", "her"];
 
 impl PlanArgs {
     /// Whether the arm decides feasibility: the paper profile's default on physical tasks.
@@ -177,6 +178,8 @@ impl PlanArgs {
             "ppo" => ("none", "ppo"),
             "a2c" => ("none", "a2c"),
             "ppo-rnd" => ("rnd", "ppo"),
+            // HER's networks are its own (`curio::nn::Ddpg`), not a curiosity module or policy.
+            "her" => ("none", "random"),
             other => return Err(CliError::Input(format!("unknown algo '{other}'; valid: {}", ALGO_NAMES.join(", ")))),
         };
         if self.curiosity.is_some() || self.policy.is_some() {
@@ -223,6 +226,13 @@ impl PlanArgs {
             return fail(format!("task '{name}' with the arm: {why}; pass --no-arm or --profile reference"));
         }
         let (curiosity, policy) = self.parts()?;
+        if self.algo == "her" {
+            for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
+                if let Some(dir) = dir {
+                    return fail(format!("{flag} {}: --algo her does not save or load its networks", dir.display()));
+                }
+            }
+        }
         if curiosity == "none" && policy == "random" {
             for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
                 if let Some(dir) = dir {
@@ -555,7 +565,7 @@ fn plan_with<S>(
     motions: Motions<'_, S>,
 ) -> Result<RunFile, CliError>
 where
-    S: SampleConfiguration,
+    S: SampleConfiguration + curio::GoalConditioned,
 {
     if args.algo != "csp" {
         return crate::baseline::plan_baseline(args, out, progress, sim, root, motions);

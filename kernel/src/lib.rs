@@ -52,7 +52,7 @@ pub mod sim;
 pub mod termination;
 pub mod tree;
 
-pub use baselines::{DrlAgent, DrlConfig, Rrt, RrtConfig};
+pub use baselines::{DrlAgent, DrlConfig, Her, HerConfig, Rrt, RrtConfig};
 pub use curiosity::{Curiosity, NoCuriosity, Samples};
 pub use error::Error;
 pub use export::{NodeData, TreeData};
@@ -64,6 +64,6 @@ pub use progress::Progress;
 pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, StepRecord, replay, replay_records};
 pub use rng::{PlanRng, derive_seed};
 pub use sampler::{Expansions, Selection};
-pub use sim::{Infeasible, InfeasibleCounts, Outcome, SampleConfiguration, SimSpec, Simulator};
+pub use sim::{GoalConditioned, Infeasible, InfeasibleCounts, Outcome, SampleConfiguration, SimSpec, Simulator};
 pub use termination::{FromFn, MaxNodes, MaxSamples, MaxWallTime, StopFlag, StopReason, Termination, TerminationExt, from_fn};
 pub use tree::{NodeId, Tree};

@@ -187,3 +187,26 @@ pub trait SampleConfiguration: Simulator {
     /// sample.
     fn sample_configuration(&self, reference: &Self::State, rng: &mut crate::PlanRng, obs: &mut [f32]);
 }
+
+/// A world whose goal is a point in an explicit goal space: what hindsight experience replay
+/// ([`crate::baselines::Her`]) needs to ask "would this transition have succeeded had the goal been
+/// the one it actually reached?". Kept apart from [`Simulator`] because only HER needs it.
+///
+/// Contract: `goal_met(achieved_goal(s), desired_goal())` is [`Simulator::is_goal`]`(s)` for every
+/// state `s` (the real goal is one point of the space, not an approximation of the task), and
+/// `goal_met(g, g)` holds for every achieved goal `g` (a relabelled goal is met by the state that
+/// reached it). None of the methods may allocate: HER calls them once per sample and per
+/// relabelled transition.
+pub trait GoalConditioned: Simulator {
+    /// Length of a goal vector.
+    fn goal_dim(&self) -> usize;
+
+    /// Writes the goal `state` achieves into `out` (`goal_dim` long).
+    fn achieved_goal(&self, state: &Self::State, out: &mut [f32]);
+
+    /// Writes the task's goal into `out` (`goal_dim` long).
+    fn desired_goal(&self, out: &mut [f32]);
+
+    /// Whether a state that achieved `achieved` satisfies the goal `desired`.
+    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool;
+}

@@ -61,6 +61,7 @@ pub const ALGOS: &[Algo] = &[
     baseline("ppo-rnd-0.9", "ppo-rnd", 0.9, "PPO-RND, alpha 0.9"),
     baseline("ppo-rnd-0.99", "ppo-rnd", 0.99, "PPO-RND, alpha 0.99"),
     baseline("ppo-rnd-1", "ppo-rnd", 1.0, "PPO-RND, alpha 1 (vanilla PPO's reward; RND still scores and trains)"),
+    baseline("her", "her", 1.0, "DDPG + hindsight replay (future, k = 4) in the task's goal space, -1/0 reward, 50-step episodes"),
 ];
 
 /// The configuration named `name`, or an error listing the known ones.

@@ -1,5 +1,5 @@
-//! The paper's comparison searches — RRT, vanilla PPO/A2C and PPO-RND (§5 and the supplement's
-//! "Baselines") — over the same [`Simulator`](crate::Simulator), macro-actions and sample
+//! The paper's comparison searches — RRT, vanilla PPO/A2C, PPO-RND and HER (§5 and the
+//! supplement's "Baselines") — over the same [`Simulator`](crate::Simulator), macro-actions and sample
 //! accounting as the planner, so that samples-to-goal compare like for like.
 //!
 //! Every baseline counts one sample per macro-action attempt, feasible or not, exactly as
@@ -15,13 +15,15 @@
 //! - [`DrlAgent`]: an actor-critic [`crate::Policy`] acting in the environment without a tree,
 //!   rewarded by the environment (−0.2 per step, +1 at the goal) and, for PPO-RND, by a
 //!   curiosity module's novelty, reset to the start state with probability 10^-4 per step.
-//!
-//! The paper's fourth baseline, HER (DDPG with hindsight replay), needs networks the kernel does
-//! not have yet.
+//! - [`Her`]: DDPG with hindsight experience replay over a [`crate::GoalConditioned`] world,
+//!   rewarded −1/0 by whether the next state meets the (possibly relabelled) goal, episodic
+//!   with a return to the start state every [`HerConfig::episode_len`] steps.
 
+mod her;
 mod rl;
 mod rrt;
 
+pub use her::{Her, HerConfig, REWARD_MET, REWARD_NOT_MET, Relabelled};
 pub use rl::{DrlAgent, DrlConfig};
 pub use rrt::{Rrt, RrtConfig};
 

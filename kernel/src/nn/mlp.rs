@@ -221,8 +221,28 @@ impl<T: Real> Mlp<T> {
     /// Backward pass for the rows of the last [`Mlp::forward`] on `x`: reads dL/d(output) from
     /// [`MlpWork::output_and_grad`] and writes dL/d(params) into `grads` (added when `accumulate`).
     pub fn backward(&self, x: &[T], rows: usize, work: &mut MlpWork<T>, grads: &mut [T], accumulate: bool) {
-        assert!(rows <= work.rows);
         debug_assert_eq!(grads.len(), self.params.len());
+        self.backward_impl(x, rows, work, Some(grads), accumulate, false);
+    }
+
+    /// [`Mlp::backward`] that also returns dL/d(input) (`rows × input_dim`), and skips the
+    /// parameter gradients when `grads` is `None`: DDPG's actor update needs the critic's
+    /// gradient with respect to its action input, not with respect to its weights.
+    pub fn backward_input<'w>(
+        &self,
+        x: &[T],
+        rows: usize,
+        work: &'w mut MlpWork<T>,
+        grads: Option<&mut [T]>,
+        accumulate: bool,
+    ) -> &'w [T] {
+        debug_assert!(grads.as_ref().is_none_or(|g| g.len() == self.params.len()));
+        self.backward_impl(x, rows, work, grads, accumulate, true);
+        &work.delta[..rows * self.input_dim()]
+    }
+
+    fn backward_impl(&self, x: &[T], rows: usize, work: &mut MlpWork<T>, mut grads: Option<&mut [T]>, accumulate: bool, input: bool) {
+        assert!(rows <= work.rows);
         let last = self.layers() - 1;
         let out = self.output_dim();
         self.out_act.backprop(&work.acts[last][..rows * out], &mut work.delta[..rows * out]);
@@ -230,22 +250,24 @@ impl<T: Real> Mlp<T> {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
             // dL/d(pre-activation) of layer l.
             let dz = &work.delta[..rows * o];
-            let off = self.offsets[l];
-            let (gw, gb) = grads[off..off + i * o + o].split_at_mut(i * o);
-            let input: &[T] = if l == 0 { &x[..rows * i] } else { &work.acts[l - 1][..rows * i] };
-            gemm::tn(self.backend, gw, input, dz, rows, i, o, accumulate);
-            if !accumulate {
-                gb.fill(T::ZERO);
-            }
-            super::simd::run(|| {
-                for row in dz.chunks_exact(o) {
-                    for (g, &d) in gb.iter_mut().zip(row) {
-                        *g += d;
-                    }
+            if let Some(grads) = grads.as_deref_mut() {
+                let off = self.offsets[l];
+                let (gw, gb) = grads[off..off + i * o + o].split_at_mut(i * o);
+                let input: &[T] = if l == 0 { &x[..rows * i] } else { &work.acts[l - 1][..rows * i] };
+                gemm::tn(self.backend, gw, input, dz, rows, i, o, accumulate);
+                if !accumulate {
+                    gb.fill(T::ZERO);
                 }
-            });
+                super::simd::run(|| {
+                    for row in dz.chunks_exact(o) {
+                        for (g, &d) in gb.iter_mut().zip(row) {
+                            *g += d;
+                        }
+                    }
+                });
+            }
+            let (w, _) = self.layer(l);
             if l > 0 {
-                let (w, _) = self.layer(l);
                 let y = &work.acts[l - 1][..rows * i];
                 gemm::nt_deriv(
                     self.backend,
@@ -259,6 +281,10 @@ impl<T: Real> Mlp<T> {
                     o,
                     &mut work.pack,
                 );
+                std::mem::swap(&mut work.delta, &mut work.delta_prev);
+            } else if input {
+                // The input has no activation of its own: a plain product with the weight.
+                gemm::nt(self.backend, &mut work.delta_prev[..rows * i], dz, w, rows, i, o, &mut work.pack);
                 std::mem::swap(&mut work.delta, &mut work.delta_prev);
             }
         }
@@ -286,7 +312,8 @@ impl<T: Real> MlpWork<T> {
             acts: mlp.sizes[1..].iter().map(|&w| vec![T::ZERO; rows * w]).collect(),
             delta: vec![T::ZERO; rows * max_w],
             delta_prev: vec![T::ZERO; rows * max_w],
-            pack: vec![T::ZERO; mlp.sizes.windows(2).skip(1).map(|w| gemm::nt_pack_len(w[0], w[1])).max().unwrap_or(0)],
+            // Every layer, the first included, for [`Mlp::backward_input`].
+            pack: vec![T::ZERO; mlp.sizes.windows(2).map(|w| gemm::nt_pack_len(w[0], w[1])).max().unwrap_or(0)],
         }
     }
 

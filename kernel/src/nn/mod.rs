@@ -15,6 +15,7 @@
 //! | `none` | [`crate::NoCuriosity`] | uniform random scores (kernel) |
 //! | `ppo`, `a2c` | [`ActorCriticPolicy`] | Gaussian actor + critic, 64-64 tanh |
 //! | `random` | [`crate::RandomPolicy`] | uniform raw actions (kernel) |
+//! | (`her`) | [`Ddpg`] | deterministic tanh actor + Q critic with targets, for [`crate::baselines::Her`] |
 //!
 //! The paper's third curiosity variant, SE (state estimation from an 84×84 image through a CNN),
 //! needs rendered observations, which the kernel's `Samples` do not carry yet. When the rendering
@@ -58,6 +59,7 @@
 
 pub mod act;
 pub mod adam;
+pub mod ddpg;
 pub mod gaussian;
 pub mod gemm;
 pub mod io;
@@ -73,6 +75,7 @@ pub mod world;
 
 pub use act::Activation;
 pub use adam::{Adam, AdamConfig};
+pub use ddpg::Ddpg;
 pub use gemm::Backend;
 pub use mlp::{Init, Mlp, MlpConfig, MlpWork};
 pub use norm::RunningNorm;

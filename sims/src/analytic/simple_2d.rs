@@ -61,3 +61,23 @@ impl SampleConfiguration for Simple2d {
         }
     }
 }
+
+impl curio::GoalConditioned for Simple2d {
+    /// The point itself: the goal quadrant is its lower corner, met componentwise.
+    fn goal_dim(&self) -> usize {
+        2
+    }
+
+    fn achieved_goal(&self, state: &[f32; 2], out: &mut [f32]) {
+        out[..2].copy_from_slice(state);
+    }
+
+    /// The corner just inside the open quadrant x > 0.5, y > 0.5.
+    fn desired_goal(&self, out: &mut [f32]) {
+        out[..2].fill(0.5f32.next_up());
+    }
+
+    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
+        achieved[0] >= desired[0] && achieved[1] >= desired[1]
+    }
+}

@@ -152,3 +152,118 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         }
     }
 }
+
+/// The goal space HER learns in is the goal predicate's own statistic, so that the task's goal
+/// is one point of it and every state achieves another:
+///
+/// | goal | goal vector | met when |
+/// |---|---|---|
+/// | `Tower` | highest object's z, capped at the height unless the tower held clear of the robot | z ≥ the next float above the height |
+/// | `SortedBands` | the highest `bands.len()` object heights, ascending | each within its band, bands shifted by the goal |
+/// | `Outside` | the object's horizontal distance from the base | ≥ the radius |
+/// | `Below` | minus the object's z | ≥ the next float above minus the height |
+/// | `AllNear` | the listed objects' positions | each within the radius of its goal point |
+/// | `Launched` | the peak clearance of the last settle | ≥ the gap |
+///
+/// Why not every object's pose, as the HER paper's block tasks do: these goals name no pose
+/// (any block may be the top one, anywhere), so no goal vector in pose space stands for the task's
+/// goal. A threshold statistic does, and relabelling it teaches what the task asks, one height
+/// (distance, clearance) at a time. `goal_met(achieved_goal(s), desired_goal())` is
+/// `goal_holds(s)` (up to the rounding of a shifted band's upper edge, which no settled state
+/// lands on).
+impl<P: Physics, E: Expander> curio::GoalConditioned for ManipSim<P, E>
+where
+    P::Snapshot: 'static,
+{
+    fn goal_dim(&self) -> usize {
+        match &self.task.goal {
+            Goal::SortedBands { bands } => bands.len(),
+            Goal::AllNear { slots, .. } => 3 * slots.len(),
+            Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => 1,
+        }
+    }
+
+    fn achieved_goal(&self, state: &Self::State, out: &mut [f32]) {
+        let o = &state.obs;
+        let w = self.task.row_len();
+        let z = |slot: usize| o[w * slot + 2];
+        match &self.task.goal {
+            Goal::SortedBands { bands } => {
+                // The top `n` heights, ascending, by insertion into `out` (no scratch to sort).
+                let n = bands.len();
+                out[..n].fill(f32::NEG_INFINITY);
+                for i in 0..self.task.k() {
+                    let v = z(i);
+                    if n == 0 || v.total_cmp(&out[0]).is_le() {
+                        continue;
+                    }
+                    out[0] = v;
+                    for r in 1..n {
+                        if out[r - 1].total_cmp(&out[r]).is_gt() {
+                            out.swap(r - 1, r);
+                        }
+                    }
+                }
+            }
+            Goal::Tower { height, .. } => {
+                let top = (0..self.task.k()).map(z).fold(f32::NEG_INFINITY, f32::max);
+                let counts = state.evidence.held && !state.evidence.touches_robot;
+                out[0] = if counts { top } else { top.min(*height) };
+            }
+            Goal::Outside { slot, .. } => out[0] = o[w * slot].hypot(o[w * slot + 1]),
+            Goal::Below { slot, .. } => out[0] = -z(*slot),
+            Goal::AllNear { slots, .. } => {
+                for (k, &s) in slots.iter().enumerate() {
+                    out[3 * k..3 * k + 3].copy_from_slice(&o[w * s..w * s + 3]);
+                }
+            }
+            Goal::Launched { .. } => out[0] = state.evidence.peak_gap,
+        }
+    }
+
+    fn desired_goal(&self, out: &mut [f32]) {
+        match &self.task.goal {
+            Goal::SortedBands { bands } => {
+                for (g, &(lo, hi)) in out.iter_mut().zip(bands) {
+                    *g = band_anchor(lo.next_up(), hi.next_down());
+                }
+            }
+            Goal::Tower { height, .. } => out[0] = height.next_up(),
+            Goal::Outside { radius, .. } => out[0] = *radius,
+            Goal::Below { z, .. } => out[0] = (-z).next_up(),
+            Goal::AllNear { slots, point, .. } => {
+                for k in 0..slots.len() {
+                    out[3 * k..3 * k + 3].copy_from_slice(&point.to_array());
+                }
+            }
+            Goal::Launched { gap, .. } => out[0] = *gap,
+        }
+    }
+
+    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
+        match &self.task.goal {
+            Goal::SortedBands { bands } => bands.iter().zip(achieved.iter().zip(desired)).all(|(&(lo, hi), (&a, &d))| {
+                // Closed bounds, so that a relabelled goal is met by the state that reached it.
+                let (lo, hi) = (lo.next_up(), hi.next_down());
+                let anchor = band_anchor(lo, hi);
+                a >= d + (lo - anchor) && a <= d + (hi - anchor)
+            }),
+            Goal::AllNear { radius, .. } => achieved.chunks_exact(3).zip(desired.chunks_exact(3)).all(|(a, d)| {
+                Vec3::from_slice(a).distance(Vec3::from_slice(d)) <= *radius
+            }),
+            Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => achieved[0] >= desired[0],
+        }
+    }
+}
+
+/// The finite point a band's goal coordinate stands at, given the band's closed edges: its
+/// lower edge, else its upper edge, else 0 (a band that admits every height).
+fn band_anchor(lo: f32, hi: f32) -> f32 {
+    if lo.is_finite() {
+        lo
+    } else if hi.is_finite() {
+        hi
+    } else {
+        0.0
+    }
+}

@@ -1,0 +1,239 @@
+//! HER (DDPG + hindsight replay) on a bounded line walk with an explicit goal: it learns (it
+//! beats the same agent with learning switched off within a measured budget), spends exactly
+//! the sample cap without a goal, repeats itself bit for bit from a seed, and trains on
+//! relabelled rewards that are the goal test of the goal each transition ends up with.
+
+mod common;
+
+use common::{Line, Reasons};
+use curio::{GoalConditioned, Her, HerConfig, MaxSamples, Outcome, Plan, SimSpec, Simulator, Status, StepRecord, StopReason, replay_records};
+
+/// The line walk of `common::Line` between walls at ±3, its goal x > 2.5 as a point of the goal
+/// space "x at least g".
+#[derive(Clone)]
+struct Segment;
+
+impl Simulator for Segment {
+    type State = f32;
+    type MacroAction = f32;
+    fn spec(&self) -> SimSpec {
+        Line.spec()
+    }
+    fn observe(&self, s: &f32, obs: &mut [f32]) {
+        Line.observe(s, obs)
+    }
+    fn decode(&self, raw: &[f32]) -> Option<f32> {
+        Line.decode(raw)
+    }
+    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
+        match Line.expand(s, a, seed) {
+            Outcome::Child(x) => Outcome::Child(x.clamp(-3.0, 3.0)),
+            infeasible => infeasible,
+        }
+    }
+    fn is_goal(&self, s: &f32) -> bool {
+        Line.is_goal(s)
+    }
+}
+
+impl GoalConditioned for Segment {
+    fn goal_dim(&self) -> usize {
+        1
+    }
+    fn achieved_goal(&self, s: &f32, out: &mut [f32]) {
+        out[0] = *s;
+    }
+    fn desired_goal(&self, out: &mut [f32]) {
+        out[0] = 2.5f32.next_up();
+    }
+    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
+        achieved[0] >= desired[0]
+    }
+}
+
+/// `common::Reasons` (never a goal, every infeasibility reason) with the goal "x at least 10".
+#[derive(Clone)]
+struct NoGoal;
+
+impl Simulator for NoGoal {
+    type State = f32;
+    type MacroAction = f32;
+    fn spec(&self) -> SimSpec {
+        Reasons.spec()
+    }
+    fn observe(&self, s: &f32, obs: &mut [f32]) {
+        Reasons.observe(s, obs)
+    }
+    fn decode(&self, raw: &[f32]) -> Option<f32> {
+        Reasons.decode(raw)
+    }
+    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
+        Reasons.expand(s, a, seed)
+    }
+    fn is_goal(&self, s: &f32) -> bool {
+        Reasons.is_goal(s)
+    }
+}
+
+impl GoalConditioned for NoGoal {
+    fn goal_dim(&self) -> usize {
+        1
+    }
+    fn achieved_goal(&self, s: &f32, out: &mut [f32]) {
+        out[0] = *s;
+    }
+    fn desired_goal(&self, out: &mut [f32]) {
+        out[0] = f32::INFINITY;
+    }
+    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
+        achieved[0] >= desired[0]
+    }
+}
+
+/// A small HER for fast tests: 2 × 64 units, batch 64, 8-step episodes (the goal is at least 6
+/// feasible steps away, so an episode that wanders does not reach it by luck), 8 updates each.
+fn small() -> HerConfig {
+    let mut c = HerConfig::paper();
+    c.hidden = vec![64, 64];
+    c.batch_size = 64;
+    c.episode_len = 8;
+    c.updates_per_episode = 8;
+    c.buffer_episodes = 500;
+    c
+}
+
+fn run<S: GoalConditioned>(sim: S, root: S::State, config: HerConfig, seed: u64, cap: u64) -> (Status<S>, u64) {
+    let mut h = Her::new(sim, root, config, seed).unwrap();
+    let st = h.solve(&MaxSamples(cap), &mut ()).unwrap();
+    (st, h.progress().samples)
+}
+
+fn steps<S: Simulator>(p: &Plan<S>) -> Vec<(Vec<f32>, u64, Vec<u32>)> {
+    p.steps.iter().map(|s| (s.raw_action.clone(), s.seed, s.obs.iter().map(|v| v.to_bits()).collect())).collect()
+}
+
+/// Seeds the budget was measured over.
+const SEEDS: std::ops::Range<u64> = 0..4;
+
+// Samples to the goal, seeds 0..4, dev profile, measured when the test was written (the runs
+// are deterministic: these are the counts):
+// her (small):            see HER_BUDGET below.
+// the same, no updates:   see the assertion's message.
+const HER_BUDGET: u64 = 4_000;
+
+#[test]
+fn her_solves_the_line_walk_and_learning_is_what_solves_it() {
+    let mut learned = Vec::new();
+    let mut frozen = Vec::new();
+    for seed in SEEDS {
+        let (st, spent) = run(Segment, 0.0, small(), seed, HER_BUDGET);
+        let Status::Solved(plan) = st else { panic!("her seed {seed}: not solved within {HER_BUDGET} samples: {st:?}") };
+        assert_eq!(plan.samples, spent, "seed {seed}");
+        let last = plan.steps.last().expect("the start is not a goal");
+        assert!(last.obs[0] > 2.5, "seed {seed}: the plan ends at the goal");
+        assert!(plan.steps.len() <= small().episode_len, "seed {seed}: a plan is one episode");
+        let records: Vec<StepRecord> = plan.steps.iter().map(StepRecord::of).collect();
+        let replayed = replay_records(&mut Segment, 0.0, &records, |_, _| ()).expect("the plan replays");
+        assert!(replayed.goal_reached, "seed {seed}");
+        learned.push(spent);
+        let mut c = small();
+        c.updates_per_episode = 0;
+        let (st, spent) = run(Segment, 0.0, c, seed, HER_BUDGET);
+        frozen.push(if matches!(st, Status::Solved(_)) { spent } else { HER_BUDGET });
+    }
+    let (l, f): (u64, u64) = (learned.iter().sum(), frozen.iter().sum());
+    assert!(2 * l < f, "learning should at least halve the samples: learned {learned:?} vs frozen {frozen:?}");
+}
+
+#[test]
+fn her_spends_exactly_the_sample_cap_without_a_goal() {
+    // 1,001 is neither a multiple of the termination check interval nor of an episode.
+    let (st, spent) = run(NoGoal, 0.0, small(), 3, 1_001);
+    assert!(matches!(st, Status::Exhausted(StopReason::Samples)) && spent == 1_001, "{st:?} after {spent}");
+    // A second solve call goes on to the new cap exactly.
+    let mut h = Her::new(NoGoal, 0.0, small(), 1).unwrap();
+    h.solve(&MaxSamples(37), &mut ()).unwrap();
+    assert_eq!(h.progress().samples, 37);
+    h.solve(&MaxSamples(100), &mut ()).unwrap();
+    let p = h.progress();
+    assert_eq!(p.samples, 100);
+    assert_eq!(p.feasible + p.infeasible.total(), 100, "every sample is feasible or infeasible for a reason");
+    assert_eq!(h.episodes(), 100 / small().episode_len as u64);
+}
+
+#[test]
+fn same_seed_same_result_bit_for_bit() {
+    let run_plan = |seed| {
+        let (st, spent) = run(Segment, 0.0, small(), seed, HER_BUDGET);
+        let Status::Solved(p) = st else { panic!("seed {seed} unsolved") };
+        (steps(&p), spent)
+    };
+    for seed in [2, 9] {
+        assert_eq!(run_plan(seed), run_plan(seed), "seed {seed}");
+    }
+    assert_ne!(run_plan(2), run_plan(9), "another seed, another search");
+    // The networks too, not only the plan.
+    let nets = |seed| {
+        let mut h = Her::new(NoGoal, 0.0, small(), seed).unwrap();
+        h.solve(&MaxSamples(200), &mut ()).unwrap();
+        (h.nets().actor.params().iter().map(|v| v.to_bits()).collect::<Vec<_>>(), h.losses().0.to_bits())
+    };
+    assert_eq!(nets(4), nets(4));
+}
+
+#[test]
+fn relabelled_rewards_are_the_goal_test_of_the_relabelled_goal() {
+    let mut h = Her::new(Segment, -2.0, small(), 5).unwrap();
+    assert!(h.relabelled_batch().is_empty(), "nothing to sample before the first episode");
+    let st = h.solve(&MaxSamples(80), &mut ()).unwrap();
+    assert!(matches!(st, Status::Exhausted(StopReason::Samples)), "ten short episodes from −2 do not reach 2.5: {st:?}");
+    let (mut relabelled, mut total, mut met) = (0, 0, 0);
+    for _ in 0..20 {
+        let rows: Vec<_> = h.relabelled_batch().into_iter().map(|r| (r.episode, r.step, r.future, r.goal.to_vec(), r.next_achieved.to_vec(), r.reward, r.done)).collect();
+        for (episode, step, future, goal, next_achieved, reward, done) in rows {
+            total += 1;
+            let is_met = Segment.goal_met(&next_achieved, &goal);
+            assert_eq!(reward, if is_met { 0.0 } else { -1.0 }, "the reward is the goal test of the goal the row ends up with");
+            assert_eq!(done, is_met);
+            assert_eq!(Some(&next_achieved[..]), h.stored_achieved_goal(episode, step + 1), "the next state's achieved goal");
+            match future {
+                Some(f) => {
+                    relabelled += 1;
+                    assert!(f > step && f <= small().episode_len, "a future step of the same episode");
+                    assert_eq!(Some(&goal[..]), h.stored_achieved_goal(episode, f));
+                    met += is_met as usize;
+                }
+                None => assert_eq!(goal, vec![2.5f32.next_up()], "the task's goal"),
+            }
+        }
+    }
+    let share = relabelled as f64 / total as f64;
+    assert!((share - 0.8).abs() < 0.03, "k = 4 relabels 4 in 5: {share}");
+    // The goals the walk reached are met often (the HER signal) but not always (it does not
+    // only move forward), while the task's goal is never met here.
+    assert!(met > relabelled / 10 && met < relabelled, "{met} of {relabelled} relabelled rows met");
+}
+
+#[test]
+fn bad_configurations_are_typed_errors() {
+    let err = |c: HerConfig| Her::new(Segment, 0.0, c, 0).err();
+    let mut c = small();
+    c.gamma = 1.0;
+    assert!(matches!(err(c), Some(curio::Error::InvalidConfig(_))));
+    let mut c = small();
+    c.episode_len = 0;
+    assert!(matches!(err(c), Some(curio::Error::InvalidConfig(_))));
+    let mut c = small();
+    c.random_eps = 2.0;
+    assert!(matches!(err(c), Some(curio::Error::InvalidConfig(_))));
+    let mut c = small();
+    c.hidden = vec![0];
+    assert!(matches!(err(c), Some(curio::Error::InvalidConfig(_))));
+    assert!(matches!(Her::new(Segment, f32::NAN, small(), 0).err(), Some(curio::Error::InvalidStart(_))));
+}
+
+#[test]
+fn a_start_that_is_a_goal_is_the_empty_plan_without_a_sample() {
+    let Status::Solved(p) = run(Segment, 3.0, small(), 0, 10).0 else { panic!() };
+    assert!(p.steps.is_empty() && p.samples == 0);
+}
