@@ -75,13 +75,35 @@ fn baselines_spend_exactly_the_cap_and_repeat_from_a_seed() {
 }
 
 #[test]
+fn her_writes_a_run_with_exactly_the_samples_it_spent() {
+    // blocks-5 is out of reach in 333 samples (six and a bit 50-step episodes, each followed by
+    // 20 gradient steps); the cap is not a multiple of an episode.
+    let run = |name: &str| {
+        let out = tmp(&format!("her-{name}"));
+        let o = curio(&["plan", "blocks-5", "--algo", "her", "--seed", "1", "--max-samples", "333", "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+        run_json(&out)
+    };
+    let (a, b) = (run("a"), run("b"));
+    assert_eq!(a["algo"], "her");
+    assert_eq!(a["samples"], 333);
+    assert_eq!(a["status"], "budget:samples");
+    assert_eq!(a["config"]["her"]["relabel_k"], 4);
+    assert_eq!(a["config"]["episodes"], 6);
+    for key in ["samples", "feasible_samples", "infeasible", "config"] {
+        assert_eq!(a[key], b[key], "{key} differs between two runs of one seed");
+    }
+}
+
+#[test]
 fn baseline_flags_are_checked() {
     let out = tmp("flags");
-    let cases: [&[&str]; 4] = [
+    let cases: [&[&str]; 5] = [
         &["--algo", "rrt", "--policy", "ppo"],
         &["--algo", "ppo", "--curiosity", "rnd"],
         &["--algo", "ppo-rnd", "--alpha", "1.5"],
-        &["--algo", "her"],
+        &["--algo", "her", "--policy", "ppo"],
+        &["--algo", "her", "--save-nets", "nets"],
     ];
     for extra in cases {
         let mut args = vec!["plan", "blocks-3", "--out", out.to_str().unwrap()];

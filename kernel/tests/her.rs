@@ -6,7 +6,9 @@
 mod common;
 
 use common::{Line, Reasons};
-use curio::{GoalConditioned, Her, HerConfig, MaxSamples, Outcome, Plan, SimSpec, Simulator, Status, StepRecord, StopReason, replay_records};
+use curio::{
+    GoalConditioned, Her, HerConfig, MaxSamples, Outcome, Plan, SimSpec, Simulator, Status, StepRecord, StopReason, replay_records,
+};
 
 /// The line walk of `common::Line` between walls at ±3, its goal x > 2.5 as a point of the goal
 /// space "x at least g".
@@ -189,7 +191,11 @@ fn relabelled_rewards_are_the_goal_test_of_the_relabelled_goal() {
     assert!(matches!(st, Status::Exhausted(StopReason::Samples)), "ten short episodes from −2 do not reach 2.5: {st:?}");
     let (mut relabelled, mut total, mut met) = (0, 0, 0);
     for _ in 0..20 {
-        let rows: Vec<_> = h.relabelled_batch().into_iter().map(|r| (r.episode, r.step, r.future, r.goal.to_vec(), r.next_achieved.to_vec(), r.reward, r.done)).collect();
+        let rows: Vec<_> = h
+            .relabelled_batch()
+            .into_iter()
+            .map(|r| (r.episode, r.step, r.future, r.goal.to_vec(), r.next_achieved.to_vec(), r.reward, r.done))
+            .collect();
         for (episode, step, future, goal, next_achieved, reward, done) in rows {
             total += 1;
             let is_met = Segment.goal_met(&next_achieved, &goal);

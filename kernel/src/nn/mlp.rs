@@ -228,14 +228,7 @@ impl<T: Real> Mlp<T> {
     /// [`Mlp::backward`] that also returns dL/d(input) (`rows × input_dim`), and skips the
     /// parameter gradients when `grads` is `None`: DDPG's actor update needs the critic's
     /// gradient with respect to its action input, not with respect to its weights.
-    pub fn backward_input<'w>(
-        &self,
-        x: &[T],
-        rows: usize,
-        work: &'w mut MlpWork<T>,
-        grads: Option<&mut [T]>,
-        accumulate: bool,
-    ) -> &'w [T] {
+    pub fn backward_input<'w>(&self, x: &[T], rows: usize, work: &'w mut MlpWork<T>, grads: Option<&mut [T]>, accumulate: bool) -> &'w [T] {
         debug_assert!(grads.as_ref().is_none_or(|g| g.len() == self.params.len()));
         self.backward_impl(x, rows, work, grads, accumulate, true);
         &work.delta[..rows * self.input_dim()]

@@ -292,6 +292,38 @@ mod tests {
     }
 
     #[test]
+    fn the_goal_vector_meets_the_desired_goal_exactly_when_the_state_is_a_goal() {
+        use curio::GoalConditioned;
+        let mut w = Blocks::new(3).unwrap();
+        let s0 = w.start_state(4);
+        let s1 = place(&mut w, &s0, 1, 0, 0.3);
+        let s2 = place(&mut w, &s1, 2, 1, 0.5);
+        let mut desired = [0.0];
+        w.desired_goal(&mut desired);
+        let mut rng = stream(7, 0);
+        let mut s = s0;
+        let mut states = vec![s0, s1, s2];
+        for _ in 0..300 {
+            let raw: Vec<f32> = (0..w.k + 4).map(|_| uniform_f32(&mut rng, -1.0, 1.0)).collect();
+            if let Outcome::Child(c) = w.expand(&s, &w.decode(&raw).unwrap(), 0) {
+                s = c;
+                states.push(c);
+            }
+        }
+        for s in &states {
+            let mut g = [0.0];
+            w.achieved_goal(s, &mut g);
+            assert_eq!(w.goal_met(&g, &desired), w.is_goal(s), "achieved {g:?}");
+            assert!(w.goal_met(&g, &g), "a state meets the goal it achieved");
+        }
+        let mut g1 = [0.0];
+        w.achieved_goal(&s1, &mut g1);
+        let mut g0 = [0.0];
+        w.achieved_goal(&s0, &mut g0);
+        assert!(w.goal_met(&g1, &g0) && !w.goal_met(&g0, &g1), "higher meets lower, not the reverse");
+    }
+
+    #[test]
     fn lifting_a_middle_block_lowers_the_ones_above() {
         let mut w = Blocks::new(3).unwrap();
         let s0 = w.start_state(4);

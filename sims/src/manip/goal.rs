@@ -248,9 +248,10 @@ where
                 let anchor = band_anchor(lo, hi);
                 a >= d + (lo - anchor) && a <= d + (hi - anchor)
             }),
-            Goal::AllNear { radius, .. } => achieved.chunks_exact(3).zip(desired.chunks_exact(3)).all(|(a, d)| {
-                Vec3::from_slice(a).distance(Vec3::from_slice(d)) <= *radius
-            }),
+            Goal::AllNear { radius, .. } => achieved
+                .chunks_exact(3)
+                .zip(desired.chunks_exact(3))
+                .all(|(a, d)| Vec3::from_slice(a).distance(Vec3::from_slice(d)) <= *radius),
             Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => achieved[0] >= desired[0],
         }
     }
