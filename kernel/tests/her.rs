@@ -143,6 +143,7 @@ fn her_solves_the_line_walk_and_learning_is_what_solves_it() {
         let (st, spent) = run(Segment, 0.0, c, seed, HER_BUDGET);
         frozen.push(if matches!(st, Status::Solved(_)) { spent } else { HER_BUDGET });
     }
+    eprintln!("samples to the goal: learned {learned:?}, frozen {frozen:?}");
     let (l, f): (u64, u64) = (learned.iter().sum(), frozen.iter().sum());
     assert!(2 * l < f, "learning should at least halve the samples: learned {learned:?} vs frozen {frozen:?}");
 }
