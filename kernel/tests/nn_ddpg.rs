@@ -70,7 +70,8 @@ fn mlp_input_gradient_matches_finite_differences() {
             let mut grads = vec![0.0; net.num_params()];
             let dx = net.backward_input(&x, ROWS, &mut work, Some(&mut grads), false).to_vec();
             assert_close(&format!("d/dx {act:?} {backend:?}"), &dx, &numeric_grad(&x, |p| loss(&net, p)), 1e-6);
-            let numeric = numeric_grad(&net.params().to_vec(), |p| {
+            let base = net.params().to_vec();
+            let numeric = numeric_grad(&base, |p| {
                 let mut n2 = net.clone();
                 n2.params_mut().copy_from_slice(p);
                 loss(&n2, &x)
@@ -114,7 +115,8 @@ fn actor_loss_gradient_matches_finite_differences() {
         let loss = d.actor_loss(&x, ROWS, l2);
         let analytic = d.g_actor.clone();
         let critic_before = d.critic.params().to_vec();
-        let numeric = numeric_grad(&d.actor.params().to_vec(), |p| {
+        let base = d.actor.params().to_vec();
+        let numeric = numeric_grad(&base, |p| {
             let mut d2 = d.clone();
             d2.actor.params_mut().copy_from_slice(p);
             d2.actor_loss(&x, ROWS, l2)

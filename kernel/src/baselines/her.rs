@@ -117,7 +117,7 @@ impl HerConfig {
                 self.episode_len, self.batch_size, self.buffer_episodes
             ));
         }
-        if !(self.gamma > 0.0 && self.gamma < 1.0) {
+        if self.gamma.is_nan() || self.gamma <= 0.0 || self.gamma >= 1.0 {
             return bad(format!("gamma must be in (0, 1), got {}", self.gamma));
         }
         if !(0.0..=1.0).contains(&self.polyak) {
@@ -127,7 +127,7 @@ impl HerConfig {
             return bad(format!("random_eps must be in [0, 1], got {}", self.random_eps));
         }
         let finite = [self.actor_lr, self.critic_lr, self.action_l2 as f64, self.noise_eps as f64, self.norm_clip as f64];
-        if finite.iter().any(|v| !v.is_finite() || *v < 0.0) || !(self.norm_clip > 0.0) {
+        if finite.iter().any(|v| !v.is_finite() || *v < 0.0) || self.norm_clip <= 0.0 {
             return bad("learning rates, action_l2 and noise_eps must be finite and non-negative, norm_clip positive".into());
         }
         Ok(())
