@@ -117,10 +117,10 @@ fn steps<S: Simulator>(p: &Plan<S>) -> Vec<(Vec<f32>, u64, Vec<u32>)> {
 /// Seeds the budget was measured over.
 const SEEDS: std::ops::Range<u64> = 0..4;
 
-// Samples to the goal, seeds 0..4, dev profile, measured when the test was written (the runs
-// are deterministic: these are the counts):
-// her (small):            see HER_BUDGET below.
-// the same, no updates:   see the assertion's message.
+// All four seeds solved within this budget when the test was written, and the learning agent
+// needed less than half the frozen one's total (the runs are deterministic; the test prints
+// the per-seed counts with `--nocapture`). A frozen run that misses the budget counts as the
+// budget, which only flatters it.
 const HER_BUDGET: u64 = 4_000;
 
 #[test]
