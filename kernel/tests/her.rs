@@ -117,9 +117,9 @@ fn steps<S: Simulator>(p: &Plan<S>) -> Vec<(Vec<f32>, u64, Vec<u32>)> {
 /// Seeds the budget was measured over.
 const SEEDS: std::ops::Range<u64> = 0..4;
 
-// All four seeds solved within this budget when the test was written, and the learning agent
-// needed less than half the frozen one's total (the runs are deterministic; the test prints
-// the per-seed counts with `--nocapture`). A frozen run that misses the budget counts as the
+// Samples to the goal, seeds 0..4, dev profile, when the test was written (deterministic runs,
+// so counts, not estimates; `--nocapture` prints them): learning 1,880, 2,136, 2,288, 1,400;
+// frozen (no updates) none within 4,000. A frozen run that misses the budget counts as the
 // budget, which only flatters it.
 const HER_BUDGET: u64 = 4_000;
 
