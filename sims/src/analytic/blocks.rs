@@ -250,6 +250,27 @@ impl SampleConfiguration for Blocks {
     }
 }
 
+impl curio::GoalConditioned for Blocks {
+    /// The height of the highest block's centre, the statistic the tower goal thresholds.
+    fn goal_dim(&self) -> usize {
+        1
+    }
+
+    fn achieved_goal(&self, state: &BlocksState, out: &mut [f32]) {
+        out[0] = (state.max_level() as f32 + 0.5) * H;
+    }
+
+    /// The centre height of a block at level K − 1.
+    fn desired_goal(&self, out: &mut [f32]) {
+        out[0] = (self.k as f32 - 0.5) * H;
+    }
+
+    /// At least as high, with half a level of tolerance: heights come in whole levels.
+    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
+        achieved[0] >= desired[0] - 0.5 * H
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -386,26 +407,5 @@ mod tests {
                 assert!((a.x - b.x).abs() > H || (a.y - b.y).abs() > H);
             }
         }
-    }
-}
-
-impl curio::GoalConditioned for Blocks {
-    /// The height of the highest block's centre, the statistic the tower goal thresholds.
-    fn goal_dim(&self) -> usize {
-        1
-    }
-
-    fn achieved_goal(&self, state: &BlocksState, out: &mut [f32]) {
-        out[0] = (state.max_level() as f32 + 0.5) * H;
-    }
-
-    /// The centre height of a block at level K − 1.
-    fn desired_goal(&self, out: &mut [f32]) {
-        out[0] = (self.k as f32 - 0.5) * H;
-    }
-
-    /// At least as high, with half a level of tolerance: heights come in whole levels.
-    fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
-        achieved[0] >= desired[0] - 0.5 * H
     }
 }
