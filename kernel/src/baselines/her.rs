@@ -24,11 +24,11 @@ use crate::error::Error;
 use crate::nn::adam::AdamConfig;
 use crate::nn::ddpg::Ddpg;
 use crate::nn::norm::RunningNorm;
-use crate::observer::{BatchReport, Observer, SampleOutcome};
+use crate::observer::{Observer, SampleOutcome};
 use crate::plan::{Plan, Status};
 use crate::planner::expand::{count, expand_one};
 use crate::progress::Progress;
-use crate::replay::{Edge, plan_from_edges};
+use crate::replay::plan_from_edges;
 use crate::rng::{PlanRng, below, normal_f32, stream, uniform_f32, unit_f64};
 use crate::sim::{GoalConditioned, InfeasibleCounts, SimSpec};
 use crate::termination::Termination;
@@ -597,38 +597,26 @@ impl<S: GoalConditioned> Her<S> {
     }
 
     fn report<O: Observer<S>>(&mut self, observer: &mut O) {
-        let every = self.config.episode_len as u64;
-        let feasible = every - self.infeasible.total().min(every);
-        self.progress.batches += 1;
-        self.progress.train_loss = self.critic_loss;
-        self.progress.feasible_fraction = feasible as f32 / every as f32;
-        observer.batch_trained(&BatchReport {
-            batch: self.progress.batches - 1,
-            samples: self.progress.samples,
-            nodes: 0,
-            buffered: self.replay.len,
-            train_loss: self.critic_loss,
-            mean_novelty: 0.0,
-            feasible_fraction: self.progress.feasible_fraction,
-            inserted: 0,
-            infeasible: self.infeasible,
-        });
-        self.infeasible = InfeasibleCounts::default();
+        super::report_round(
+            &mut self.progress,
+            &mut self.infeasible,
+            self.config.episode_len as u64,
+            self.critic_loss,
+            self.replay.len,
+            observer,
+        );
     }
 
     /// The episode's feasible steps and the goal step just expanded, re-simulated from the start.
     fn extract_plan(&mut self, seed: u64) -> Result<Plan<S>, Error> {
-        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let ep = &self.episode;
-        let mut edges: Vec<Edge> = (0..ep.plan_seeds.len())
-            .map(|k| Edge {
-                node: None,
-                raw_action: ep.plan_raw[k * a..(k + 1) * a].to_vec(),
-                seed: ep.plan_seeds[k],
-                obs: ep.plan_obs[k * d..(k + 1) * d].to_vec(),
-            })
-            .collect();
-        edges.push(Edge { node: None, raw_action: self.raw.clone(), seed, obs: self.child_obs.clone() });
+        let edges = super::episode_edges(
+            (self.spec.obs_dim, self.spec.action_dim),
+            &ep.plan_raw,
+            &ep.plan_seeds,
+            &ep.plan_obs,
+            (&self.raw, seed, &self.child_obs),
+        );
         plan_from_edges(&mut self.sim, self.root.clone(), &self.root_obs, edges, self.progress.samples)
     }
 }

@@ -60,3 +60,54 @@ impl Clock {
         Ok(termination.sample_allowance(progress).clamp(1, CHECK_EVERY))
     }
 }
+
+/// Counts one training round of `every` samples into `progress` and tells `observer`: a baseline
+/// has no tree, so nodes, insertions and novelty are zero. Clears `infeasible` for the next round.
+pub(crate) fn report_round<S: crate::Simulator, O: crate::Observer<S>>(
+    progress: &mut Progress,
+    infeasible: &mut crate::InfeasibleCounts,
+    every: u64,
+    loss: f32,
+    buffered: usize,
+    observer: &mut O,
+) {
+    let feasible = every - infeasible.total().min(every);
+    progress.batches += 1;
+    progress.train_loss = loss;
+    progress.feasible_fraction = feasible as f32 / every as f32;
+    observer.batch_trained(&crate::BatchReport {
+        batch: progress.batches - 1,
+        samples: progress.samples,
+        nodes: 0,
+        buffered,
+        train_loss: loss,
+        mean_novelty: 0.0,
+        feasible_fraction: progress.feasible_fraction,
+        inserted: 0,
+        infeasible: *infeasible,
+    });
+    *infeasible = crate::InfeasibleCounts::default();
+}
+
+/// An episode's feasible steps so far (raw actions, seeds and child observations, row by row)
+/// and the goal step just expanded, as the edges of a plan from the start state.
+pub(crate) fn episode_edges(
+    (obs_dim, action_dim): (usize, usize),
+    raw: &[f32],
+    seeds: &[u64],
+    obs: &[f32],
+    goal_step: (&[f32], u64, &[f32]),
+) -> Vec<crate::replay::Edge> {
+    let (d, a) = (obs_dim, action_dim);
+    let mut edges: Vec<crate::replay::Edge> = (0..seeds.len())
+        .map(|k| crate::replay::Edge {
+            node: None,
+            raw_action: raw[k * a..(k + 1) * a].to_vec(),
+            seed: seeds[k],
+            obs: obs[k * d..(k + 1) * d].to_vec(),
+        })
+        .collect();
+    let (raw_action, seed, child) = goal_step;
+    edges.push(crate::replay::Edge { node: None, raw_action: raw_action.to_vec(), seed, obs: child.to_vec() });
+    edges
+}

@@ -5,13 +5,13 @@
 use super::Clock;
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
-use crate::observer::{BatchReport, Observer, SampleOutcome};
+use crate::observer::{Observer, SampleOutcome};
 use crate::plan::{Plan, Status};
 use crate::planner::RewardKind;
 use crate::planner::expand::{count, expand_one};
 use crate::policy::{Feedback, Policy};
 use crate::progress::Progress;
-use crate::replay::{Edge, plan_from_edges};
+use crate::replay::plan_from_edges;
 use crate::rng::{PlanRng, stream, unit_f64};
 use crate::sim::{InfeasibleCounts, SimSpec, Simulator};
 use crate::termination::Termination;
@@ -332,38 +332,26 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
     }
 
     fn report<O: Observer<S>>(&mut self, observer: &mut O) {
-        let every = self.config.batch_size as u64;
-        let feasible = every - self.infeasible.total().min(every);
-        self.progress.batches += 1;
-        self.progress.train_loss = self.train_loss;
-        self.progress.feasible_fraction = feasible as f32 / every as f32;
-        observer.batch_trained(&BatchReport {
-            batch: self.progress.batches - 1,
-            samples: self.progress.samples,
-            nodes: 0,
-            buffered: self.transitions.feasible.len(),
-            train_loss: self.train_loss,
-            mean_novelty: 0.0,
-            feasible_fraction: self.progress.feasible_fraction,
-            inserted: 0,
-            infeasible: self.infeasible,
-        });
-        self.infeasible = InfeasibleCounts::default();
+        super::report_round(
+            &mut self.progress,
+            &mut self.infeasible,
+            self.config.batch_size as u64,
+            self.train_loss,
+            self.transitions.feasible.len(),
+            observer,
+        );
     }
 
     /// The episode's feasible steps and the goal step just expanded, re-simulated from the start.
     fn extract_plan(&mut self, seed: u64) -> Result<Plan<S>, Error> {
-        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let ep = &self.episode;
-        let mut edges: Vec<Edge> = (0..ep.seeds.len())
-            .map(|k| Edge {
-                node: None,
-                raw_action: ep.raw[k * a..(k + 1) * a].to_vec(),
-                seed: ep.seeds[k],
-                obs: ep.obs[k * d..(k + 1) * d].to_vec(),
-            })
-            .collect();
-        edges.push(Edge { node: None, raw_action: self.raw.clone(), seed, obs: self.child_obs.clone() });
+        let edges = super::episode_edges(
+            (self.spec.obs_dim, self.spec.action_dim),
+            &ep.raw,
+            &ep.seeds,
+            &ep.obs,
+            (&self.raw, seed, &self.child_obs),
+        );
         plan_from_edges(&mut self.sim, self.root.clone(), &self.root_obs, edges, self.progress.samples)
     }
 }
