@@ -4,48 +4,13 @@
 
 mod common;
 
-use common::{Line, Reasons};
+use common::{Reasons, Segment};
 use curio::nn::world::{RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::nn::{ActorCriticPolicy, Algo, PolicyConfig};
 use curio::{
     Curiosity, DrlAgent, DrlConfig, MaxSamples, NoCuriosity, Plan, Rrt, RrtConfig, SampleConfiguration, Simulator, Status, StepRecord,
     StopReason, replay_records,
 };
-use curio::{Outcome, PlanRng, SimSpec};
-
-/// The line walk of `common::Line` between walls at ±3: a policy that drifts away from the
-/// goal comes back to it, as a physical task's placement region bounds where objects go.
-#[derive(Clone)]
-struct Segment;
-
-impl Simulator for Segment {
-    type State = f32;
-    type MacroAction = f32;
-    fn spec(&self) -> SimSpec {
-        Line.spec()
-    }
-    fn observe(&self, s: &f32, obs: &mut [f32]) {
-        Line.observe(s, obs)
-    }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
-        Line.decode(raw)
-    }
-    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
-        match Line.expand(s, a, seed) {
-            Outcome::Child(x) => Outcome::Child(x.clamp(-3.0, 3.0)),
-            infeasible => infeasible,
-        }
-    }
-    fn is_goal(&self, s: &f32) -> bool {
-        Line.is_goal(s)
-    }
-}
-
-impl SampleConfiguration for Segment {
-    fn sample_configuration(&self, _reference: &f32, rng: &mut PlanRng, obs: &mut [f32]) {
-        obs[0] = curio::rng::uniform_f32(rng, -3.0, 3.0);
-    }
-}
 
 /// Seeds the budgets below were measured over.
 const SEEDS: std::ops::Range<u64> = 0..5;

@@ -5,39 +5,13 @@
 
 mod common;
 
-use common::{Line, Reasons};
+use common::{Reasons, Segment};
 use curio::{
     GoalConditioned, Her, HerConfig, MaxSamples, Outcome, Plan, SimSpec, Simulator, Status, StepRecord, StopReason, replay_records,
 };
 
 /// The line walk of `common::Line` between walls at ±3, its goal x > 2.5 as a point of the goal
 /// space "x at least g".
-#[derive(Clone)]
-struct Segment;
-
-impl Simulator for Segment {
-    type State = f32;
-    type MacroAction = f32;
-    fn spec(&self) -> SimSpec {
-        Line.spec()
-    }
-    fn observe(&self, s: &f32, obs: &mut [f32]) {
-        Line.observe(s, obs)
-    }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
-        Line.decode(raw)
-    }
-    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
-        match Line.expand(s, a, seed) {
-            Outcome::Child(x) => Outcome::Child(x.clamp(-3.0, 3.0)),
-            infeasible => infeasible,
-        }
-    }
-    fn is_goal(&self, s: &f32) -> bool {
-        Line.is_goal(s)
-    }
-}
-
 impl GoalConditioned for Segment {
     fn goal_dim(&self) -> usize {
         1

@@ -170,3 +170,37 @@ impl SampleConfiguration for Box4 {
         }
     }
 }
+
+/// [`Line`] between walls at ±3 (a step past one stops at it): a policy that drifts away from
+/// the goal cannot run off, and a random configuration is uniform over the walk.
+#[derive(Clone)]
+pub struct Segment;
+
+impl Simulator for Segment {
+    type State = f32;
+    type MacroAction = f32;
+    fn spec(&self) -> SimSpec {
+        Line.spec()
+    }
+    fn observe(&self, s: &f32, obs: &mut [f32]) {
+        Line.observe(s, obs)
+    }
+    fn decode(&self, raw: &[f32]) -> Option<f32> {
+        Line.decode(raw)
+    }
+    fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
+        match Line.expand(s, a, seed) {
+            Outcome::Child(x) => Outcome::Child(x.clamp(-3.0, 3.0)),
+            infeasible => infeasible,
+        }
+    }
+    fn is_goal(&self, s: &f32) -> bool {
+        Line.is_goal(s)
+    }
+}
+
+impl SampleConfiguration for Segment {
+    fn sample_configuration(&self, _reference: &f32, rng: &mut PlanRng, obs: &mut [f32]) {
+        obs[0] = curio::rng::uniform_f32(rng, -3.0, 3.0);
+    }
+}
