@@ -3,36 +3,10 @@
 //! through the critic, and the targets' clipping to the returns the reward allows.
 
 use curio::nn::{Activation, AdamConfig, Backend, Ddpg, Init, Mlp, MlpConfig, MlpWork};
-use curio::rng::{normal_f32, stream};
+mod gradcheck;
 
-fn randn(n: usize, seed: u64) -> Vec<f64> {
-    let mut r = stream(seed, 0);
-    (0..n).map(|_| normal_f32(&mut r) as f64).collect()
-}
-
-fn assert_close(what: &str, analytic: &[f64], numeric: &[f64], tol: f64) {
-    assert_eq!(analytic.len(), numeric.len());
-    for (i, (&a, &n)) in analytic.iter().zip(numeric).enumerate() {
-        let err = (a - n).abs() / (1e-6 + a.abs().max(n.abs()));
-        assert!(err < tol || (a - n).abs() < 1e-9, "{what}[{i}]: analytic {a:e} vs numeric {n:e}");
-    }
-}
-
-fn numeric_grad(params: &[f64], mut f: impl FnMut(&[f64]) -> f64) -> Vec<f64> {
-    let h = 1e-6;
-    let mut p = params.to_vec();
-    (0..p.len())
-        .map(|i| {
-            let orig = p[i];
-            p[i] = orig + h;
-            let up = f(&p);
-            p[i] = orig - h;
-            let down = f(&p);
-            p[i] = orig;
-            (up - down) / (2.0 * h)
-        })
-        .collect()
-}
+use curio::rng::stream;
+use gradcheck::{assert_close, numeric_grad, randn};
 
 // Tanh hidden layers: ReLU's kinks make central differences unreliable at a few points, and the
 // backward code does not depend on the activation beyond `Activation::backprop` (checked for

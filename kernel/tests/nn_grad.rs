@@ -3,37 +3,10 @@
 use curio::nn::gaussian;
 use curio::nn::loss::{LossMask, masked_mse};
 use curio::nn::{Activation, ActorCritic, AdamConfig, Algo, Backend, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
-use curio::rng::{normal_f32, stream};
+mod gradcheck;
 
-fn randn(n: usize, seed: u64) -> Vec<f64> {
-    let mut r = stream(seed, 0);
-    (0..n).map(|_| normal_f32(&mut r) as f64).collect()
-}
-
-fn assert_close(what: &str, analytic: &[f64], numeric: &[f64], tol: f64) {
-    assert_eq!(analytic.len(), numeric.len());
-    for (i, (&a, &n)) in analytic.iter().zip(numeric).enumerate() {
-        let err = (a - n).abs() / (1e-6 + a.abs().max(n.abs()));
-        assert!(err < tol || (a - n).abs() < 1e-9, "{what}[{i}]: analytic {a:e} vs numeric {n:e}");
-    }
-}
-
-/// Central differences of `f` with respect to every element of `params`.
-fn numeric_grad(params: &[f64], mut f: impl FnMut(&[f64]) -> f64) -> Vec<f64> {
-    let h = 1e-6;
-    let mut p = params.to_vec();
-    (0..p.len())
-        .map(|i| {
-            let orig = p[i];
-            p[i] = orig + h;
-            let up = f(&p);
-            p[i] = orig - h;
-            let down = f(&p);
-            p[i] = orig;
-            (up - down) / (2.0 * h)
-        })
-        .collect()
-}
+use curio::rng::stream;
+use gradcheck::{assert_close, numeric_grad, randn};
 
 /// Masked MSE through an MLP, as RND (input = state) and FD (input = state ⊕ action) use it.
 fn check_mlp_mse(input: usize, hidden: &[usize], act: Activation, out: usize, mask: &[usize], backend: Backend, seed: u64) {
