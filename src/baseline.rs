@@ -3,7 +3,7 @@
 //! alike.
 
 use crate::CliError;
-use crate::progress::Bar;
+use crate::progress::{Bar, BatchLog};
 use crate::run::{Motions, PlanArgs, Searched, budget, ensure_writable, finish_run, nets_for, save_nets};
 use curio::{DrlAgent, DrlConfig, GoalConditioned, Her, HerConfig, Rrt, RrtConfig, SampleConfiguration};
 use curio_rapier::run::RunFile;
@@ -20,7 +20,7 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned>(
     motions: Motions<'_, S>,
 ) -> Result<RunFile, CliError> {
     args.parts()?;
-    let mut bar = Bar::new(args.max_samples, progress);
+    let mut watch = (Bar::new(args.max_samples, progress), BatchLog::default());
     if args.algo == "rrt" {
         if args.save_nets.is_some() || args.load_nets.is_some() {
             return Err(CliError::Input("--algo rrt has no networks to save or load".into()));
@@ -28,10 +28,11 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned>(
         let config = RrtConfig::default().with_node_capacity(args.max_nodes);
         let mut rrt = Rrt::new(sim, root, config, args.seed)?;
         let started = Instant::now();
-        let status = rrt.solve(&budget(args), &mut bar)?;
+        let status = rrt.solve(&budget(args), &mut watch)?;
         let wall_s = started.elapsed().as_secs_f64();
-        bar.finish();
+        watch.0.finish();
         let searched = Searched {
+            batches: &watch.1,
             status: &status,
             progress: rrt.progress(),
             nodes: rrt.tree().len(),
@@ -52,10 +53,11 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned>(
         }
         let mut her = Her::new(sim, root, config, args.seed)?;
         let started = Instant::now();
-        let status = her.solve(&budget(args), &mut bar)?;
+        let status = her.solve(&budget(args), &mut watch)?;
         let wall_s = started.elapsed().as_secs_f64();
-        bar.finish();
+        watch.0.finish();
         let searched = Searched {
+            batches: &watch.1,
             status: &status,
             progress: her.progress(),
             nodes: 0,
@@ -76,13 +78,14 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned>(
     }
     let mut agent = DrlAgent::new(sim, curiosity, policy, root, config, args.seed)?;
     let started = Instant::now();
-    let status = agent.solve(&budget(args), &mut bar)?;
+    let status = agent.solve(&budget(args), &mut watch)?;
     let wall_s = started.elapsed().as_secs_f64();
-    bar.finish();
+    watch.0.finish();
     if let Some(dir) = &args.save_nets {
         save_nets(args, &agent.simulator().spec(), dir, agent.curiosity(), agent.policy())?;
     }
     let searched = Searched {
+        batches: &watch.1,
         status: &status,
         progress: agent.progress(),
         nodes: 0,

@@ -1,6 +1,6 @@
-//! The progress bar of long runs (samples, tree size, curiosity loss, feasible fraction,
-//! samples/s): drawn on a terminal, silent otherwise; and the warning that a run has found
-//! nothing feasible yet.
+//! Watching a run as it goes: the progress bar of long runs (samples, tree size, curiosity loss,
+//! feasible fraction, samples/s), drawn on a terminal and silent otherwise; the warning that a run
+//! has found nothing feasible yet; and the per-batch log a run folder keeps (`batches.jsonl`).
 
 use curio::{BatchReport, Observer, Plan, Simulator};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -91,6 +91,46 @@ impl<S: Simulator> Observer<S> for Bar {
 
     fn solution_found(&mut self, plan: &Plan<S>) {
         self.bar.set_position(plan.samples);
+    }
+}
+
+/// Every batch step's [`BatchReport`], kept for the run folder's `batches.jsonl`: the released
+/// code's per-batch "Sampled / Graph Size / WM Loss / Feasibility" print-out as data, so a user
+/// can see when the adaptive gate opened and what the curiosity loss did. One report is ~100
+/// bytes; a 10^7-sample run at B = 128 keeps ~8 MB.
+#[derive(Debug, Default)]
+pub struct BatchLog {
+    reports: Vec<BatchReport>,
+}
+
+impl BatchLog {
+    /// The log as JSON lines, one object per batch in order, every infeasibility reason named.
+    pub fn to_jsonl(&self) -> String {
+        let mut out = String::new();
+        for r in &self.reports {
+            let infeasible: serde_json::Map<String, serde_json::Value> =
+                r.infeasible.iter().map(|(why, n)| (why.name().to_string(), n.into())).collect();
+            let line = serde_json::json!({
+                "batch": r.batch,
+                "samples": r.samples,
+                "nodes": r.nodes,
+                "buffered": r.buffered,
+                "train_loss": r.train_loss,
+                "mean_novelty": r.mean_novelty,
+                "feasible_fraction": r.feasible_fraction,
+                "inserted": r.inserted,
+                "infeasible": infeasible,
+            });
+            out.push_str(&line.to_string());
+            out.push('\n');
+        }
+        out
+    }
+}
+
+impl<S: Simulator> Observer<S> for BatchLog {
+    fn batch_trained(&mut self, r: &BatchReport) {
+        self.reports.push(*r);
     }
 }
 

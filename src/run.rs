@@ -3,7 +3,7 @@
 
 use crate::CliError;
 use crate::atomic::write_atomic;
-use crate::progress::Bar;
+use crate::progress::{Bar, BatchLog};
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
 use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, Status, StepRecord, TerminationExt};
 use curio_rapier::run::{ArmSim, BestNode, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_spec_with_arm, parse_profile, start_seed};
@@ -611,15 +611,16 @@ where
     }
     let (curiosity, policy) = nets_for(args, &sim.spec())?;
     let mut planner = Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?;
-    let mut bar = Bar::new(args.max_samples, progress);
+    let mut watch = (Bar::new(args.max_samples, progress), BatchLog::default());
     let started = Instant::now();
-    let status = planner.solve(&budget(args), &mut bar)?;
+    let status = planner.solve(&budget(args), &mut watch)?;
     let wall_s = started.elapsed().as_secs_f64();
-    bar.finish();
+    watch.0.finish();
     if let Some(dir) = &args.save_nets {
         save_nets(args, &planner.simulator().spec(), dir, planner.curiosity(), planner.policy())?;
     }
     let searched = Searched {
+        batches: &watch.1,
         status: &status,
         progress: planner.progress(),
         nodes: planner.tree().len(),
@@ -673,6 +674,8 @@ pub(crate) fn budget(args: &PlanArgs) -> impl curio::Termination {
 
 /// What a search (the planner or a baseline) hands to [`finish_run`].
 pub(crate) struct Searched<'a, S: Simulator> {
+    /// Every batch step's report, for the run folder's `batches.jsonl`.
+    pub(crate) batches: &'a BatchLog,
     pub(crate) status: &'a Status<S>,
     pub(crate) progress: curio::Progress,
     pub(crate) nodes: usize,
@@ -750,6 +753,7 @@ pub(crate) fn finish_run<S: Simulator>(
                 write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
             }
         }
+        write_atomic(&out.join("batches.jsonl"), searched.batches.to_jsonl().as_bytes())?;
         write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
     }
     Ok(run)

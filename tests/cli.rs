@@ -35,6 +35,33 @@ fn plan_writes_the_run_folder_and_replays() {
 }
 
 #[test]
+fn batches_jsonl_logs_every_batch_step_and_when_the_gate_opened() {
+    let out = tmp("batches");
+    let o = curio(&["plan", "blocks-5", "--seed", "2", "--max-samples", "1000", "--tree", "none", "--out", out.to_str().unwrap()]);
+    assert!(o.status.code().is_some_and(|c| c < 2), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = run_json(&out);
+    let log = lines(&out.join("batches.jsonl"));
+    assert_eq!(log.len() as u64, run["batches"].as_u64().unwrap(), "one line per batch step");
+    let (mut samples, mut nodes, mut inserted) = (0, 1, 0);
+    for (i, b) in log.iter().enumerate() {
+        assert_eq!(b["batch"], i as u64);
+        assert!(b["samples"].as_u64().unwrap() > samples, "samples grow");
+        samples = b["samples"].as_u64().unwrap();
+        inserted += b["inserted"].as_u64().unwrap();
+        assert_eq!(b["nodes"].as_u64().unwrap(), nodes + b["inserted"].as_u64().unwrap(), "batch {i}: nodes grow by what was inserted");
+        nodes = b["nodes"].as_u64().unwrap();
+        if b["inserted"].as_u64().unwrap() > 0 {
+            assert_eq!(b["buffered"], 0, "an insertion empties the candidate buffer");
+        }
+        assert!(b["mean_novelty"].is_number() && b["train_loss"].is_number());
+        assert!(b["infeasible"].get("unreachable").is_some(), "every reason is named");
+    }
+    assert!(inserted > 0, "the gate never opened on blocks-5");
+    assert_eq!(nodes, run["nodes"].as_u64().unwrap());
+    assert!(samples <= run["samples"].as_u64().unwrap());
+}
+
+#[test]
 fn same_seed_same_plan_and_threads_do_not_matter() {
     let runs: Vec<serde_json::Value> = [("a", "1"), ("b", "1"), ("c", "2")]
         .iter()

@@ -70,7 +70,15 @@ fn bench_rnd(c: &mut Criterion) {
     let actions = data(n * 9, 5);
     let child = data(n * D, 6);
     let feasible = vec![true; n];
-    let samples = Samples { obs_dim: D, action_dim: 9, parent_obs: &parent, actions: &actions, child_obs: &child, feasible: &feasible };
+    let samples = Samples {
+        obs_dim: D,
+        action_dim: 9,
+        parent_obs: &parent,
+        actions: &actions,
+        child_obs: &child,
+        before_obs: &parent,
+        feasible: &feasible,
+    };
     // One pass over 1024 samples in minibatches of 128 = torch's "RND 1024-sample update (8x128)".
     let mut cfg = WorldConfig::paper(RND_THRESHOLD);
     cfg.epochs = 1;

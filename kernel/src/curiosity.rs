@@ -6,7 +6,9 @@ use crate::sim::SimSpec;
 use std::ops::Range;
 
 /// A batch of expansion samples, row-major: sample `i` went from `parent(i)` by raw action
-/// `action(i)` to `child(i)`. For an infeasible sample the child row equals the parent row.
+/// `action(i)` to `child(i)`, which the physics settled from `before(i)`
+/// ([`crate::Simulator::observe_before_settle`]; the parent row in a world without a settle
+/// phase). For an infeasible sample the child and before rows equal the parent row.
 #[derive(Debug, Clone, Copy)]
 pub struct Samples<'a> {
     /// Observation length.
@@ -19,6 +21,9 @@ pub struct Samples<'a> {
     pub actions: &'a [f32],
     /// `len × obs_dim` child observations.
     pub child_obs: &'a [f32],
+    /// `len × obs_dim` observations of each child before it settled (the parent's in a world
+    /// without a settle phase).
+    pub before_obs: &'a [f32],
     /// Whether each sample was feasible.
     pub feasible: &'a [bool],
 }
@@ -54,6 +59,12 @@ impl<'a> Samples<'a> {
         &self.child_obs[i * self.obs_dim..(i + 1) * self.obs_dim]
     }
 
+    /// Observation of sample `i`'s child before it settled.
+    #[inline]
+    pub fn before(&self, i: usize) -> &'a [f32] {
+        &self.before_obs[i * self.obs_dim..(i + 1) * self.obs_dim]
+    }
+
     /// The sub-batch of samples `r`.
     pub fn slice(&self, r: Range<usize>) -> Samples<'a> {
         Samples {
@@ -62,6 +73,7 @@ impl<'a> Samples<'a> {
             parent_obs: &self.parent_obs[r.start * self.obs_dim..r.end * self.obs_dim],
             actions: &self.actions[r.start * self.action_dim..r.end * self.action_dim],
             child_obs: &self.child_obs[r.start * self.obs_dim..r.end * self.obs_dim],
+            before_obs: &self.before_obs[r.start * self.obs_dim..r.end * self.obs_dim],
             feasible: &self.feasible[r],
         }
     }

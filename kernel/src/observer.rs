@@ -63,3 +63,24 @@ pub trait Observer<S: Simulator> {
 }
 
 impl<S: Simulator> Observer<S> for () {}
+
+/// Two observers watching one search, each told everything in order (first `A`, then `B`): a
+/// progress bar and a log, say, without a hand-written forwarder.
+impl<S: Simulator, A: Observer<S>, B: Observer<S>> Observer<S> for (A, B) {
+    fn sample_expanded(&mut self, parent: NodeId, outcome: SampleOutcome) {
+        self.0.sample_expanded(parent, outcome);
+        self.1.sample_expanded(parent, outcome);
+    }
+    fn node_added(&mut self, tree: &Tree<S::State>, id: NodeId) {
+        self.0.node_added(tree, id);
+        self.1.node_added(tree, id);
+    }
+    fn batch_trained(&mut self, report: &BatchReport) {
+        self.0.batch_trained(report);
+        self.1.batch_trained(report);
+    }
+    fn solution_found(&mut self, plan: &Plan<S>) {
+        self.0.solution_found(plan);
+        self.1.solution_found(plan);
+    }
+}

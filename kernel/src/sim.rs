@@ -163,6 +163,21 @@ pub trait Simulator: Clone + Send {
     /// Writes the observation vector of `state` into `obs` (`spec().obs_dim` long).
     fn observe(&self, state: &Self::State, obs: &mut [f32]);
 
+    /// Writes the observation of the world as `state`'s macro-action left it *before* the
+    /// physics settled it (`spec().obs_dim` long): the placed object where the action put it,
+    /// nothing yet fallen, slid or toppled. This is the released code's "prestate", the input of
+    /// its forward-dynamics curiosity, which therefore predicts what settling does to a placement
+    /// (`crate::nn::WorldModel::fd`). A start state, which no macro-action made, writes its own
+    /// observation.
+    ///
+    /// Returns whether it wrote anything. The default writes nothing and returns `false`, for a
+    /// world without a settle phase: there the planner hands the curiosity module the parent's
+    /// observation in its place, so forward dynamics learns parent ⊕ action → child.
+    fn observe_before_settle(&self, state: &Self::State, obs: &mut [f32]) -> bool {
+        let _ = (state, obs);
+        false
+    }
+
     /// Decodes a raw policy output (`spec().action_dim` long) into a macro-action; `None` when it
     /// cannot be decoded (non-finite values), which counts as an infeasible sample.
     fn decode(&self, raw: &[f32]) -> Option<Self::MacroAction>;

@@ -33,6 +33,7 @@ impl Buffer {
             parent_obs: &self.parent[..n * spec.obs_dim],
             actions: &self.actions[..n * spec.action_dim],
             child_obs: &self.child[..n * spec.obs_dim],
+            before_obs: &self.parent[..n * spec.obs_dim],
             feasible: &self.feasible[..n],
         }
     }

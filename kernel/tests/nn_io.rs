@@ -22,7 +22,7 @@ fn spec() -> SimSpec {
 }
 
 fn samples<'a>(s: &SimSpec, p: &'a [f32], a: &'a [f32], c: &'a [f32], f: &'a [bool]) -> Samples<'a> {
-    Samples { obs_dim: s.obs_dim, action_dim: s.action_dim, parent_obs: p, actions: a, child_obs: c, feasible: f }
+    Samples { obs_dim: s.obs_dim, action_dim: s.action_dim, parent_obs: p, actions: a, child_obs: c, before_obs: p, feasible: f }
 }
 
 #[test]

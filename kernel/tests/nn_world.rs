@@ -35,6 +35,8 @@ impl Data {
             parent_obs: &self.parent,
             actions: &self.action,
             child_obs: &self.child,
+            // A world without a settle phase: the planner hands FD the parent here.
+            before_obs: &self.parent,
             feasible: &self.feasible,
         }
     }

@@ -274,3 +274,120 @@ fn nodes_whose_expansions_fail_fade_from_a_selection_by_feasibility() {
     assert!(weighted.0 * 2 < plain.0, "a dead node drawn {} times by feasibility against {} without", weighted.0, plain.0);
     assert!(weighted.1 < plain.1, "infeasible share {} by feasibility against {} without", weighted.1, plain.1);
 }
+
+/// A line walk with a settle phase: a step lands 0.25 short of where it was placed, and the
+/// state remembers where that was.
+#[derive(Clone)]
+struct Settling;
+
+impl Simulator for Settling {
+    type State = (f32, f32); // (settled, placed)
+    type MacroAction = f32;
+    fn spec(&self) -> SimSpec {
+        SimSpec::new(1, 1)
+    }
+    fn observe(&self, s: &(f32, f32), obs: &mut [f32]) {
+        obs[0] = s.0;
+    }
+    fn observe_before_settle(&self, s: &(f32, f32), obs: &mut [f32]) -> bool {
+        obs[0] = s.1;
+        true
+    }
+    fn decode(&self, raw: &[f32]) -> Option<f32> {
+        Some(raw[0])
+    }
+    fn expand(&mut self, s: &(f32, f32), a: &f32, _seed: u64) -> Outcome<(f32, f32)> {
+        if a.abs() > 0.9 {
+            return Outcome::Infeasible(Infeasible::Unreachable);
+        }
+        let placed = s.0 + a;
+        Outcome::Child((placed - 0.25, placed))
+    }
+    fn is_goal(&self, s: &(f32, f32)) -> bool {
+        s.0 > 50.0
+    }
+}
+
+/// Checks every row it is handed: the before row is the placed position (child + 0.25) for a
+/// feasible sample and the parent for an infeasible one, in training, scoring and rescoring.
+struct CheckBefore {
+    rows: Arc<AtomicU64>,
+    settles: bool,
+}
+
+impl CheckBefore {
+    fn check(&self, s: &Samples<'_>) {
+        for i in 0..s.len() {
+            let want = if !s.feasible[i] {
+                s.parent(i)[0]
+            } else if self.settles {
+                s.child(i)[0] + 0.25
+            } else {
+                s.parent(i)[0]
+            };
+            assert!((s.before(i)[0] - want).abs() < 1e-5, "row {i}: before {} want {want}", s.before(i)[0]);
+        }
+        self.rows.fetch_add(s.len() as u64, Ordering::Relaxed);
+    }
+}
+
+impl Curiosity for CheckBefore {
+    fn name(&self) -> &str {
+        "check-before"
+    }
+    fn score(&mut self, s: Samples<'_>, out: &mut [f32], _rng: &mut PlanRng) {
+        self.check(&s);
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = s.child(i)[0].abs();
+        }
+    }
+    fn rescore(&mut self, s: Samples<'_>, out: &mut [f32], rng: &mut PlanRng) {
+        // The root's before row is its own observation; every other node's is where it was placed.
+        for i in 0..s.len() {
+            let (child, before) = (s.child(i)[0], s.before(i)[0]);
+            let root = child == 0.0 && before == 0.0;
+            let settles = (before - child - 0.25).abs() < 1e-5;
+            assert!(!self.settles || root || settles, "node row {i}: before {before}, obs {child}");
+            assert!(self.settles || before == s.parent(i)[0], "node row {i}: before {before} is not the parent's");
+        }
+        self.rows.fetch_add(s.len() as u64, Ordering::Relaxed);
+        let _ = rng;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = s.child(i)[0].abs();
+        }
+    }
+    fn train(&mut self, s: Samples<'_>, _rng: &mut PlanRng) -> f32 {
+        self.check(&s);
+        0.0
+    }
+}
+
+/// Alternates feasible steps and infeasible ones.
+struct Zigzag;
+impl curio::Policy for Zigzag {
+    fn name(&self) -> &str {
+        "zigzag"
+    }
+    fn act(&mut self, _o: &[f32], a: &mut [f32], r: &mut PlanRng) {
+        a[0] = if curio::rng::unit_f32(r) < 0.3 { 0.95 } else { curio::rng::uniform_f32(r, -0.5, 0.8) };
+    }
+}
+
+#[test]
+fn curiosity_sees_each_child_before_it_settled_or_the_parent_where_nothing_settles() {
+    let rows = Arc::new(AtomicU64::new(0));
+    let config = PlannerConfig::paper();
+    let check = CheckBefore { rows: rows.clone(), settles: true };
+    let mut p = Planner::new(Settling, check, Zigzag, (0.0, 0.0), config.clone(), 3).unwrap();
+    p.solve(&MaxSamples(2_000), &mut ()).unwrap();
+    assert!(p.tree().len() > 1, "nothing was inserted, so rescoring was not checked");
+    let settling_rows = rows.swap(0, Ordering::Relaxed);
+    assert!(settling_rows > 2_000, "{settling_rows} rows checked");
+
+    // The same walk without the hook: the parent stands in (what FD then learns from).
+    let check = CheckBefore { rows: rows.clone(), settles: false };
+    let mut p = Planner::new(Line, check, Zigzag, 0.0, config, 3).unwrap();
+    p.solve(&MaxSamples(2_000), &mut ()).unwrap();
+    assert!(p.tree().len() > 1);
+    assert!(rows.load(Ordering::Relaxed) > 2_000);
+}

@@ -1,12 +1,16 @@
 //! The mechanisms that make curiosity search efficient on a physical task, pinned on three-stack
 //! (paper profile, teleporting, RND): the adaptive gate opens early on its threshold, the
 //! inserted children are the most novel of their buffer, and a stack is novel to a module that
-//! has only seen scattered blocks. Samples-to-goal itself is a distribution over seeds and is
+//! has only seen scattered blocks; forward dynamics learns from the state before settling and so
+//! opens its gate too. Samples-to-goal itself is a distribution over seeds and is
 //! measured with `curio sweep` (docs/search-efficiency.md), not asserted here.
 
-use curio::nn::{RND_THRESHOLD, WorldConfig, WorldModel};
-use curio::{BatchReport, Curiosity, MaxSamples, NodeId, Observer, Planner, PlannerConfig, RandomPolicy, Samples, Simulator, Tree};
+use curio::nn::{DynamicsInput, FD_THRESHOLD, RND_THRESHOLD, WorldConfig, WorldModel};
+use curio::{
+    BatchReport, Curiosity, MaxSamples, NodeId, Observer, Outcome, Planner, PlannerConfig, RandomPolicy, Samples, Simulator, Tree,
+};
 use curio_rapier::RapierSim;
+use curio_sims::MacroAction;
 use curio_sims::{Pose, Profile, TaskOptions};
 use glam::Vec3;
 use std::sync::{Arc, Mutex};
@@ -136,6 +140,7 @@ fn a_stack_is_novel_after_training_on_scattered_blocks() {
             parent_obs: &obs[..n * d],
             actions: &actions[..n * a],
             child_obs: &obs[..n * d],
+            before_obs: &obs[..n * d],
             feasible: &feasible[..n],
         }
     }
@@ -150,4 +155,63 @@ fn a_stack_is_novel_after_training_on_scattered_blocks() {
     fresh_nov.sort_by(f32::total_cmp);
     let p95 = fresh_nov[60];
     assert!(stack_nov[0] > 2.0 * p95, "stack novelty {} vs scattered 95th percentile {p95}", stack_nov[0]);
+}
+
+#[test]
+fn the_state_before_settling_holds_the_placed_pose() {
+    // Both settle rules: the reference one compares consecutive observations while it steps.
+    for profile in [Profile::Paper, Profile::Reference] {
+        let mut sim = curio_rapier::build("three-stack", &TaskOptions::profile(profile)).unwrap();
+        let root = sim.start_state(4).unwrap();
+        let (mut obs, mut before) = (vec![0.0; sim.spec().obs_dim], vec![0.0; sim.spec().obs_dim]);
+        assert!(sim.observe_before_settle(&root, &mut before));
+        sim.observe(&root, &mut obs);
+        assert_eq!(before, obs, "{profile:?}: a start state was made by no macro-action");
+        // Dropped from 0.4 m onto the open table: placed in the air, settled on the floor.
+        let target = [0.0, -0.55, 0.4];
+        let Outcome::Child(child) = sim.expand(&root, &MacroAction::PickPlace { object: 1, position: target, yaw: 0.0 }, 7) else {
+            panic!("{profile:?}: the drop is feasible")
+        };
+        assert!(sim.observe_before_settle(&child, &mut before));
+        sim.observe(&child, &mut obs);
+        let row = obs.len() / 3;
+        for (axis, &t) in target.iter().enumerate() {
+            assert!((before[row + axis] - t).abs() < 1e-5, "{profile:?}: placed {target:?}, before settling {:?}", &before[row..row + 3]);
+        }
+        assert!(obs[row + 2] < 0.1, "{profile:?}: settled at z = {}", obs[row + 2]);
+        for (i, (b, o)) in before.iter().zip(&obs).enumerate().filter(|(i, _)| !(row..row + 3).contains(i)) {
+            assert!((b - o).abs() < 1e-3, "{profile:?}: unmoved component {i}: {b} before settling, {o} after");
+        }
+    }
+}
+
+/// Planner batch reports of FD with `input` on three-stack (paper profile, teleporting, uniform
+/// actions), `batches` batches long.
+fn fd_batches(seed: u64, input: DynamicsInput, batches: u64) -> Vec<BatchReport> {
+    let mut sim = three_stack();
+    let root = sim.start_state(seed).unwrap();
+    let config = WorldConfig { dynamics_input: input, ..WorldConfig::paper(FD_THRESHOLD) };
+    let fd = WorldModel::fd(&sim.spec(), config, seed).unwrap();
+    let mut planner = Planner::new(sim, fd, RandomPolicy::new(), root, PlannerConfig::paper(), seed).unwrap();
+    let mut watch = Watch::default();
+    planner.solve(&MaxSamples(128 * batches), &mut watch).unwrap();
+    watch.batches.into_iter().map(|(b, _, _)| b).collect()
+}
+
+#[test]
+fn fd_opens_its_gate_from_the_prestate_and_never_from_the_parent() {
+    // From the prestate (the released code's input, the reference profile's) only the physics
+    // of a placement is left to predict: the first insertion came at batch 3 on each of these
+    // seeds. From the parent (the paper's wording, the paper profile's) FD must also learn the
+    // action decoding, and its buffer error stays at 0.03-0.04 against the 1e-3 gate; only a
+    // full 4,096-sample buffer (32 batches) inserts. `curio plan three-stack --no-arm
+    // --curiosity fd --policy random --seed S [--profile reference]` logs it in batches.jsonl.
+    for seed in [3, 11, 29] {
+        let before = fd_batches(seed, DynamicsInput::BeforeSettle, 8);
+        let Some(b) = before.iter().find(|b| b.inserted > 0) else { panic!("seed {seed}: nothing inserted in 8 batches") };
+        assert!(b.mean_novelty <= FD_THRESHOLD, "seed {seed}: batch {} inserted above the threshold", b.batch);
+        assert!(b.batch < 6, "seed {seed}: first insertion at batch {}", b.batch);
+        let parent = fd_batches(seed, DynamicsInput::Parent, 8);
+        assert!(parent.iter().all(|b| b.inserted == 0 && b.mean_novelty > 10.0 * FD_THRESHOLD), "seed {seed}: {parent:?}");
+    }
 }

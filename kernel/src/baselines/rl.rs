@@ -75,6 +75,7 @@ struct Transitions {
     parent_obs: Vec<f32>,
     actions: Vec<f32>,
     child_obs: Vec<f32>,
+    before_obs: Vec<f32>,
     feasible: Vec<bool>,
 }
 
@@ -113,6 +114,8 @@ pub struct DrlAgent<S: Simulator, C: Curiosity, P: Policy> {
     obs: Vec<f32>,
     raw: Vec<f32>,
     child_obs: Vec<f32>,
+    /// The child's observation before it settled (the parent's after an infeasible sample).
+    before_obs: Vec<f32>,
     transitions: Transitions,
     episode: Episode,
     /// Resets and expansion seeds.
@@ -154,10 +157,12 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
             root_obs,
             raw: vec![0.0; a],
             child_obs: vec![0.0; d],
+            before_obs: vec![0.0; d],
             transitions: Transitions {
                 parent_obs: Vec::with_capacity(b * d),
                 actions: Vec::with_capacity(b * a),
                 child_obs: Vec::with_capacity(b * d),
+                before_obs: Vec::with_capacity(b * d),
                 feasible: Vec::with_capacity(b),
             },
             episode: Episode { raw: Vec::with_capacity(e * a), seeds: Vec::with_capacity(e), obs: Vec::with_capacity(e * d) },
@@ -247,6 +252,9 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
                 self.policy.act(&self.obs, &mut self.raw, &mut self.policy_rng);
                 let seed = self.rng.next_u64();
                 let e = expand_one(&mut self.sim, &self.state, &self.raw, seed, &mut self.child_obs);
+                if !e.child.as_ref().is_some_and(|c| self.sim.observe_before_settle(c, &mut self.before_obs)) {
+                    self.before_obs.copy_from_slice(&self.obs);
+                }
                 let outcome = e.outcome();
                 count(&mut self.progress, outcome);
                 if let SampleOutcome::Infeasible(why) = outcome {
@@ -305,6 +313,7 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
             parent_obs: &self.obs,
             actions: &self.raw,
             child_obs: &self.child_obs,
+            before_obs: &self.before_obs,
             feasible: std::slice::from_ref(&feasible),
         };
         self.curiosity.score(one, std::slice::from_mut(&mut novelty), &mut self.curiosity_rng);
@@ -312,6 +321,7 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
         t.parent_obs.extend_from_slice(&self.obs);
         t.actions.extend_from_slice(&self.raw);
         t.child_obs.extend_from_slice(&self.child_obs);
+        t.before_obs.extend_from_slice(&self.before_obs);
         t.feasible.push(feasible);
         if t.feasible.len() >= self.config.batch_size {
             let batch = Samples {
@@ -320,12 +330,14 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
                 parent_obs: &t.parent_obs,
                 actions: &t.actions,
                 child_obs: &t.child_obs,
+                before_obs: &t.before_obs,
                 feasible: &t.feasible,
             };
             self.train_loss = self.curiosity.train(batch, &mut self.curiosity_rng);
             t.parent_obs.clear();
             t.actions.clear();
             t.child_obs.clear();
+            t.before_obs.clear();
             t.feasible.clear();
         }
         if novelty.is_finite() { novelty } else { 0.0 }

@@ -11,7 +11,7 @@
 //! |---|---|---|
 //! | `rnd` | [`WorldModel::rnd`] | predictor vs a fixed permutation of the masked state (released code) |
 //! | `rnd-mlp` | [`WorldModel::rnd_mlp`] | predictor vs a fixed random MLP (Burda et al.'s RND) |
-//! | `fd` | [`WorldModel::fd`] | parent ⊕ raw action → child (masked dims) |
+//! | `fd` | [`WorldModel::fd`] | parent (paper) or prestate (reference) ⊕ raw action → child (masked dims) |
 //! | `none` | [`crate::NoCuriosity`] | uniform random scores (kernel) |
 //! | `ppo`, `a2c` | [`ActorCriticPolicy`] | Gaussian actor + critic, 64-64 tanh |
 //! | `random` | [`crate::RandomPolicy`] | uniform raw actions (kernel) |
@@ -82,7 +82,7 @@ pub use norm::RunningNorm;
 pub use ppo::{ActorCritic, ActorCriticPolicy, Algo, LossConfig, PolicyConfig, UpdateStats};
 pub use real::Real;
 pub use tanh::fast_tanh;
-pub use world::{FD_THRESHOLD, Inputs, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
+pub use world::{DynamicsInput, FD_THRESHOLD, Inputs, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
 
 use crate::curiosity::{Curiosity, NoCuriosity};
 use crate::error::Error;

@@ -29,7 +29,8 @@ pub enum Target {
         /// The frozen target network.
         net: Box<Mlp<f32>>,
     },
-    /// Forward dynamics: from parent observation ⊕ raw action, predict the child's masked dims.
+    /// Forward dynamics: from an observation ([`WorldConfig::dynamics_input`]) ⊕ the raw
+    /// action, predict the child's masked dims (see [`WorldModel::fd`]).
     Dynamics,
 }
 
@@ -43,6 +44,17 @@ pub enum Inputs {
         /// Clip in standard deviations (> 0).
         clip: f32,
     },
+}
+
+/// Which observation forward dynamics predicts the child from, with the raw action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DynamicsInput {
+    /// The parent's: the paper's "concatenated vector of system states and actions".
+    Parent,
+    /// The child's before it settled ([`crate::Simulator::observe_before_settle`]): the
+    /// released code's "prestate", so that what is left to predict is what the physics does to
+    /// a placement.
+    BeforeSettle,
 }
 
 /// Training schedule and architecture of a curiosity module.
@@ -68,6 +80,8 @@ pub struct WorldConfig {
     /// familiar and lost the selection before a taller tower was found. A node whose expansions
     /// all fail is then kept from trapping the selection by [`crate::Selection::by_feasibility`].
     pub train_infeasible: bool,
+    /// Forward dynamics' input observation (unused by RND).
+    pub dynamics_input: DynamicsInput,
 }
 
 impl WorldConfig {
@@ -88,6 +102,7 @@ impl WorldConfig {
             loss_threshold,
             inputs: Inputs::Standardized { clip: 5.0 },
             train_infeasible: false,
+            dynamics_input: DynamicsInput::Parent,
         }
     }
 
@@ -103,6 +118,7 @@ impl WorldConfig {
             loss_threshold,
             inputs: Inputs::Raw,
             train_infeasible: true,
+            dynamics_input: DynamicsInput::BeforeSettle,
         }
     }
 }
@@ -192,7 +208,14 @@ impl WorldModel {
         Self::build("rnd-mlp", spec, config, Target::RandomMlp { net: Box::new(net) }, seed)
     }
 
-    /// Forward dynamics (parent ⊕ action → child).
+    /// Forward dynamics: (an observation ⊕ the raw action) → the child, the observation being
+    /// the parent's in [`WorldConfig::paper`] (the paper's "state and action") and the child's
+    /// before settling in [`WorldConfig::reference`] (the released `EffectPredictionPlanner`'s
+    /// prestate). From the parent the predictor must learn the action decoding itself — which
+    /// object the raw action picks and where it puts it — and on three-stack its buffer error
+    /// stays at 0.03–0.04 against the 1e-3 gate, so only a full buffer inserts nodes; from the
+    /// prestate only the physics of a placement is left to predict and the gate opens within
+    /// a few batches (docs/search-efficiency.md, "Forward dynamics").
     pub fn fd(spec: &SimSpec, config: WorldConfig, seed: u64) -> Result<Self, Error> {
         check_spec(spec)?;
         Self::build("fd", spec, config, Target::Dynamics, seed)
@@ -283,11 +306,14 @@ impl WorldModel {
     }
 
     /// Raw network input of sample `i`.
-    fn raw_input(target: &Target, samples: &Samples<'_>, i: usize, out: &mut [f32]) {
+    fn raw_input(target: &Target, dynamics_input: DynamicsInput, samples: &Samples<'_>, i: usize, out: &mut [f32]) {
         match target {
             Target::Dynamics => {
                 let d = samples.obs_dim;
-                out[..d].copy_from_slice(samples.parent(i));
+                out[..d].copy_from_slice(match dynamics_input {
+                    DynamicsInput::Parent => samples.parent(i),
+                    DynamicsInput::BeforeSettle => samples.before(i),
+                });
                 out[d..].copy_from_slice(samples.action(i));
             }
             _ => out.copy_from_slice(samples.child(i)),
@@ -319,9 +345,9 @@ impl WorldModel {
         for r in 0..rows {
             let i = idx(r);
             match self.config.inputs {
-                Inputs::Raw => Self::raw_input(&self.target, samples, i, &mut s.xn[r * input..(r + 1) * input]),
+                Inputs::Raw => Self::raw_input(&self.target, self.config.dynamics_input, samples, i, &mut s.xn[r * input..(r + 1) * input]),
                 Inputs::Standardized { .. } => {
-                    Self::raw_input(&self.target, samples, i, &mut s.row);
+                    Self::raw_input(&self.target, self.config.dynamics_input, samples, i, &mut s.row);
                     self.norm.apply(&s.row, &mut s.xn[r * input..(r + 1) * input]);
                 }
             }
@@ -353,7 +379,7 @@ impl WorldModel {
         s.norm_sq[..input].fill(0.0);
         let mean = self.norm.mean();
         for &i in &s.order {
-            Self::raw_input(&self.target, samples, i as usize, &mut s.row);
+            Self::raw_input(&self.target, self.config.dynamics_input, samples, i as usize, &mut s.row);
             for (((&x, &m), sum), sq) in s.row.iter().zip(mean).zip(s.norm_sum.iter_mut()).zip(s.norm_sq.iter_mut()) {
                 let d = x as f64 - m;
                 *sum += d;

@@ -151,6 +151,9 @@ where
     /// environment reward with the goal reward on goal rows.
     pub(super) fn reward_solving_batch(&mut self, n: usize) {
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        if let RewardKind::Novelty = self.config.reward {
+            self.observe_before_settle(n);
+        }
         let r = &mut self.round;
         if let RewardKind::Novelty = self.config.reward {
             let samples = Samples {
@@ -159,6 +162,7 @@ where
                 parent_obs: &r.obs[..n * d],
                 actions: &r.rows.actions[..n * a],
                 child_obs: &r.rows.child_obs[..n * d],
+                before_obs: &r.before[..n * d],
                 feasible: &r.feasible[..n],
             };
             self.curiosity.score(samples, &mut r.novelty[..n], &mut self.curiosity_rng);
@@ -180,11 +184,27 @@ where
         );
     }
 
+    /// Writes each of the batch's first `n` rows' observation before settling into
+    /// `round.before`: the simulator's for a child, else (an infeasible sample, a world without
+    /// a settle phase) the parent's.
+    fn observe_before_settle(&mut self, n: usize) {
+        let d = self.spec.obs_dim;
+        let r = &mut self.round;
+        for i in 0..n {
+            let row = &mut r.before[i * d..(i + 1) * d];
+            let child = r.rows.results[i].as_ref().and_then(|e| e.child.as_ref());
+            if !child.is_some_and(|c| self.sim.observe_before_settle(c, row)) {
+                row.copy_from_slice(&r.obs[i * d..(i + 1) * d]);
+            }
+        }
+    }
+
     /// Buffers the batch, trains and scores curiosity, rewards the policy, and inserts the most
     /// novel children once the adaptive gate passes.
     pub(super) fn batch_step<O: Observer<S>>(&mut self, n: usize, observer: &mut O) {
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let start = self.buffer.len();
+        self.observe_before_settle(n);
         let r = &mut self.round;
         let mut feasible_in_batch = 0usize;
         for i in 0..n {
@@ -200,6 +220,7 @@ where
             b.parent_obs.extend_from_slice(&r.obs[i * d..(i + 1) * d]);
             b.actions.extend_from_slice(&r.rows.actions[i * a..(i + 1) * a]);
             b.child_obs.extend_from_slice(&r.rows.child_obs[i * d..(i + 1) * d]);
+            b.before_obs.extend_from_slice(&r.before[i * d..(i + 1) * d]);
             b.feasible.push(feasible);
         }
         let len = self.buffer.len();
@@ -213,6 +234,7 @@ where
                 parent_obs: &b.parent_obs,
                 actions: &b.actions,
                 child_obs: &b.child_obs,
+                before_obs: &b.before_obs,
                 feasible: &b.feasible,
             };
             self.curiosity.score(samples, &mut b.novelty, &mut self.curiosity_rng);
@@ -357,6 +379,10 @@ where
                 let id = NodeId(i as u32);
                 let p = self.tree.parent(id).unwrap_or(id);
                 r.rescore_parent[k * d..(k + 1) * d].copy_from_slice(self.tree.obs_at(p));
+                let before = &mut r.rescore_before[k * d..(k + 1) * d];
+                if !self.sim.observe_before_settle(self.tree.state_at(id), before) {
+                    before.copy_from_slice(self.tree.obs_at(p));
+                }
             }
             let samples = Samples {
                 obs_dim: d,
@@ -364,6 +390,7 @@ where
                 parent_obs: &r.rescore_parent[..m * d],
                 actions: &self.tree.all_actions()[lo * a..hi * a],
                 child_obs: &self.tree.all_obs()[lo * d..hi * d],
+                before_obs: &r.rescore_before[..m * d],
                 feasible: &r.rescore_feasible[..m],
             };
             self.curiosity.rescore(samples, &mut r.rescore_novelty[..m], &mut self.curiosity_rng);

@@ -14,6 +14,7 @@ pub(super) struct Buffer<St> {
     pub(super) parent_obs: Vec<f32>,
     pub(super) actions: Vec<f32>,
     pub(super) child_obs: Vec<f32>,
+    pub(super) before_obs: Vec<f32>,
     pub(super) feasible: Vec<bool>,
     pub(super) novelty: Vec<f32>,
     pub(super) order: Vec<u32>,
@@ -28,6 +29,7 @@ impl<St> Buffer<St> {
             parent_obs: Vec::with_capacity(cap * d),
             actions: Vec::with_capacity(cap * a),
             child_obs: Vec::with_capacity(cap * d),
+            before_obs: Vec::with_capacity(cap * d),
             feasible: Vec::with_capacity(cap),
             novelty: Vec::with_capacity(cap),
             order: Vec::with_capacity(cap),
@@ -45,6 +47,7 @@ impl<St> Buffer<St> {
         self.parent_obs.clear();
         self.actions.clear();
         self.child_obs.clear();
+        self.before_obs.clear();
         self.feasible.clear();
         self.novelty.clear();
     }
@@ -56,6 +59,7 @@ impl<St> Buffer<St> {
             parent_obs: &self.parent_obs,
             actions: &self.actions,
             child_obs: &self.child_obs,
+            before_obs: &self.before_obs,
             feasible: &self.feasible,
         }
     }
@@ -66,11 +70,14 @@ pub(super) struct Round<St> {
     /// Selected nodes, actions, seeds and what their expansion gave: what workers share.
     pub(super) rows: Rows<St>,
     pub(super) obs: Vec<f32>,
+    /// Each row's child observation before it settled ([`crate::Simulator::observe_before_settle`]).
+    pub(super) before: Vec<f32>,
     pub(super) feasible: Vec<bool>,
     pub(super) novelty: Vec<f32>,
     pub(super) infeasible: InfeasibleCounts,
     pub(super) rewards: Vec<f32>,
     pub(super) rescore_parent: Vec<f32>,
+    pub(super) rescore_before: Vec<f32>,
     pub(super) rescore_feasible: Vec<bool>,
     pub(super) rescore_novelty: Vec<f32>,
     pub(super) prune_order: Vec<u32>,
@@ -87,11 +94,13 @@ impl<St> Round<St> {
                 results: (0..b).map(|_| None).collect(),
             },
             obs: vec![0.0; b * d],
+            before: vec![0.0; b * d],
             feasible: vec![false; b],
             novelty: vec![0.0; b],
             infeasible: InfeasibleCounts::default(),
             rewards: vec![0.0; b],
             rescore_parent: vec![0.0; b * d],
+            rescore_before: vec![0.0; b * d],
             rescore_feasible: vec![true; b],
             rescore_novelty: vec![0.0; b],
             prune_order: Vec::with_capacity(node_capacity),

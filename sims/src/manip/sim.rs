@@ -27,6 +27,8 @@ pub struct ManipSim<P: Physics, E: Expander = Teleport> {
     pub(super) shapes: Arc<[BodyParts]>,
     pub(super) initial: Arc<[Pose]>,
     pub(super) obs: Vec<f32>,
+    /// The observation marked before the last settle ([`ManipState::obs_before_settle`]).
+    pub(super) before: Vec<f32>,
     pub(super) prev: Vec<f32>,
     pub(super) poses: Vec<Pose>,
     pub(super) moved: Vec<BodyId>,
@@ -45,6 +47,7 @@ impl<P: Physics, E: Expander> Clone for ManipSim<P, E> {
             shapes: Arc::clone(&self.shapes),
             initial: Arc::clone(&self.initial),
             obs: self.obs.clone(),
+            before: self.before.clone(),
             prev: self.prev.clone(),
             poses: self.poses.clone(),
             moved: self.moved.clone(),
@@ -79,6 +82,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             shapes: shapes.into(),
             initial: initial.into(),
             obs: vec![0.0; obs_dim],
+            before: vec![0.0; obs_dim],
             prev: vec![0.0; obs_dim],
             poses: Vec::with_capacity(n),
             moved: Vec::with_capacity(k),
@@ -141,7 +145,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         if self.task.settle_start {
             steps = self.settle().map_err(|_| TaskError::StartBlowUp)?;
         }
-        Ok(self.capture(0, 0, Evidence::default(), steps))
+        Ok(self.capture_unmoved(0, 0, Evidence::default(), steps))
     }
 
     /// A hand-built state: the movable objects at `poses` (at rest, unlinked, knots tied), the
@@ -160,7 +164,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             self.world.set_velocity(self.task.objects[i], Velocity::default());
         }
         let (evidence, steps) = self.measure_evidence(Evidence::default()).map_err(|_| TaskError::StartBlowUp)?;
-        Ok(self.capture(0, 0, evidence, steps))
+        Ok(self.capture_unmoved(0, 0, evidence, steps))
     }
 
     /// Restores `state` into the live world (for inspection or rendering).
@@ -195,9 +199,27 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         }
     }
 
+    /// The state of the live world, whose observation before settling is what
+    /// [`ManipSim::mark_before_settle`] last recorded.
     pub(super) fn capture(&mut self, links: u64, untied: u32, evidence: Evidence, settle_steps: u32) -> ManipState<P::Snapshot> {
         self.write_obs(links, untied);
-        ManipState { snapshot: Arc::new(self.world.snapshot()), obs: self.obs.as_slice().into(), links, untied, evidence, settle_steps }
+        // One allocation, as for the observation alone (a chain of slices has an exact length).
+        let obs = self.obs.iter().chain(&self.before).copied().collect();
+        ManipState { snapshot: Arc::new(self.world.snapshot()), obs, links, untied, evidence, settle_steps }
+    }
+
+    /// A state no macro-action made (a start, a hand-built one): its observation before
+    /// settling is its own.
+    fn capture_unmoved(&mut self, links: u64, untied: u32, evidence: Evidence, settle_steps: u32) -> ManipState<P::Snapshot> {
+        self.mark_before_settle(links, untied);
+        self.capture(links, untied, evidence, settle_steps)
+    }
+
+    /// Records the live world's observation as the next captured state's observation before
+    /// settling.
+    fn mark_before_settle(&mut self, links: u64, untied: u32) {
+        self.write_obs(links, untied);
+        self.before.copy_from_slice(&self.obs);
     }
 
     fn execute(&mut self, state: &ManipState<P::Snapshot>, action: &MacroAction, seed: u64) -> Result<ManipState<P::Snapshot>, Infeasible> {
@@ -300,6 +322,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 untied |= 1 << knot;
             }
         }
+        self.mark_before_settle(links, untied);
         let mut evidence = Evidence::default();
         let mut steps = if let Goal::Launched { target, surface, .. } = task.goal {
             let mut peak = 0.0f32;
@@ -344,7 +367,12 @@ where
     }
 
     fn observe(&self, state: &Self::State, obs: &mut [f32]) {
-        obs.copy_from_slice(&state.obs);
+        obs.copy_from_slice(state.obs());
+    }
+
+    fn observe_before_settle(&self, state: &Self::State, obs: &mut [f32]) -> bool {
+        obs.copy_from_slice(state.obs_before_settle());
+        true
     }
 
     fn decode(&self, raw: &[f32]) -> Option<MacroAction> {

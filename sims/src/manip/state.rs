@@ -6,6 +6,7 @@ use std::sync::Arc;
 /// A node's state: a snapshot of the world plus its observation and bookkeeping.
 pub struct ManipState<S> {
     pub(super) snapshot: Arc<S>,
+    /// The observation, then the observation before the expansion's settle (`2 × obs_dim`).
     pub(super) obs: Arc<[f32]>,
     pub(super) links: u64,
     pub(super) untied: u32,
@@ -16,7 +17,8 @@ pub struct ManipState<S> {
 impl<S> std::fmt::Debug for ManipState<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ManipState")
-            .field("obs", &&*self.obs)
+            .field("obs", &self.obs())
+            .field("obs_before_settle", &self.obs_before_settle())
             .field("links", &self.links)
             .field("untied", &self.untied)
             .field("evidence", &self.evidence)
@@ -41,7 +43,13 @@ impl<S> Clone for ManipState<S> {
 impl<S> ManipState<S> {
     /// The observation vector.
     pub fn obs(&self) -> &[f32] {
-        &self.obs
+        &self.obs[..self.obs.len() / 2]
+    }
+    /// The observation of the world the expansion left before settling: the moved objects at
+    /// their placed poses ([`curio::Simulator::observe_before_settle`]). A start state's equals
+    /// [`ManipState::obs`].
+    pub fn obs_before_settle(&self) -> &[f32] {
+        &self.obs[self.obs.len() / 2..]
     }
     /// The engine snapshot.
     pub fn snapshot(&self) -> &S {
