@@ -94,7 +94,9 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = DEFAULT_MAX_NODES, value_parser = positive_usize)]
     pub max_nodes: usize,
     /// A serial arm from a URDF file in place of the KUKA iiwa 14 (base = the link no joint
-    /// moves, tip = the chain's last link, home = the zero configuration).
+    /// moves, tip = the chain's last link, home = the zero configuration). Overrides a scene
+    /// file's `[robot]` arm (its `urdf`, `scale`, `home` and `home_bearing`): the URDF is used
+    /// unscaled at its own home.
     #[arg(long, conflicts_with = "no_arm")]
     pub robot: Option<PathBuf>,
     /// Which tree files the run folder gets: `both` (tree.graphml and tree.json), `json`,
@@ -370,6 +372,14 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
     let options = curio_sims::TaskOptions::profile(args.profile);
     if let Some(scene) = &args.scene_source {
         let spec = scene.load(&options).map_err(CliError::Input)?;
+        if args.arm() {
+            // An arm that cannot reach the placement region would spend the budget on
+            // infeasible samples: refused (or warned about) before anything is planned.
+            let arm = curio_rapier::run::task_arm(&spec, args.robot.as_deref()).map_err(CliError::Input)?;
+            if let Some(warning) = scene.check_reach(&spec, &arm).map_err(CliError::Input)? {
+                eprintln!("warning: {warning}");
+            }
+        }
         if let Some(out) = out {
             ensure_writable(out)?;
         }

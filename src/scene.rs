@@ -58,10 +58,36 @@ pub fn command(cmd: &SceneCommand) -> Result<ExitCode, CliError> {
                     );
                 }
                 println!("  {:<9} state {:>4}  action {:>3}", profile.name(), spec.obs_dim(), spec.action_dim());
+                if profile == Profile::Paper {
+                    reach_line(&source, &spec)?;
+                }
             }
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// Prints which arm the file names and whether it reaches the placement region (the check
+/// `curio plan` makes with the arm): an error when it reaches none of it, a warning on stderr
+/// when it misses part of it.
+fn reach_line(source: &SceneSource, spec: &curio_sims::TaskSpec) -> Result<(), CliError> {
+    let arm = curio_rapier::run::task_arm(spec, None).map_err(CliError::Input)?;
+    let warning = source.check_reach(spec, &arm).map_err(CliError::Input)?;
+    let name = spec.robot.urdf.as_ref().map_or_else(|| "iiwa14".to_string(), |u| format!("urdf '{}'", u.path.display()));
+    let r = curio_sims::scene_file::placement_reach(&spec.reach, arm.base_anchor(), arm.reach());
+    let verdict = if warning.is_some() { "reaches part of the placement region" } else { "reaches the placement region" };
+    println!(
+        "  arm       {name}, {} joints, scale {}: reach {:.3} m, {verdict} ({:.3}–{:.3} m away)",
+        arm.dof(),
+        spec.robot.scale,
+        r.reach,
+        r.nearest,
+        r.farthest
+    );
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
+    Ok(())
 }
 
 /// For `curio plan --scene FILE`: reads the file once into `args.scene_source` and names the run

@@ -92,3 +92,128 @@ fn a_bad_scene_file_is_one_line_naming_file_line_and_key() {
     one_error_line(&curio(&["plan", "--scene", dir.join("missing.toml").to_str().unwrap()]));
     one_error_line(&curio(&["plan"]));
 }
+
+/// The mixed-tower scene with `start` added to its `[start]` table, `goal` as its goal and
+/// `placement` (a `[placement]` table, or nothing) before its bodies.
+fn mixed_tower_with(start: &str, goal: &str, placement: &str) -> String {
+    let good = std::fs::read_to_string(data("mixed-tower.toml")).unwrap();
+    let text = good.replace("goal = { type = \"tower\", count = 3, hold = 2.0 }", &format!("goal = {goal}"));
+    let text = text.replace("z = [0.07, 0.03, 0.03]\n", &format!("z = [0.07, 0.03, 0.03]\n{start}"));
+    text.replace("\n[robot]", &format!("{placement}\n[robot]"))
+}
+
+#[test]
+fn per_object_starts_and_an_all_of_goal_plan_and_the_start_honours_them() {
+    let dir = tmp("starts");
+    let start = "\n[start.objects.big]\npose = { at = [0.5, 0.0, 0.07] }\n\n\
+                 [start.objects.small_a]\nregion = { min = [-0.6, 0.3], max = [-0.4, 0.5] }\nyaw = [0.0, 1.0]\n\n\
+                 [start.objects.small_b]\nregion = { radius = [0.5, 0.6], bearing = [-1.5, -1.0] }\n";
+    let goal =
+        "{ all-of = [{ type = \"beyond\", object = \"small_a\", distance = 0.8 }, { type = \"below\", object = \"big\", height = 0.1 }] }";
+    let scene = dir.join("starts.toml");
+    std::fs::write(&scene, mixed_tower_with(start, goal, "")).unwrap();
+    let check = curio(&["scene", "check", scene.to_str().unwrap()]);
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    let out = dir.join("run");
+    let o = curio(&[
+        "plan",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--seed",
+        "1",
+        "--no-arm",
+        "--curiosity",
+        "none",
+        "--policy",
+        "random",
+        "--threads",
+        "1",
+        "--max-samples",
+        "300",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success() || o.status.code() == Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let s: Vec<f64> = run["start_state"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    // The paper profile settles the start and encodes no orientation for cubes: x, y, z per object.
+    assert_eq!(s.len(), 9, "{s:?}");
+    let near = |a: f64, b: f64| (a - b).abs() < 0.01;
+    assert!(near(s[0], 0.5) && near(s[1], 0.0) && near(s[2], 0.07), "big at its fixed pose: {s:?}");
+    assert!((-0.61..-0.39).contains(&s[3]) && (0.29..0.51).contains(&s[4]), "small_a in its box: {s:?}");
+    let (r, bearing) = (s[6].hypot(s[7]), s[7].atan2(s[6]));
+    assert!((0.49..0.61).contains(&r) && (-1.51..-0.99).contains(&bearing), "small_b on its annulus: {s:?}");
+    // Planned far enough to meet the goal when solved; the goal is both parts.
+    if run["solved"] == true {
+        let last = run["plan"].as_array().unwrap().last().unwrap();
+        let state: Vec<f64> = last["state"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        assert!(state[3].hypot(state[4]) >= 0.8 && state[2] < 0.1, "{state:?}");
+    }
+}
+
+#[test]
+fn a_placement_region_the_arm_cannot_reach_is_one_error_line_before_planning() {
+    let dir = tmp("reach");
+    let far = mixed_tower_with(
+        "",
+        "{ type = \"tower\", count = 3, hold = 2.0 }",
+        "\n[placement]\nradius = [2.0, 2.5]\nheight = [0.1, 0.8]\nz_clip = 1.0\n",
+    );
+    let path = dir.join("far.toml");
+    std::fs::write(&path, &far).unwrap();
+    let line_no = far.lines().position(|l| l.starts_with("radius = [2.0")).unwrap() + 1;
+    let want = format!("{}:{line_no}:10: `placement.radius`: the arm reaches at most", path.display());
+    for args in [vec!["scene", "check", path.to_str().unwrap()], vec!["plan", "--scene", path.to_str().unwrap(), "--max-samples", "10"]] {
+        let line = one_error_line(&curio(&args));
+        assert!(line.contains(&want), "{line} lacks {want}");
+    }
+    // Without the arm nothing needs reaching.
+    let o =
+        curio(&["plan", "--scene", path.to_str().unwrap(), "--no-arm", "--max-samples", "5", "--out", dir.join("run").to_str().unwrap()]);
+    assert!(o.status.code() != Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    // Partly out of reach: a warning, then planning.
+    let part = far.replace("radius = [2.0, 2.5]", "radius = [0.5, 1.8]");
+    std::fs::write(&path, &part).unwrap();
+    let o = curio(&["scene", "check", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.starts_with("warning: ") && err.contains("`placement.radius`") && err.contains("extends to"), "{err}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("reaches part of the placement region"));
+}
+
+#[test]
+fn a_scene_naming_a_urdf_arm_records_its_text_for_replay() {
+    let dir = tmp("urdf");
+    // The iiwa 14 as a URDF file: `curio plan --robot` reads the same format.
+    let xml = curio_sims::arm::Chain::iiwa14(1.2).unwrap().to_urdf("iiwa_copy");
+    std::fs::write(dir.join("arm.urdf"), &xml).unwrap();
+    let text = mixed_tower_with("", "{ type = \"tower\", count = 3, hold = 2.0 }", "")
+        .replace("arm = \"iiwa14\"\nscale = 1.2", "urdf = \"arm.urdf\"\nhome = [0.0, -0.2, 0.0, -1.9, 0.0, 1.44, 0.0]");
+    let scene = dir.join("urdf.toml");
+    std::fs::write(&scene, &text).unwrap();
+    let o = curio(&["scene", "check", scene.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("urdf 'arm.urdf', 7 joints"), "{}", String::from_utf8_lossy(&o.stdout));
+    let out = dir.join("run");
+    let o = curio(&[
+        "plan",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--seed",
+        "0",
+        "--max-samples",
+        "4",
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success() || o.status.code() == Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["arm"], true);
+    assert_eq!(run["scene"]["urdf"].as_str(), Some(xml.as_str()));
+    // A missing URDF is one line naming the scene file's line and key.
+    std::fs::remove_file(dir.join("arm.urdf")).unwrap();
+    let line = one_error_line(&curio(&["scene", "check", scene.to_str().unwrap()]));
+    assert!(line.contains("`robot.urdf`: cannot read"), "{line}");
+}

@@ -7,7 +7,7 @@ use crate::RapierWorld;
 use curio::{ReplayError, Simulator, StepRecord};
 use curio_sims::analytic::{Blocks, Simple2d};
 use curio_sims::arm::{Arm, ArmExpander, ArmPlanner, FeasibilityConfig};
-use curio_sims::{ManipSim, TaskOptions, TaskSpec};
+use curio_sims::{ManipSim, RobotMount, TaskOptions, TaskSpec};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -82,10 +82,6 @@ pub fn arm_unreachable(task: &str) -> Option<&'static str> {
     ARM_UNREACHABLE.iter().find(|(t, _)| *t == task).map(|(_, why)| *why)
 }
 
-/// Capsule radius of every link of an arm loaded from a URDF file (m): the URDF's collision
-/// geometry is not read. 0.05 m clears a grasped 0.1 m cube with the default gripper; 0.06 m does not.
-const URDF_LINK_RADIUS: f32 = 0.05;
-
 /// Builds `task` on rapier with the arm deciding feasibility: the iiwa 14 as the task mounts it,
 /// or the serial arm described by the URDF file `robot`.
 pub fn build_with_arm(task: &str, options: &TaskOptions, robot: Option<&Path>) -> Result<ArmSim, String> {
@@ -98,41 +94,65 @@ pub fn build_spec_with_arm(spec: TaskSpec, robot: Option<&Path>) -> Result<ArmSi
     ManipSim::with_expander(spec, expander).map_err(|e| e.to_string())
 }
 
+/// The arm that decides feasibility for `spec`: the one its [`curio_sims::RobotMount`] describes
+/// (the iiwa 14 as the task mounts it, or a scene file's URDF arm), or, when `robot` names a URDF
+/// file (`curio plan --robot`), that serial arm, unscaled at its own home, whatever the task says.
+pub fn task_arm(spec: &TaskSpec, robot: Option<&Path>) -> Result<Arm, String> {
+    match robot {
+        None => spec.robot.build_arm().map_err(|e| match &spec.robot.urdf {
+            Some(u) => format!("robot '{}': {e}", u.path.display()),
+            None => e.to_string(),
+        }),
+        Some(path) => {
+            let xml = std::fs::read_to_string(path).map_err(|e| format!("cannot read robot '{}': {e}", path.display()))?;
+            RobotMount::from_urdf(path, &xml).build_arm().map_err(|e| format!("robot '{}': {e}", path.display()))
+        }
+    }
+}
+
 /// The arm's feasibility checks for `spec` as [`build_spec_with_arm`] plugs them in, for a caller
 /// that runs the task on another engine or on a wrapper of this one (`curio render` records the
 /// physics steps).
 pub fn arm_expander(spec: &TaskSpec, robot: Option<&Path>) -> Result<ArmExpander, String> {
-    let arm = match robot {
-        None => Arm::iiwa14_mounted(&spec.robot).map_err(|e| e.to_string())?,
-        Some(path) => {
-            let xml = std::fs::read_to_string(path).map_err(|e| format!("cannot read robot '{}': {e}", path.display()))?;
-            Arm::from_serial_urdf(&xml, URDF_LINK_RADIUS).map_err(|e| format!("robot '{}': {e}", path.display()))?
-        }
-    };
-    let planner = ArmPlanner::new(arm, FeasibilityConfig::default()).map_err(|e| e.to_string())?;
+    let planner = ArmPlanner::new(task_arm(spec, robot)?, FeasibilityConfig::default()).map_err(|e| e.to_string())?;
     ArmExpander::new(planner, spec).map_err(|e| e.to_string())
 }
 
-/// A user's scene file as a run records it: where it was read from (mesh paths resolve against
-/// it) and its whole text, so the run replays without the file and whatever became of it.
+/// A user's scene file as a run records it: where it was read from (mesh and URDF paths resolve
+/// against it), its whole text and the text of the URDF arm it names, so the run replays without
+/// the files and whatever became of them.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SceneSource {
     /// The file's path as given.
     pub path: PathBuf,
     /// Its content.
     pub text: String,
+    /// The content of the URDF file its `[robot] urdf` names, when it names one that could be
+    /// read (absent from older run files: the URDF is then read from its path again).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
 }
 
 impl SceneSource {
-    /// Reads the scene file at `path`.
+    /// Reads the scene file at `path`, and the URDF file it names if any (a missing or unreadable
+    /// one is left to [`SceneSource::load`] to report, with its line).
     pub fn read(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read scene '{}': {e}", path.display()))?;
-        Ok(Self { path: path.to_path_buf(), text })
+        let urdf = curio_sims::scene_file::urdf_path(&text, path).and_then(|p| std::fs::read_to_string(p).ok());
+        Ok(Self { path: path.to_path_buf(), text, urdf })
     }
 
-    /// The task the file describes under `options` (`curio_sims::scene_file::load_scene`).
+    /// The task the file describes under `options` (`curio_sims::scene_file::load_scene_with`),
+    /// its URDF arm from the recorded text.
     pub fn load(&self, options: &TaskOptions) -> Result<TaskSpec, String> {
-        curio_sims::scene_file::load_scene(&self.text, &self.path, options).map_err(|e| e.to_string())
+        curio_sims::scene_file::load_scene_with(&self.text, &self.path, options, self.urdf.as_deref()).map_err(|e| e.to_string())
+    }
+
+    /// Checks that `arm` reaches the file's placement region
+    /// (`curio_sims::scene_file::check_reach`): an error when it reaches none of it, a warning
+    /// line (returned) when it misses part of it.
+    pub fn check_reach(&self, spec: &TaskSpec, arm: &Arm) -> Result<Option<String>, String> {
+        curio_sims::scene_file::check_reach(&self.text, &self.path, spec, arm).map(|w| w.map(|w| w.to_string())).map_err(|e| e.to_string())
     }
 }
 

@@ -66,3 +66,66 @@ fn blocks_of_mixed_sizes_stack_into_a_tower_of_three() {
     let three = run(&mut sim, &two, &[pp(2, x, y, 0.24, 0.0)]);
     assert!(sim.is_goal(&three), "{:?}", three.obs());
 }
+
+/// Two 0.1 m cubes on a floor with `start` in `[start]` and `goal` as the goal.
+fn two_cubes(start: &str, goal: &str) -> String {
+    format!(
+        "format = \"curio-scene/1\"\nname = \"two\"\nobjects = [\"a\", \"b\"]\ngoal = {goal}\n\n[start]\nz = [0.05, 0.05]\n{start}\n\
+         [[bodies]]\nname = \"floor\"\nfixed = true\npose = {{ at = [0.0, 0.0, -0.05] }}\nshape = {{ box = [4.0, 4.0, 0.05] }}\n\n\
+         [[bodies]]\nname = \"a\"\nmass = 0.1\nshape = {{ box = [0.05, 0.05, 0.05] }}\n\n\
+         [[bodies]]\nname = \"b\"\nmass = 0.1\nshape = {{ box = [0.05, 0.05, 0.05] }}\n"
+    )
+}
+
+fn sim_of(text: &str, profile: Profile) -> RapierSim {
+    let spec = load_scene(text, &PathBuf::from("two.toml"), &TaskOptions::profile(profile)).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    RapierSim::new(spec).unwrap()
+}
+
+#[test]
+fn start_states_honour_per_object_regions_yaw_ranges_and_fixed_poses() {
+    let start = "\n[start.objects.a]\nregion = { min = [0.3, 0.2], max = [0.5, 0.4] }\nyaw = [0.2, 0.6]\n\n\
+                 [start.objects.b]\npose = { at = [0.6, -0.3, 0.05], rpy = [0.0, 0.0, 0.5] }\n";
+    let goal = "{ type = \"beyond\", object = \"a\", distance = 2.0 }";
+    // The reference profile does not settle the start, so the drawn poses are the state's.
+    let mut sim = sim_of(&two_cubes(start, goal), Profile::Reference);
+    let mut xs = vec![];
+    for seed in 0..20 {
+        let o = sim.start_state(seed).unwrap().obs().to_vec();
+        // Euler rows: x, y, z, roll, pitch, yaw per object.
+        let (x, y, yaw) = (o[0], o[1], o[5]);
+        assert!((0.3..0.5).contains(&x) && (0.2..0.4).contains(&y) && o[2] == 0.05, "seed {seed}: {o:?}");
+        assert!((0.2 - 1e-5..0.6 + 1e-5).contains(&yaw), "seed {seed}: yaw {yaw}");
+        assert!((o[6] - 0.6).abs() < 1e-6 && (o[7] + 0.3).abs() < 1e-6 && (o[11] - 0.5).abs() < 1e-5, "seed {seed}: {o:?}");
+        xs.push(x);
+    }
+    assert!(xs.iter().any(|&x| x < 0.4) && xs.iter().any(|&x| x > 0.4), "the region is sampled, not one point: {xs:?}");
+}
+
+#[test]
+fn combined_goals_keep_the_goal_vector_contract() {
+    use curio::GoalConditioned;
+    let goals = [
+        "{ all-of = [{ type = \"beyond\", object = \"a\", distance = 0.7 }, { type = \"below\", object = \"b\", height = 0.2 }] }",
+        "{ any-of = [{ type = \"beyond\", object = \"a\", distance = 0.7 }, { all-of = [{ type = \"near\", objects = [\"b\"], point = [0.0, 0.5, 0.05], radius = 0.1 }] }] }",
+    ];
+    let pose = |x: f32, y: f32, z: f32| curio_sims::Pose::from_translation(glam::Vec3::new(x, y, z));
+    for (g, goal) in goals.iter().enumerate() {
+        let mut sim = sim_of(&two_cubes("", goal), Profile::Paper);
+        let dim = sim.goal_dim();
+        assert_eq!(dim, if g == 0 { 2 } else { 4 });
+        let (mut achieved, mut desired) = (vec![0.0; dim], vec![0.0; dim]);
+        sim.desired_goal(&mut desired);
+        assert!(sim.goal_met(&desired, &desired));
+        let mut seen = [false; 2];
+        for (ax, bz, by) in [(0.5, 0.05, 0.5), (0.9, 0.05, 0.5), (0.9, 0.4, 0.0), (0.5, 0.4, 0.0), (0.9, 0.05, -0.5), (0.5, 0.05, 0.45)] {
+            let s = sim.state_from_poses(&[pose(ax, 0.0, 0.05), pose(0.0, by, bz)]).unwrap();
+            sim.achieved_goal(&s, &mut achieved);
+            let goal_holds = sim.is_goal(&s);
+            seen[usize::from(goal_holds)] = true;
+            assert_eq!(sim.goal_met(&achieved, &desired), goal_holds, "goal {g}, a at {ax}, b at {by}, {bz}: {achieved:?}");
+            assert!(sim.goal_met(&achieved, &achieved), "a relabelled goal is met by the state that reached it");
+        }
+        assert_eq!(seen, [true, true], "goal {g}: both verdicts are exercised");
+    }
+}

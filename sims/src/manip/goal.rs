@@ -60,6 +60,104 @@ pub enum Goal {
         /// Required clearance, m.
         gap: f32,
     },
+    /// Every sub-goal holds (a scene file's `all-of`).
+    AllOf(Vec<Goal>),
+    /// At least one sub-goal holds (a scene file's `any-of`).
+    AnyOf(Vec<Goal>),
+}
+
+/// How deeply `all-of`/`any-of` may nest: a combination of leaves is depth 1. Deeper trees say
+/// nothing a flatter one cannot (∧ and ∨ over the same leaves), so a deep one is a typo.
+pub const MAX_GOAL_DEPTH: usize = 4;
+
+/// Why a goal cannot be measured as one [`Evidence`] holds it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GoalError {
+    /// An `all-of`/`any-of` lists no sub-goal.
+    #[error("an all-of/any-of goal needs at least one sub-goal")]
+    Empty,
+    /// Combinations nest deeper than [`MAX_GOAL_DEPTH`].
+    #[error("all-of/any-of nest {depth} deep; at most {MAX_GOAL_DEPTH}")]
+    TooDeep {
+        /// The goal's depth.
+        depth: usize,
+    },
+    /// Two leaves need evidence of the same kind (two `Tower` hold tests or two `Launched`
+    /// peaks), which one [`Evidence`] measures for one leaf only.
+    #[error("at most one {0} goal per goal (its evidence is measured once per settle)")]
+    TwoEvidence(&'static str),
+}
+
+impl Goal {
+    /// Calls `f` on every leaf (every goal that is not a combination), depth first.
+    pub fn for_each_leaf<'a>(&'a self, f: &mut impl FnMut(&'a Goal)) {
+        match self {
+            Goal::AllOf(gs) | Goal::AnyOf(gs) => gs.iter().for_each(|g| g.for_each_leaf(f)),
+            leaf => f(leaf),
+        }
+    }
+
+    /// Nesting depth of combinations: 0 for a leaf.
+    pub fn depth(&self) -> usize {
+        match self {
+            Goal::AllOf(gs) | Goal::AnyOf(gs) => 1 + gs.iter().map(Goal::depth).max().unwrap_or(0),
+            _ => 0,
+        }
+    }
+
+    /// The `Tower` leaf's height and hold time, if the goal has one: the hold test is run for it.
+    pub fn tower(&self) -> Option<(f32, f32)> {
+        let mut found = None;
+        self.for_each_leaf(&mut |g| {
+            if let (None, Goal::Tower { height, hold }) = (found, g) {
+                found = Some((*height, *hold));
+            }
+        });
+        found
+    }
+
+    /// The `Launched` leaf's target and surface, if the goal has one: the peak clearance is
+    /// measured for it.
+    pub fn launched(&self) -> Option<(BodyId, BodyId)> {
+        let mut found = None;
+        self.for_each_leaf(&mut |g| {
+            if let (None, Goal::Launched { target, surface, .. }) = (found, g) {
+                found = Some((*target, *surface));
+            }
+        });
+        found
+    }
+
+    /// Checks what [`Evidence`] can measure: combinations non-empty and at most
+    /// [`MAX_GOAL_DEPTH`] deep, at most one `Tower` and one `Launched` leaf.
+    pub fn check(&self) -> Result<(), GoalError> {
+        fn empty(g: &Goal) -> bool {
+            match g {
+                Goal::AllOf(gs) | Goal::AnyOf(gs) => gs.is_empty() || gs.iter().any(empty),
+                _ => false,
+            }
+        }
+        if empty(self) {
+            return Err(GoalError::Empty);
+        }
+        let depth = self.depth();
+        if depth > MAX_GOAL_DEPTH {
+            return Err(GoalError::TooDeep { depth });
+        }
+        let (mut towers, mut launches) = (0, 0);
+        self.for_each_leaf(&mut |g| match g {
+            Goal::Tower { .. } => towers += 1,
+            Goal::Launched { .. } => launches += 1,
+            _ => {}
+        });
+        if towers > 1 {
+            return Err(GoalError::TwoEvidence("above/tower"));
+        }
+        if launches > 1 {
+            return Err(GoalError::TwoEvidence("launched"));
+        }
+        Ok(())
+    }
 }
 
 /// What the goal needs beyond the final poses, measured while the world ran.
@@ -98,7 +196,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
     /// Runs the tower hold test if the goal needs it and the tower is up.
     pub(super) fn measure_evidence(&mut self, mut evidence: Evidence) -> Result<(Evidence, u32), Infeasible> {
         let mut steps = 0;
-        if let Goal::Tower { height, hold } = self.task.goal {
+        if let Some((height, hold)) = self.task.goal.tower() {
             evidence.held = false;
             if self.max_object_z() > height {
                 let n = (hold / self.task.settle.params.dt).ceil() as u32;
@@ -129,10 +227,14 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
 
     /// Whether `state` satisfies the task's goal.
     pub fn goal_holds(&self, state: &ManipState<P::Snapshot>) -> bool {
+        self.holds(&self.task.goal, state)
+    }
+
+    fn holds(&self, goal: &Goal, state: &ManipState<P::Snapshot>) -> bool {
         let o = &state.obs;
         let w = self.task.row_len();
         let z = |slot: usize| o[w * slot + 2];
-        match &self.task.goal {
+        match goal {
             Goal::SortedBands { bands } => {
                 let k = self.task.k();
                 let mut zs: Vec<f32> = (0..k).map(z).collect();
@@ -149,45 +251,16 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 slots.iter().all(|&s| Vec3::new(o[w * s], o[w * s + 1], o[w * s + 2]).distance(*point) <= *radius)
             }
             Goal::Launched { gap, .. } => state.evidence.peak_gap >= *gap,
-        }
-    }
-}
-
-/// The goal space HER learns in is the goal predicate's own statistic, so that the task's goal
-/// is one point of it and every state achieves another:
-///
-/// | goal | goal vector | met when |
-/// |---|---|---|
-/// | `Tower` | highest object's z, capped at the height unless the tower held clear of the robot | z ≥ the next float above the height |
-/// | `SortedBands` | the highest `bands.len()` object heights, ascending | each within its band, bands shifted by the goal |
-/// | `Outside` | the object's horizontal distance from the base | ≥ the radius |
-/// | `Below` | minus the object's z | ≥ the next float above minus the height |
-/// | `AllNear` | the listed objects' positions | each within the radius of its goal point |
-/// | `Launched` | the peak clearance of the last settle | ≥ the gap |
-///
-/// Why not every object's pose, as the HER paper's block tasks do: these goals name no pose
-/// (any block may be the top one, anywhere), so no goal vector in pose space stands for the task's
-/// goal. A threshold statistic does, and relabelling it teaches what the task asks, one height
-/// (distance, clearance) at a time. `goal_met(achieved_goal(s), desired_goal())` is
-/// `goal_holds(s)` (up to the rounding of a shifted band's upper edge, which no settled state
-/// lands on).
-impl<P: Physics, E: Expander> curio::GoalConditioned for ManipSim<P, E>
-where
-    P::Snapshot: 'static,
-{
-    fn goal_dim(&self) -> usize {
-        match &self.task.goal {
-            Goal::SortedBands { bands } => bands.len(),
-            Goal::AllNear { slots, .. } => 3 * slots.len(),
-            Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => 1,
+            Goal::AllOf(gs) => gs.iter().all(|g| self.holds(g, state)),
+            Goal::AnyOf(gs) => gs.iter().any(|g| self.holds(g, state)),
         }
     }
 
-    fn achieved_goal(&self, state: &Self::State, out: &mut [f32]) {
+    fn achieved(&self, goal: &Goal, state: &ManipState<P::Snapshot>, out: &mut [f32]) {
         let o = &state.obs;
         let w = self.task.row_len();
         let z = |slot: usize| o[w * slot + 2];
-        match &self.task.goal {
+        match goal {
             Goal::SortedBands { bands } => {
                 // The top `n` heights, ascending, by insertion into `out` (no scratch to sort).
                 let n = bands.len();
@@ -218,42 +291,114 @@ where
                 }
             }
             Goal::Launched { .. } => out[0] = state.evidence.peak_gap,
+            Goal::AllOf(gs) | Goal::AnyOf(gs) => {
+                for (g, r) in slices(gs) {
+                    self.achieved(g, state, &mut out[r]);
+                }
+            }
         }
+    }
+}
+
+/// Length of `goal`'s goal vector: a combination's is its sub-goals' vectors one after another.
+fn goal_dim(goal: &Goal) -> usize {
+    match goal {
+        Goal::SortedBands { bands } => bands.len(),
+        Goal::AllNear { slots, .. } => 3 * slots.len(),
+        Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => 1,
+        Goal::AllOf(gs) | Goal::AnyOf(gs) => gs.iter().map(goal_dim).sum(),
+    }
+}
+
+fn desired(goal: &Goal, out: &mut [f32]) {
+    match goal {
+        Goal::SortedBands { bands } => {
+            for (g, &(lo, hi)) in out.iter_mut().zip(bands) {
+                *g = band_anchor(lo.next_up(), hi.next_down());
+            }
+        }
+        Goal::Tower { height, .. } => out[0] = height.next_up(),
+        Goal::Outside { radius, .. } => out[0] = *radius,
+        Goal::Below { z, .. } => out[0] = (-z).next_up(),
+        Goal::AllNear { slots, point, .. } => {
+            for k in 0..slots.len() {
+                out[3 * k..3 * k + 3].copy_from_slice(&point.to_array());
+            }
+        }
+        Goal::Launched { gap, .. } => out[0] = *gap,
+        Goal::AllOf(gs) | Goal::AnyOf(gs) => {
+            for (g, r) in slices(gs) {
+                desired(g, &mut out[r]);
+            }
+        }
+    }
+}
+
+/// A combination's sub-goals, each with the range of its slice of the goal vector.
+fn slices(gs: &[Goal]) -> impl Iterator<Item = (&Goal, std::ops::Range<usize>)> {
+    gs.iter().scan(0, |at, g| {
+        let n = goal_dim(g);
+        *at += n;
+        Some((g, *at - n..*at))
+    })
+}
+
+fn met(goal: &Goal, achieved: &[f32], desired: &[f32]) -> bool {
+    match goal {
+        Goal::SortedBands { bands } => bands.iter().zip(achieved.iter().zip(desired)).all(|(&(lo, hi), (&a, &d))| {
+            // Closed bounds, so that a relabelled goal is met by the state that reached it.
+            let (lo, hi) = (lo.next_up(), hi.next_down());
+            let anchor = band_anchor(lo, hi);
+            a >= d + (lo - anchor) && a <= d + (hi - anchor)
+        }),
+        Goal::AllNear { radius, .. } => {
+            achieved.chunks_exact(3).zip(desired.chunks_exact(3)).all(|(a, d)| Vec3::from_slice(a).distance(Vec3::from_slice(d)) <= *radius)
+        }
+        Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => achieved[0] >= desired[0],
+        Goal::AllOf(gs) => slices(gs).all(|(g, r)| met(g, &achieved[r.clone()], &desired[r])),
+        Goal::AnyOf(gs) => slices(gs).any(|(g, r)| met(g, &achieved[r.clone()], &desired[r])),
+    }
+}
+
+/// The goal space HER learns in is the goal predicate's own statistic, so that the task's goal
+/// is one point of it and every state achieves another:
+///
+/// | goal | goal vector | met when |
+/// |---|---|---|
+/// | `Tower` | highest object's z, capped at the height unless the tower held clear of the robot | z ≥ the next float above the height |
+/// | `SortedBands` | the highest `bands.len()` object heights, ascending | each within its band, bands shifted by the goal |
+/// | `Outside` | the object's horizontal distance from the base | ≥ the radius |
+/// | `Below` | minus the object's z | ≥ the next float above minus the height |
+/// | `AllNear` | the listed objects' positions | each within the radius of its goal point |
+/// | `Launched` | the peak clearance of the last settle | ≥ the gap |
+/// | `AllOf` | the sub-goals' vectors, one after another | every sub-goal met on its slice |
+/// | `AnyOf` | the sub-goals' vectors, one after another | some sub-goal met on its slice |
+///
+/// Why not every object's pose, as the HER paper's block tasks do: these goals name no pose
+/// (any block may be the top one, anywhere), so no goal vector in pose space stands for the task's
+/// goal. A threshold statistic does, and relabelling it teaches what the task asks, one height
+/// (distance, clearance) at a time. `goal_met(achieved_goal(s), desired_goal())` is
+/// `goal_holds(s)` (up to the rounding of a shifted band's upper edge, which no settled state
+/// lands on), leaf by leaf and so for their conjunctions and disjunctions; and a goal vector meets
+/// itself, for a combination because each of its slices does.
+impl<P: Physics, E: Expander> curio::GoalConditioned for ManipSim<P, E>
+where
+    P::Snapshot: 'static,
+{
+    fn goal_dim(&self) -> usize {
+        goal_dim(&self.task.goal)
+    }
+
+    fn achieved_goal(&self, state: &Self::State, out: &mut [f32]) {
+        self.achieved(&self.task.goal, state, out);
     }
 
     fn desired_goal(&self, out: &mut [f32]) {
-        match &self.task.goal {
-            Goal::SortedBands { bands } => {
-                for (g, &(lo, hi)) in out.iter_mut().zip(bands) {
-                    *g = band_anchor(lo.next_up(), hi.next_down());
-                }
-            }
-            Goal::Tower { height, .. } => out[0] = height.next_up(),
-            Goal::Outside { radius, .. } => out[0] = *radius,
-            Goal::Below { z, .. } => out[0] = (-z).next_up(),
-            Goal::AllNear { slots, point, .. } => {
-                for k in 0..slots.len() {
-                    out[3 * k..3 * k + 3].copy_from_slice(&point.to_array());
-                }
-            }
-            Goal::Launched { gap, .. } => out[0] = *gap,
-        }
+        desired(&self.task.goal, out);
     }
 
     fn goal_met(&self, achieved: &[f32], desired: &[f32]) -> bool {
-        match &self.task.goal {
-            Goal::SortedBands { bands } => bands.iter().zip(achieved.iter().zip(desired)).all(|(&(lo, hi), (&a, &d))| {
-                // Closed bounds, so that a relabelled goal is met by the state that reached it.
-                let (lo, hi) = (lo.next_up(), hi.next_down());
-                let anchor = band_anchor(lo, hi);
-                a >= d + (lo - anchor) && a <= d + (hi - anchor)
-            }),
-            Goal::AllNear { radius, .. } => achieved
-                .chunks_exact(3)
-                .zip(desired.chunks_exact(3))
-                .all(|(a, d)| Vec3::from_slice(a).distance(Vec3::from_slice(d)) <= *radius),
-            Goal::Tower { .. } | Goal::Outside { .. } | Goal::Below { .. } | Goal::Launched { .. } => achieved[0] >= desired[0],
-        }
+        met(&self.task.goal, achieved, desired)
     }
 }
 

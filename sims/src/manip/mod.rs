@@ -18,8 +18,10 @@ mod state;
 pub use codec::{Codec, MacroAction, Reach, reparameterize};
 pub use curio::Profile;
 pub use expander::{Expander, FeasibilityQuery, Teleport};
-pub use goal::{Evidence, Goal};
+pub use goal::{Evidence, Goal, GoalError, MAX_GOAL_DEPTH};
 pub use settle::{Settle, SettleRule};
 pub use sim::{ManipSim, WORLD_LIMIT};
-pub use spec::{Carry, HingeObs, MAX_KNOTS, MAX_LINKED_OBJECTS, Orientation, RobotMount, TaskSpec};
+pub use spec::{
+    Carry, HingeObs, MAX_KNOTS, MAX_LINKED_OBJECTS, ObjectStart, Orientation, RobotMount, StartRegion, TaskSpec, URDF_LINK_RADIUS, UrdfArm,
+};
 pub use state::ManipState;

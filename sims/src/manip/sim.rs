@@ -1,7 +1,7 @@
 //! [`ManipSim`]: a task on a physics engine as a [`curio::Simulator`] — start states, the
 //! observation vector, and executing macro-actions (teleport, links, untie).
 
-use super::{Carry, Evidence, Expander, FeasibilityQuery, Goal, MacroAction, ManipState, TaskSpec, Teleport, reparameterize};
+use super::{Carry, Evidence, Expander, FeasibilityQuery, MacroAction, ManipState, TaskSpec, Teleport};
 use crate::physics::{Physics, PhysicsError, Velocity};
 use crate::scene::{BodyId, BodyParts, Pose, contact_point, parts_distance};
 use crate::tasks::TaskError;
@@ -102,8 +102,9 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         &mut self.expander
     }
 
-    /// A seeded start state: the objects uniformly on the placement annulus (rejection sampling
-    /// until no two objects are within 1 mm), zero rotation; settled first in the paper profile.
+    /// A seeded start state: each object drawn as its [`super::ObjectStart`] says (by default
+    /// uniformly on the placement annulus, unrotated), rejection-sampled until no two objects are
+    /// within 1 mm; settled first in the paper profile.
     pub fn start_state(&mut self, seed: u64) -> Result<ManipState<P::Snapshot>, TaskError> {
         const ATTEMPTS: usize = 100_000;
         let mut rng = curio::rng::stream(seed, 0x5741_5254);
@@ -113,9 +114,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         for _ in 0..ATTEMPTS {
             for (i, p) in poses.iter_mut().enumerate() {
                 let u: [f32; 4] = std::array::from_fn(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0));
-                let th = reparameterize(u[0], -std::f32::consts::PI, std::f32::consts::PI);
-                let r = reparameterize(u[1], self.task.reach.radius[0], self.task.reach.radius[1]);
-                *p = Pose::from_translation(Vec3::new(r * th.cos(), r * th.sin(), self.task.start_z[i]));
+                *p = self.task.start_pose(i, &u);
             }
             let clear = (0..k).all(|i| {
                 (i + 1..k).all(|j| {
@@ -301,7 +300,7 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             }
         }
         let mut evidence = Evidence::default();
-        let mut steps = if let Goal::Launched { target, surface, .. } = task.goal {
+        let mut steps = if let Some((target, surface)) = task.goal.launched() {
             let mut peak = 0.0f32;
             let r = self.settle_with(
                 &mut |w: &P| {

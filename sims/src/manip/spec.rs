@@ -1,29 +1,172 @@
 //! The task description: scene, objects, state layout, goal, settling and codec — everything
 //! that defines a task independently of the physics engine.
 
-use super::{Codec, Goal, Profile, Reach, Settle};
+use super::{Codec, Goal, Profile, Reach, Settle, reparameterize};
 use crate::scene::{BodyId, JointId, Pose, Scene};
 use crate::tasks::TaskError;
 use curio::SimSpec;
 use glam::{EulerRot, Vec3};
 use serde::{Deserialize, Serialize};
 
-/// How the task's built-in robot (the iiwa preset, base at the origin) is set up: the released
-/// code scales its arm per task, and a scene with furniture beside the base needs the arm to
-/// wait facing away from it between macro-actions.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The robot that decides feasibility when the arm is used, and how it is set up: the built-in
+/// iiwa 14 (the released code scales it per task) or a serial arm from a URDF document, and the
+/// configuration it waits in between macro-actions (a scene with furniture beside the base needs
+/// the arm to wait facing away from it). The base is the world origin: the placement annulus and
+/// the action codec measure from it, so a scene that wants the arm elsewhere moves its bodies.
+#[derive(Debug, Clone, PartialEq)]
 pub struct RobotMount {
-    /// Scale of the arm (1.0 = the real iiwa 14).
+    /// Scale of the arm (1.0 = the arm as built or described).
     pub scale: f64,
-    /// Bearing of the home pose about the base's vertical axis (rad; 0 faces +x).
+    /// Bearing of the home pose about the base's vertical axis (rad; 0 faces +x), added to the
+    /// home configuration's first joint.
     pub home_bearing: f64,
+    /// The arm's URDF document; `None` for the built-in iiwa 14.
+    pub urdf: Option<UrdfArm>,
+    /// The home configuration, one value per moving joint (rad or m) before `home_bearing`;
+    /// `None` for the arm's own (the iiwa's [`crate::arm::IIWA_HOME`], a URDF arm's zero
+    /// configuration clamped into its limits).
+    pub home: Option<Vec<f64>>,
 }
+
+/// A serial arm described by a URDF document, as a task names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfArm {
+    /// Where it was read from, as the task names it (a scene file's `robot.urdf`, relative to the
+    /// scene file).
+    pub path: std::path::PathBuf,
+    /// The document.
+    pub xml: std::sync::Arc<str>,
+}
+
+/// Capsule radius of every link of an arm loaded from a URDF file (m): the URDF's collision
+/// geometry is not read. 0.05 m clears a grasped 0.1 m cube with the default gripper; 0.06 m does not.
+pub const URDF_LINK_RADIUS: f32 = 0.05;
 
 impl RobotMount {
     /// The released stacking tasks' arm: scale 1.2, waiting towards +x.
-    pub const STACKING: RobotMount = RobotMount { scale: 1.2, home_bearing: 0.0 };
+    pub const STACKING: RobotMount = RobotMount { scale: 1.2, home_bearing: 0.0, urdf: None, home: None };
     /// The released Push-Away and Bookshelf arm: scale 1.0, waiting towards +x.
-    pub const UNSCALED: RobotMount = RobotMount { scale: 1.0, home_bearing: 0.0 };
+    pub const UNSCALED: RobotMount = RobotMount { scale: 1.0, home_bearing: 0.0, urdf: None, home: None };
+
+    /// The arm of the URDF document `xml` read from `path`, unscaled, at its own home.
+    pub fn from_urdf(path: impl Into<std::path::PathBuf>, xml: &str) -> RobotMount {
+        RobotMount { urdf: Some(UrdfArm { path: path.into(), xml: xml.into() }), ..RobotMount::UNSCALED }
+    }
+
+    /// The arm this mount describes: the iiwa 14 ([`crate::arm::Arm::iiwa14_mounted`]), or the
+    /// URDF's serial chain (base and tip found by [`crate::arm::Chain::urdf_endpoints`]) with its
+    /// link offsets and prismatic travel scaled, capsules of [`URDF_LINK_RADIUS`] and the default
+    /// gripper (both scaled too); then the home configuration.
+    pub fn build_arm(&self) -> Result<crate::arm::Arm, crate::arm::ArmError> {
+        use crate::arm::{Arm, Chain, Gripper, JointKind};
+        let turned = |mut home: Vec<f64>| {
+            if let Some(first) = home.first_mut() {
+                *first += self.home_bearing;
+            }
+            home
+        };
+        let Some(urdf) = &self.urdf else {
+            let arm = Arm::iiwa14_mounted(self)?;
+            return match &self.home {
+                None => Ok(arm),
+                Some(home) => arm.with_home(turned(home.clone())),
+            };
+        };
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return Err(crate::arm::ArmError::InvalidParameter(format!("scale {}", self.scale)));
+        }
+        let (base, tip) = Chain::urdf_endpoints(&urdf.xml)?;
+        let chain = Chain::from_urdf(&urdf.xml, &base, &tip)?;
+        let s = self.scale;
+        let joints = chain
+            .joints()
+            .iter()
+            .cloned()
+            .map(|mut j| {
+                j.origin.translation *= s;
+                if j.kind == JointKind::Prismatic {
+                    (j.lower, j.upper) = (j.lower * s, j.upper * s);
+                }
+                j
+            })
+            .collect();
+        let chain = Chain::new(base, joints)?;
+        let home = self.home.clone().unwrap_or_else(|| {
+            chain.joints().iter().filter(|j| j.kind != JointKind::Fixed).map(|j| 0.0f64.clamp(j.lower, j.upper)).collect()
+        });
+        Arm::from_chain(chain, &[URDF_LINK_RADIUS], Gripper::default(), s, turned(home))
+    }
+}
+
+/// Where the start sampler draws one object's x, y.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StartRegion {
+    /// The placement annulus ([`Reach::radius`]) at any bearing: the released sampler.
+    Placement,
+    /// Radius in `radius` from the base, bearing (rad, 0 = +x) in `bearing`.
+    Annulus {
+        /// `[min, max]`, m.
+        radius: [f32; 2],
+        /// `[lo, hi]`, rad.
+        bearing: [f32; 2],
+    },
+    /// x in `[min[0], max[0]]`, y in `[min[1], max[1]]`.
+    Rect {
+        /// Lower corner, m.
+        min: [f32; 2],
+        /// Upper corner, m.
+        max: [f32; 2],
+    },
+}
+
+/// How one object's start pose is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ObjectStart {
+    /// x, y uniform on `region`, at the object's [`TaskSpec::start_z`], turned about the vertical
+    /// by a yaw uniform in `yaw` (rad), or unrotated without one.
+    Sampled {
+        /// Where x, y are drawn.
+        region: StartRegion,
+        /// `[lo, hi]` of the yaw, rad.
+        yaw: Option<[f32; 2]>,
+    },
+    /// Always at this pose (its height is the pose's, not [`TaskSpec::start_z`]).
+    Fixed(Pose),
+}
+
+impl ObjectStart {
+    /// The released sampler: on the placement annulus, unrotated.
+    pub const PLACEMENT: ObjectStart = ObjectStart::Sampled { region: StartRegion::Placement, yaw: None };
+
+    /// Checks the ranges: finite, `min ≤ max`, radii non-negative, a fixed pose finite.
+    pub fn validate(&self) -> Result<(), String> {
+        let range = |r: [f32; 2], what: &str| {
+            if r.iter().all(|v| v.is_finite()) && r[0] <= r[1] { Ok(()) } else { Err(format!("{what} {r:?} is not a finite [lo, hi]")) }
+        };
+        match *self {
+            ObjectStart::Sampled { region, yaw } => {
+                if let Some(y) = yaw {
+                    range(y, "yaw")?;
+                }
+                match region {
+                    StartRegion::Placement => Ok(()),
+                    StartRegion::Annulus { radius, bearing } => {
+                        range(radius, "radius")?;
+                        range(bearing, "bearing")?;
+                        if radius[0] < 0.0 { Err(format!("radius {radius:?} is negative")) } else { Ok(()) }
+                    }
+                    StartRegion::Rect { min, max } => range([min[0], max[0]], "x").and(range([min[1], max[1]], "y")),
+                }
+            }
+            ObjectStart::Fixed(p) => {
+                if super::sim::sane(&p) {
+                    Ok(())
+                } else {
+                    Err("a fixed start pose is non-finite or outside the world".into())
+                }
+            }
+        }
+    }
 }
 
 /// Which objects move with a picked object.
@@ -112,6 +255,9 @@ pub struct TaskSpec {
     pub orientation: Orientation,
     /// Start height of each object's origin.
     pub start_z: Vec<f32>,
+    /// How each object's start pose is drawn, one per object; empty when every object starts as
+    /// [`ObjectStart::PLACEMENT`] (the released sampler, and every built-in task).
+    pub start: Vec<ObjectStart>,
     /// Whether the start state is settled before it becomes the root (the released code does
     /// not).
     pub settle_start: bool,
@@ -154,6 +300,10 @@ impl TaskSpec {
         if self.start_z.len() != k {
             return Err(TaskError::Dimension { expected: k, got: self.start_z.len() });
         }
+        if !self.start.is_empty() && self.start.len() != k {
+            return Err(TaskError::Dimension { expected: k, got: self.start.len() });
+        }
+        self.start.iter().try_for_each(|s| s.validate()).map_err(TaskError::Start)?;
         let (bodies, joints) = (self.scene.bodies.len(), self.scene.joints.len());
         let body = |role, id: BodyId| {
             let index = id.index();
@@ -174,17 +324,52 @@ impl TaskSpec {
                 return Err(TaskError::UnknownHandle { role: "knots", kind: "joint", index: j.index(), count: joints });
             }
         }
-        match &self.goal {
+        self.goal.check().map_err(TaskError::Goal)?;
+        let mut leaves = vec![];
+        self.goal.for_each_leaf(&mut |g| leaves.push(g));
+        leaves.into_iter().try_for_each(|g| match g {
             Goal::Launched { target, surface, .. } => body("goal", *target).and(body("goal", *surface)),
             Goal::Outside { slot: s, .. } | Goal::Below { slot: s, .. } => slot(*s),
             Goal::AllNear { slots: s, .. } => s.iter().try_for_each(|&i| slot(i)),
-            Goal::SortedBands { .. } | Goal::Tower { .. } => Ok(()),
-        }
+            Goal::SortedBands { .. } | Goal::Tower { .. } | Goal::AllOf(_) | Goal::AnyOf(_) => Ok(()),
+        })
     }
 
     /// Number of movable objects.
     pub fn k(&self) -> usize {
         self.objects.len()
+    }
+
+    /// How object `i` starts.
+    pub fn object_start(&self, i: usize) -> ObjectStart {
+        self.start.get(i).copied().unwrap_or(ObjectStart::PLACEMENT)
+    }
+
+    /// Object `i`'s start pose from four uniform draws in [−1, 1): the first two place it on its
+    /// region (bearing and radius, or x and y), the third turns it within its yaw range. The
+    /// released sampler is [`ObjectStart::PLACEMENT`], and it draws the same four numbers per
+    /// object, so every task's start states are those of the code before per-object starts.
+    pub fn start_pose(&self, i: usize, u: &[f32; 4]) -> Pose {
+        let polar = |bearing: [f32; 2], radius: [f32; 2]| {
+            let th = reparameterize(u[0], bearing[0], bearing[1]);
+            let r = reparameterize(u[1], radius[0], radius[1]);
+            (r * th.cos(), r * th.sin())
+        };
+        match self.object_start(i) {
+            ObjectStart::Fixed(p) => p,
+            ObjectStart::Sampled { region, yaw } => {
+                let (x, y) = match region {
+                    StartRegion::Placement => polar([-std::f32::consts::PI, std::f32::consts::PI], self.reach.radius),
+                    StartRegion::Annulus { radius, bearing } => polar(bearing, radius),
+                    StartRegion::Rect { min, max } => (reparameterize(u[0], min[0], max[0]), reparameterize(u[1], min[1], max[1])),
+                };
+                let at = Vec3::new(x, y, self.start_z[i]);
+                match yaw {
+                    None => Pose::from_translation(at),
+                    Some([lo, hi]) => Pose::from_parts(at, glam::Quat::from_rotation_z(reparameterize(u[2], lo, hi))),
+                }
+            }
+        }
     }
 
     pub(super) fn slots(&self) -> impl Iterator<Item = BodyId> + '_ {

@@ -31,6 +31,12 @@ use parry3d::shape::SharedShape;
 /// An sRGB colour, one byte per channel.
 pub type Rgb = [u8; 3];
 
+/// A colour given as three channels in [0, 1] (a scene file's `colour`) as bytes, each rounded
+/// to the nearest of 0–255 (clamped; NaN is 0).
+pub fn rgb_bytes(c: [f32; 3]) -> Rgb {
+    c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+}
+
 /// Bytes per pixel of a rendered image (RGB).
 pub const CHANNELS: usize = 3;
 
@@ -234,8 +240,8 @@ impl Model {
     }
 
     /// One group per body of `scene`, in body order (so a frame's poses are the bodies' poses):
-    /// dynamic bodies in [`PALETTE`] colours by their order among the dynamic bodies, fixed ones
-    /// in [`FIXED`], and fixed bodies whose top lies on z = 0 ([`Scene::add_floor`]) show the
+    /// a body with a [`crate::scene::BodyDesc::colour`] in that colour, other dynamic bodies in
+    /// [`PALETTE`] colours by their order among the dynamic bodies, fixed ones in [`FIXED`], and fixed bodies whose top lies on z = 0 ([`Scene::add_floor`]) show the
     /// ground grid.
     pub fn from_scene(scene: &Scene) -> Result<Model, RenderError> {
         let mut model = Model::new();
@@ -253,6 +259,9 @@ impl Model {
                 }
                 BodyKind::Fixed => (FIXED, true),
             };
+            // The scene's own colour wins; the palette still counts the body, so the bodies
+            // after it keep the colours they have in a scene without colours.
+            let colour = body.colour.map_or(colour, rgb_bytes);
             model.push(Group { parts, colour, ground });
         }
         Ok(model)

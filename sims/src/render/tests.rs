@@ -234,3 +234,18 @@ fn the_arm_is_drawn_where_its_kinematics_put_it() {
     assert!(tool_up.translation.z > tool.translation.z + 0.3);
     assert_ne!(draw(&model, &poses, &cam, 64, 64), home);
 }
+
+#[test]
+fn a_scene_colour_wins_and_the_other_bodies_keep_their_palette_colours() {
+    let mut scene = Scene::new();
+    scene.add_floor();
+    let cube = |name: &str| BodyDesc::dynamic(name, Shape::cuboid(0.05, 0.05, 0.05), 0.1, Pose::IDENTITY);
+    scene.add_body(cube("a"));
+    let mut b = cube("b");
+    b.colour = Some([1.0, 0.5, 0.0]);
+    scene.add_body(b);
+    scene.add_body(cube("c"));
+    let colours: Vec<Rgb> = Model::from_scene(&scene).unwrap().groups().iter().map(|g| g.colour).collect();
+    assert_eq!(colours, vec![FIXED, PALETTE[0], [255, 128, 0], PALETTE[2]]);
+    assert_eq!(rgb_bytes([2.0, -1.0, f32::NAN]), [255, 0, 0], "out-of-range channels clamp");
+}

@@ -203,6 +203,9 @@ pub struct BodyDesc {
     pub pose: Pose,
     /// Linear and angular velocity damping (0 for free bodies).
     pub damping: f32,
+    /// The colour renderers draw it in, RGB in [0, 1] (sRGB); `None` leaves it to the
+    /// renderer (its palette). Physics ignores it.
+    pub colour: Option<[f32; 3]>,
 }
 
 impl BodyDesc {
@@ -216,12 +219,22 @@ impl BodyDesc {
             material: Material::BULLET_DEFAULT,
             pose,
             damping: 0.0,
+            colour: None,
         }
     }
 
     /// A fixed body made of parts.
     pub fn fixed(name: &str, parts: Vec<Part>, pose: Pose) -> Self {
-        Self { name: name.to_string(), kind: BodyKind::Fixed, parts, mass: 0.0, material: Material::BULLET_DEFAULT, pose, damping: 0.0 }
+        Self {
+            name: name.to_string(),
+            kind: BodyKind::Fixed,
+            parts,
+            mass: 0.0,
+            material: Material::BULLET_DEFAULT,
+            pose,
+            damping: 0.0,
+            colour: None,
+        }
     }
 
     /// The same body with another material.

@@ -3,9 +3,9 @@
 //! profile differences live — and the checks the engine would otherwise trip over.
 
 use super::error::{Locator, SceneFileError};
-use super::format::{BodyFile, GoalFile, JointFile, OverrideFile, PoseFile, SceneFile, ShapeFile};
+use super::format::{BodyFile, ColourFile, GoalFile, JointFile, ObjectStartFile, OverrideFile, PoseFile, SceneFile, ShapeFile};
 use super::mesh;
-use crate::manip::{Codec, Goal, HingeObs, Profile, Reach, RobotMount, TaskSpec};
+use crate::manip::{Codec, Goal, HingeObs, MAX_GOAL_DEPTH, ObjectStart, Profile, Reach, RobotMount, StartRegion, TaskSpec, UrdfArm};
 use crate::scene::{BodyDesc, BodyId, BodyKind, FrictionCombine, JointDesc, JointId, JointKind, Material, Part, Pose, Scene, Shape};
 use crate::tasks::{TaskOptions, apply_profile};
 use glam::{EulerRot, Quat, Vec3};
@@ -159,6 +159,7 @@ impl Ctx<'_> {
             (None, None, BodyKind::Fixed) => 0.0,
         };
         let _ = i;
+        let colour = f.colour.as_ref().map(|c| self.colour(c, &k("colour"))).transpose()?;
         Ok(BodyDesc {
             name: f.name.get_ref().clone(),
             kind,
@@ -167,7 +168,27 @@ impl Ctx<'_> {
             material,
             pose: self.opt_pose(&f.pose, &k("pose"))?,
             damping: f.damping.as_ref().map_or(Ok(0.0), |v| self.finite(v, &k("damping"), 0.0, true))?,
+            colour,
         })
+    }
+
+    fn colour(&self, c: &Spanned<ColourFile>, key: &str) -> R<[f32; 3]> {
+        let bad = |m: &str| self.err(c.span(), key, m.to_string());
+        match c.get_ref() {
+            ColourFile::Channels(rgb) => {
+                if rgb.iter().all(|v| (0.0..=1.0).contains(v)) {
+                    Ok(rgb.map(|v| v as f32))
+                } else {
+                    Err(bad("each channel of [r, g, b] is in [0, 1]"))
+                }
+            }
+            ColourFile::Hex(h) => {
+                let digits = h.strip_prefix('#').filter(|d| d.len() == 6 && d.chars().all(|c| c.is_ascii_hexdigit()));
+                let d = digits.ok_or_else(|| bad("a colour string is \"#rrggbb\" (six hex digits)"))?;
+                let byte = |i: usize| u8::from_str_radix(&d[i..i + 2], 16).map_or(0.0, |b| f32::from(b) / 255.0);
+                Ok([byte(0), byte(2), byte(4)])
+            }
+        }
     }
 
     fn joint_desc(&self, j: &Spanned<JointFile>) -> R<JointDesc> {
@@ -240,7 +261,7 @@ impl Ctx<'_> {
 }
 
 /// Converts a parsed file into the task it describes under `options`.
-pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options: &TaskOptions) -> R<TaskSpec> {
+pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options: &TaskOptions, urdf: Option<&str>) -> R<TaskSpec> {
     let dir = origin.parent().unwrap_or(Path::new(""));
     let mut cx = Ctx { loc, dir, bodies: HashMap::new(), joints: HashMap::new() };
     if file.format.get_ref() != super::format::FORMAT_V1 {
@@ -306,7 +327,8 @@ pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options
         Profile::Reference => p.get_ref().reference.as_ref(),
     });
     let goal_file = over.and_then(|o| o.goal.as_ref()).unwrap_or(&file.goal);
-    let goal = goal(&cx, goal_file, &slots, &objects, &scene)?;
+    let goal = goal(&cx, goal_file, "goal", 0, &slots, &objects, &scene)?;
+    goal.check().map_err(|e| cx.err(goal_file.span(), "goal", e.to_string()))?;
     let start_z = over.and_then(|o| o.start_z.as_ref()).unwrap_or(&file.start.get_ref().z);
     if start_z.get_ref().len() != objects.len() {
         return Err(cx.err(
@@ -323,9 +345,10 @@ pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options
         None => Reach::RELEASED,
         Some(p) => {
             let f = p.get_ref();
+            let (radius, height) = (f.radius.get_ref(), f.height.get_ref());
             let r = Reach {
-                radius: [f.radius[0] as f32, f.radius[1] as f32],
-                height: [f.height[0] as f32, f.height[1] as f32],
+                radius: [radius[0] as f32, radius[1] as f32],
+                height: [height[0] as f32, height[1] as f32],
                 z_clip: f.z_clip as f32,
             };
             let ok = r.radius.iter().chain(&r.height).all(|v| v.is_finite())
@@ -358,22 +381,7 @@ pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options
     };
     let robot = match &file.robot {
         None => RobotMount::UNSCALED,
-        Some(r) => {
-            let f = r.get_ref();
-            if let Some(arm) = &f.arm
-                && arm.get_ref() != "iiwa14"
-            {
-                return Err(cx.err(
-                    arm.span(),
-                    "robot.arm",
-                    format!("unknown arm '{}'; the built-in is iiwa14 (`curio plan --robot URDF` loads another)", arm.get_ref()),
-                ));
-            }
-            if !(f.scale.is_finite() && f.scale > 0.0 && f.home_bearing.is_finite()) {
-                return Err(cx.err(r.span(), "robot", "`scale` must be positive and `home_bearing` finite"));
-            }
-            RobotMount { scale: f.scale, home_bearing: f.home_bearing }
-        }
+        Some(r) => robot(&cx, r, urdf)?,
     };
     let hinge = match &file.hinge_observation {
         None => None,
@@ -396,6 +404,7 @@ pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options
         hinge,
         orientation: crate::manip::Orientation::Euler,
         start_z: start_z.get_ref().iter().map(|&z| z as f32).collect(),
+        start: starts(&cx, file, &reach)?,
         settle_start: false,
         reach,
         robot,
@@ -423,10 +432,48 @@ pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options
     Ok(spec)
 }
 
-fn goal(cx: &Ctx<'_>, g: &Spanned<GoalFile>, slots: &[BodyId], objects: &[BodyId], scene: &Scene) -> R<Goal> {
+fn goal(cx: &Ctx<'_>, g: &Spanned<GoalFile>, path: &str, depth: usize, slots: &[BodyId], objects: &[BodyId], scene: &Scene) -> R<Goal> {
     let f = g.get_ref();
-    let kind = f.kind.get_ref().as_str();
-    let key = |s: &str| format!("goal.{s}");
+    let key = |s: &str| format!("{path}.{s}");
+    let present = [
+        ("height", f.height.is_some()),
+        ("hold", f.hold.is_some()),
+        ("count", f.count.is_some()),
+        ("bands", f.bands.is_some()),
+        ("object", f.object.is_some()),
+        ("objects", f.objects.is_some()),
+        ("distance", f.distance.is_some()),
+        ("point", f.point.is_some()),
+        ("radius", f.radius.is_some()),
+        ("surface", f.surface.is_some()),
+        ("gap", f.gap.is_some()),
+    ];
+    let Some(kind_field) = &f.kind else {
+        let (name, list, all) = match (&f.all_of, &f.any_of) {
+            (Some(list), None) => ("all-of", list, true),
+            (None, Some(list)) => ("any-of", list, false),
+            _ => return Err(cx.err(g.span(), path, "a goal has a `type`, or one of `all-of` and `any-of`")),
+        };
+        if let Some((k, _)) = present.iter().find(|(_, p)| *p) {
+            return Err(cx.err(g.span(), key(k), format!("an `{name}` goal has only `{name}`; `{k}` belongs in one of its goals")));
+        }
+        if depth >= MAX_GOAL_DEPTH {
+            return Err(cx.err(g.span(), key(name), format!("all-of/any-of nest at most {MAX_GOAL_DEPTH} deep")));
+        }
+        if list.is_empty() {
+            return Err(cx.err(g.span(), key(name), "list at least one goal"));
+        }
+        let goals = list
+            .iter()
+            .enumerate()
+            .map(|(i, sub)| goal(cx, sub, &format!("{path}.{name}[{i}]"), depth + 1, slots, objects, scene))
+            .collect::<R<Vec<_>>>()?;
+        return Ok(if all { Goal::AllOf(goals) } else { Goal::AnyOf(goals) });
+    };
+    if f.all_of.is_some() || f.any_of.is_some() {
+        return Err(cx.err(g.span(), path, "a goal has a `type`, or one of `all-of` and `any-of`"));
+    }
+    let kind = kind_field.get_ref().as_str();
     let missing = |name: &str| cx.err(g.span(), key(name), format!("a `{kind}` goal needs `{name}`"));
     let slot = |n: &Spanned<String>, k: &str| {
         let id = cx.body(n, &key(k))?;
@@ -455,25 +502,12 @@ fn goal(cx: &Ctx<'_>, g: &Spanned<GoalFile>, slots: &[BodyId], objects: &[BodyId
         "launched" => &["object", "surface", "gap"],
         other => {
             return Err(cx.err(
-                f.kind.span(),
+                kind_field.span(),
                 key("type"),
                 format!("unknown goal type '{other}' (above, tower, sorted-bands, beyond, below, near, launched)"),
             ));
         }
     };
-    let present = [
-        ("height", f.height.is_some()),
-        ("hold", f.hold.is_some()),
-        ("count", f.count.is_some()),
-        ("bands", f.bands.is_some()),
-        ("object", f.object.is_some()),
-        ("objects", f.objects.is_some()),
-        ("distance", f.distance.is_some()),
-        ("point", f.point.is_some()),
-        ("radius", f.radius.is_some()),
-        ("surface", f.surface.is_some()),
-        ("gap", f.gap.is_some()),
-    ];
     if let Some((name, _)) = present.iter().find(|(n, p)| *p && !allowed.contains(n)) {
         return Err(cx.err(g.span(), key(name), format!("a `{kind}` goal has no `{name}`")));
     }
@@ -564,29 +598,47 @@ fn body_height(b: &BodyDesc) -> f32 {
     (hi - lo).max(0.0)
 }
 
-/// Bodies the file places (not the objects, which the start sampler places) must not sit inside
-/// one another, except where a joint holds them together.
+/// Bodies the file places (not the objects, which the start sampler places, except those with a
+/// fixed start pose) must not sit inside one another, except where a joint holds them together;
+/// objects with fixed start poses must be clear of one another, as the sampler requires of every
+/// pair of objects (else it would never find a start).
 fn check_overlaps(cx: &Ctx<'_>, file: &SceneFile, spec: &TaskSpec) -> R<()> {
     let scene = &spec.scene;
     let Ok(shapes) = scene.shapes() else { return Ok(()) };
-    let placed: Vec<usize> = (0..scene.bodies.len()).filter(|&i| !spec.objects.contains(&BodyId(i as u32))).collect();
-    for (n, &i) in placed.iter().enumerate() {
-        for &j in &placed[n + 1..] {
-            let (a, b) = (&scene.bodies[i], &scene.bodies[j]);
+    // (body, its start pose, the span and key an error names, whether it is an object).
+    let mut placed: Vec<(usize, Pose, Range<usize>, String, bool)> = (0..scene.bodies.len())
+        .filter(|&i| !spec.objects.contains(&BodyId(i as u32)))
+        .map(|i| (i, scene.bodies[i].pose, file.bodies[i].span(), format!("bodies.{}.pose", scene.bodies[i].name), false))
+        .collect();
+    for (o, &id) in spec.objects.iter().enumerate() {
+        if let ObjectStart::Fixed(pose) = spec.object_start(o) {
+            let name = &scene.bodies[id.index()].name;
+            let span = file.start.get_ref().objects.get(name).map_or(file.start.span(), |e| e.span());
+            placed.push((id.index(), pose, span, format!("start.objects.{name}.pose"), true));
+        }
+    }
+    for (n, (i, pa, _, _, a_object)) in placed.iter().enumerate() {
+        for (j, pb, span, key, b_object) in &placed[n + 1..] {
+            let (a, b) = (&scene.bodies[*i], &scene.bodies[*j]);
+            if *a_object && *b_object {
+                if crate::scene::parts_distance(&shapes[*i], pa, &shapes[*j], pb) <= crate::scene::TOUCH_DISTANCE {
+                    return Err(cx.err(
+                        span.clone(),
+                        key.clone(),
+                        format!("'{}' starts touching '{}'; objects must start clear of one another", b.name, a.name),
+                    ));
+                }
+                continue;
+            }
             if a.kind == BodyKind::Fixed && b.kind == BodyKind::Fixed {
                 continue;
             }
-            if scene.joints.iter().any(|jt| (jt.a.index(), jt.b.index()) == (i, j) || (jt.a.index(), jt.b.index()) == (j, i)) {
+            if scene.joints.iter().any(|jt| (jt.a.index(), jt.b.index()) == (*i, *j) || (jt.a.index(), jt.b.index()) == (*j, *i)) {
                 continue;
             }
-            let depth = penetration(&shapes[i], &a.pose, &shapes[j], &b.pose);
+            let depth = penetration(&shapes[*i], pa, &shapes[*j], pb);
             if depth > MAX_START_OVERLAP {
-                let at = &file.bodies[j];
-                return Err(cx.err(
-                    at.span(),
-                    format!("bodies.{}.pose", b.name),
-                    format!("'{}' starts {depth:.3} m inside '{}'", b.name, a.name),
-                ));
+                return Err(cx.err(span.clone(), key.clone(), format!("'{}' starts {depth:.3} m inside '{}'", b.name, a.name)));
             }
         }
     }
@@ -603,4 +655,125 @@ fn penetration(a: &crate::scene::BodyParts, pa: &Pose, b: &crate::scene::BodyPar
         }
     }
     deepest
+}
+
+/// `[robot]`: the built-in arm or a URDF file (read here, relative to the scene file, unless
+/// `urdf` gives its recorded text), its scale and home. An arm that names a URDF or a home is
+/// built once here, so a bad URDF or home is an error at its line rather than at planning.
+fn robot(cx: &Ctx<'_>, r: &Spanned<super::format::RobotFile>, urdf: Option<&str>) -> R<RobotMount> {
+    let f = r.get_ref();
+    if let Some(arm) = &f.arm {
+        if arm.get_ref() != "iiwa14" {
+            return Err(cx.err(
+                arm.span(),
+                "robot.arm",
+                format!("unknown arm '{}'; the built-in is iiwa14 (`urdf = \"arm.urdf\"` names another)", arm.get_ref()),
+            ));
+        }
+        if let Some(u) = &f.urdf {
+            return Err(cx.err(u.span(), "robot.urdf", "give `arm` or `urdf`, not both"));
+        }
+    }
+    if !(f.scale.is_finite() && f.scale > 0.0 && f.home_bearing.is_finite()) {
+        return Err(cx.err(r.span(), "robot", "`scale` must be positive and `home_bearing` finite"));
+    }
+    let home = match &f.home {
+        Some(h) if h.get_ref().iter().any(|v| !v.is_finite()) => return Err(cx.err(h.span(), "robot.home", "must be finite")),
+        h => h.as_ref().map(|h| h.get_ref().clone()),
+    };
+    let urdf = match &f.urdf {
+        None => None,
+        Some(rel) => {
+            let xml = match urdf {
+                Some(xml) => xml.to_string(),
+                None => {
+                    let path = cx.dir.join(rel.get_ref());
+                    std::fs::read_to_string(&path)
+                        .map_err(|e| cx.err(rel.span(), "robot.urdf", format!("cannot read '{}': {e}", path.display())))?
+                }
+            };
+            Some(UrdfArm { path: rel.get_ref().into(), xml: xml.into() })
+        }
+    };
+    let mount = RobotMount { scale: f.scale, home_bearing: f.home_bearing, urdf, home };
+    if mount.urdf.is_some() || mount.home.is_some() {
+        mount.build_arm().map_err(|e| {
+            let message = e.to_string();
+            match (&f.home, &f.urdf) {
+                (Some(h), _) if message.contains("home") => cx.err(h.span(), "robot.home", message),
+                (_, Some(u)) => cx.err(u.span(), "robot.urdf", message),
+                _ => cx.err(r.span(), "robot", message),
+            }
+        })?;
+    }
+    Ok(mount)
+}
+
+/// `[start.objects.NAME]`: each object's [`ObjectStart`]; empty when every object starts as
+/// [`ObjectStart::PLACEMENT`], as a task without per-object starts does.
+fn starts(cx: &Ctx<'_>, file: &SceneFile, reach: &Reach) -> R<Vec<ObjectStart>> {
+    let names = file.objects.get_ref();
+    let mut out = vec![ObjectStart::PLACEMENT; names.len()];
+    for (name, entry) in &file.start.get_ref().objects {
+        let key = format!("start.objects.{name}");
+        let i = names
+            .iter()
+            .position(|n| n.get_ref() == name)
+            .ok_or_else(|| cx.err(entry.span(), &key, format!("'{name}' is not one of `objects`")))?;
+        out[i] = object_start(cx, entry.get_ref(), entry.span(), &key, reach)?;
+        out[i].validate().map_err(|m| cx.err(entry.span(), &key, m))?;
+    }
+    Ok(if out.iter().all(|s| *s == ObjectStart::PLACEMENT) { vec![] } else { out })
+}
+
+fn object_start(cx: &Ctx<'_>, e: &ObjectStartFile, span: Range<usize>, key: &str, reach: &Reach) -> R<ObjectStart> {
+    let k = |s: &str| format!("{key}.{s}");
+    let range = |r: [f64; 2], span: Range<usize>, key: String, what: &str| {
+        if r.iter().all(|v| v.is_finite()) && r[0] <= r[1] {
+            Ok([r[0] as f32, r[1] as f32])
+        } else {
+            Err(cx.err(span, key, format!("{what} must be a finite [lo, hi] with lo ≤ hi")))
+        }
+    };
+    if let Some(p) = &e.pose {
+        if e.region.is_some() || e.yaw.is_some() {
+            return Err(cx.err(span, k("pose"), "a fixed `pose` takes no `region` or `yaw`"));
+        }
+        return Ok(ObjectStart::Fixed(cx.pose(p.get_ref(), p.span(), &k("pose"))?));
+    }
+    let yaw = e.yaw.as_ref().map(|y| range(*y.get_ref(), y.span(), k("yaw"), "a yaw range")).transpose()?;
+    let region = match &e.region {
+        None => StartRegion::Placement,
+        Some(r) => {
+            let f = r.get_ref();
+            let rk = k("region");
+            match (f.min, f.max, f.radius, f.bearing) {
+                (Some(min), Some(max), None, None) => {
+                    let x = range([min[0], max[0]], r.span(), rk.clone(), "x (min[0], max[0])")?;
+                    let y = range([min[1], max[1]], r.span(), rk, "y (min[1], max[1])")?;
+                    StartRegion::Rect { min: [x[0], y[0]], max: [x[1], y[1]] }
+                }
+                (None, None, radius, bearing) if radius.is_some() || bearing.is_some() => {
+                    let radius = match radius {
+                        Some(rr) => range(rr, r.span(), format!("{rk}.radius"), "radius")?,
+                        None => reach.radius,
+                    };
+                    if radius[0] < 0.0 {
+                        return Err(cx.err(r.span(), format!("{rk}.radius"), "radius must be at least 0"));
+                    }
+                    let pi = std::f32::consts::PI;
+                    let bearing = bearing.map_or(Ok([-pi, pi]), |b| range(b, r.span(), format!("{rk}.bearing"), "bearing"))?;
+                    StartRegion::Annulus { radius, bearing }
+                }
+                _ => {
+                    return Err(cx.err(
+                        r.span(),
+                        rk,
+                        "a region is a box `{ min = [x, y], max = [x, y] }` or an annulus `{ radius = [min, max], bearing = [lo, hi] }`",
+                    ));
+                }
+            }
+        }
+    };
+    Ok(ObjectStart::Sampled { region, yaw })
 }

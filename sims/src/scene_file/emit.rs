@@ -2,7 +2,7 @@
 //! tasks, and what `to_toml` gives a program that builds a task in Rust and wants it as data.
 //! Every float is written as the shortest decimal of its `f32`, which reads back to the same bits.
 
-use crate::manip::{Codec, Goal, Profile, Reach, RobotMount, TaskSpec};
+use crate::manip::{Codec, Goal, ObjectStart, Profile, Reach, RobotMount, StartRegion, TaskSpec};
 use crate::scene::{BodyDesc, BodyKind, FrictionCombine, JointKind, Material, Pose, Shape};
 use crate::tasks::{TaskOptions, apply_profile};
 use glam::{Quat, Vec3};
@@ -83,6 +83,8 @@ fn goal(spec: &TaskSpec, g: &Goal) -> String {
         Goal::Launched { target, surface, gap } => {
             format!("{{ type = \"launched\", object = {:?}, surface = {:?}, gap = {} }}", body(*target), body(*surface), f(*gap))
         }
+        Goal::AllOf(gs) => format!("{{ all-of = [{}] }}", gs.iter().map(|g| goal(spec, g)).collect::<Vec<_>>().join(", ")),
+        Goal::AnyOf(gs) => format!("{{ any-of = [{}] }}", gs.iter().map(|g| goal(spec, g)).collect::<Vec<_>>().join(", ")),
     }
 }
 
@@ -156,6 +158,7 @@ pub fn to_toml_profiles(base: &TaskSpec, other: Option<&TaskSpec>, summary: &str
         expressible(o)?;
         let same = o.name == base.name && o.scene == base.scene && o.objects == base.objects && o.observed == base.observed;
         let same = same && o.linking == base.linking && o.knots == base.knots && o.hinge == base.hinge && o.reach == base.reach;
+        let same = same && o.start == base.start;
         if !same || o.robot != base.robot || o.settle_start != d_settle_start(o) || o.profile == base.profile {
             return Err(NotExpressible("the two profiles' tasks differ beyond goal, start heights, resets and codec".into()));
         }
@@ -184,6 +187,9 @@ pub fn to_toml_profiles(base: &TaskSpec, other: Option<&TaskSpec>, summary: &str
     if base.settle_start != d_settle_start(base) {
         writeln!(w, "settle = {}", base.settle_start).ok();
     }
+    for (i, start) in base.start.iter().enumerate() {
+        object_start(w, &sc.bodies[base.objects[i].index()].name, start);
+    }
     if base.reach != Reach::RELEASED {
         let r = base.reach;
         writeln!(w, "\n[placement]\nradius = {}\nheight = {}\nz_clip = {}", list(r.radius), list(r.height), f(r.z_clip)).ok();
@@ -198,7 +204,16 @@ pub fn to_toml_profiles(base: &TaskSpec, other: Option<&TaskSpec>, summary: &str
         }
     }
     if base.robot != RobotMount::UNSCALED {
-        writeln!(w, "\n[robot]\narm = \"iiwa14\"\nscale = {}\nhome_bearing = {}", base.robot.scale, base.robot.home_bearing).ok();
+        let r = &base.robot;
+        match &r.urdf {
+            None => writeln!(w, "\n[robot]\narm = \"iiwa14\""),
+            Some(u) => writeln!(w, "\n[robot]\nurdf = {:?}", u.path.display().to_string()),
+        }
+        .ok();
+        writeln!(w, "scale = {}\nhome_bearing = {}", r.scale, r.home_bearing).ok();
+        if let Some(home) = &r.home {
+            writeln!(w, "home = [{}]", home.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(", ")).ok();
+        }
     }
     if let Some(h) = base.hinge {
         writeln!(w, "\n[hinge_observation]\nbody = {:?}\naxis = {}", sc.bodies[h.body.index()].name, v(h.axis)).ok();
@@ -244,6 +259,32 @@ pub fn to_toml_profiles(base: &TaskSpec, other: Option<&TaskSpec>, summary: &str
     Ok(s)
 }
 
+/// `[start.objects.NAME]` for an object that does not start as [`ObjectStart::PLACEMENT`].
+fn object_start(w: &mut String, name: &str, start: &ObjectStart) {
+    if *start == ObjectStart::PLACEMENT {
+        return;
+    }
+    writeln!(w, "\n[start.objects.{name:?}]").ok();
+    match start {
+        ObjectStart::Fixed(p) => {
+            writeln!(w, "pose = {}", pose(p).unwrap_or_else(|| "{ at = [0.0, 0.0, 0.0] }".into())).ok();
+        }
+        ObjectStart::Sampled { region, yaw } => {
+            match region {
+                StartRegion::Placement => Ok(()),
+                StartRegion::Annulus { radius, bearing } => {
+                    writeln!(w, "region = {{ radius = {}, bearing = {} }}", list(*radius), list(*bearing))
+                }
+                StartRegion::Rect { min, max } => writeln!(w, "region = {{ min = {}, max = {} }}", list(*min), list(*max)),
+            }
+            .ok();
+            if let Some(y) = yaw {
+                writeln!(w, "yaw = {}", list(*y)).ok();
+            }
+        }
+    }
+}
+
 fn d_settle_start(spec: &TaskSpec) -> bool {
     spec.profile == Profile::Paper
 }
@@ -266,6 +307,9 @@ fn body(w: &mut String, b: &BodyDesc) {
     }
     if let Some(p) = pose(&b.pose) {
         writeln!(w, "pose = {p}").ok();
+    }
+    if let Some(c) = b.colour {
+        writeln!(w, "colour = {}", list(c)).ok();
     }
     match b.parts.as_slice() {
         [p] if p.local == Pose::IDENTITY => {

@@ -4,6 +4,7 @@
 //! type errors with their own line and column.
 
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use toml::Spanned;
 
 /// The `format` a version-1 file declares.
@@ -64,8 +65,9 @@ fn gravity() -> Spanned<[f64; 3]> {
     Spanned::new(0..0, [0.0, 0.0, -10.0])
 }
 
-/// `[start]`: each object's x, y uniform on the placement annulus, no rotation, at its own
-/// height; rejection-sampled until no two objects touch.
+/// `[start]`: by default each object's x, y uniform on the placement annulus, no rotation, at its
+/// own height; `[start.objects.NAME]` gives one object its own region, yaw range or fixed pose.
+/// Rejection-sampled until no two objects touch.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StartFile {
@@ -75,6 +77,40 @@ pub struct StartFile {
     /// reference no).
     #[serde(default)]
     pub settle: Option<bool>,
+    /// Per-object starts, by object name.
+    #[serde(default)]
+    pub objects: BTreeMap<String, Spanned<ObjectStartFile>>,
+}
+
+/// `[start.objects.NAME]`: a region and yaw range, or a fixed pose.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectStartFile {
+    /// Where x, y are drawn (default: the placement annulus).
+    #[serde(default)]
+    pub region: Option<Spanned<RegionFile>>,
+    /// Yaw range `[lo, hi]`, rad (default: unrotated).
+    #[serde(default)]
+    pub yaw: Option<Spanned<[f64; 2]>>,
+    /// A fixed start pose instead.
+    #[serde(default)]
+    pub pose: Option<Spanned<PoseFile>>,
+}
+
+/// A start region: a box `{ min = [x, y], max = [x, y] }` or an annulus
+/// `{ radius = [min, max], bearing = [lo, hi] }` (either key may be left out: the placement
+/// radius, every bearing).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionFile {
+    /// Box: lower corner, m.
+    pub min: Option<[f64; 2]>,
+    /// Box: upper corner, m.
+    pub max: Option<[f64; 2]>,
+    /// Annulus: radius range from the base, m.
+    pub radius: Option<[f64; 2]>,
+    /// Annulus: bearing range, rad (0 = +x).
+    pub bearing: Option<[f64; 2]>,
 }
 
 /// `[placement]`: PickPlace's targets (default: the released annulus).
@@ -82,9 +118,9 @@ pub struct StartFile {
 #[serde(deny_unknown_fields)]
 pub struct PlacementFile {
     /// Radius range [min, max) from the robot base, m.
-    pub radius: [f64; 2],
+    pub radius: Spanned<[f64; 2]>,
     /// Height range [min, max), m.
-    pub height: [f64; 2],
+    pub height: Spanned<[f64; 2]>,
     /// Heights above this are clipped to it, m.
     pub z_clip: f64,
 }
@@ -101,19 +137,25 @@ pub struct ActionsFile {
     pub untie: Vec<Spanned<String>>,
 }
 
-/// `[robot]`: the built-in arm and how it is mounted at the origin.
+/// `[robot]`: the arm (built-in or a URDF file) and how it waits at the origin.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotFile {
-    /// The arm: `iiwa14` (the only built-in; `curio plan --robot URDF` swaps in another).
+    /// The built-in arm: `iiwa14` (the default when `urdf` is absent).
     #[serde(default)]
     pub arm: Option<Spanned<String>>,
-    /// Scale of the arm (1.0 = the real iiwa 14).
+    /// A serial arm's URDF file, relative to the scene file (`curio plan --robot` overrides it).
+    #[serde(default)]
+    pub urdf: Option<Spanned<String>>,
+    /// Scale of the arm (1.0 = the arm as built or described).
     #[serde(default = "one")]
     pub scale: f64,
-    /// Bearing of the home pose about the vertical, rad (0 faces +x).
+    /// Bearing of the home pose about the vertical, rad (0 faces +x), added to the first joint.
     #[serde(default)]
     pub home_bearing: f64,
+    /// Home configuration, one value per moving joint (default: the arm's own).
+    #[serde(default)]
+    pub home: Option<Spanned<Vec<f64>>>,
 }
 
 fn one() -> f64 {
@@ -160,13 +202,20 @@ pub struct OverrideFile {
     pub codec: Option<Spanned<String>>,
 }
 
-/// A goal: `type` is `above`, `tower`, `sorted-bands`, `beyond`, `below`, `near` or `launched`.
+/// A goal: `type` is `above`, `tower`, `sorted-bands`, `beyond`, `below`, `near` or `launched`;
+/// or, with no `type`, `all-of` or `any-of`, a list of goals.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoalFile {
-    /// The kind.
+    /// The kind (absent for a combination).
     #[serde(rename = "type")]
-    pub kind: Spanned<String>,
+    pub kind: Option<Spanned<String>>,
+    /// Every listed goal holds.
+    #[serde(rename = "all-of")]
+    pub all_of: Option<Vec<Spanned<GoalFile>>>,
+    /// At least one listed goal holds.
+    #[serde(rename = "any-of")]
+    pub any_of: Option<Vec<Spanned<GoalFile>>>,
     /// `above`: the height some movable object's centre must exceed.
     pub height: Option<Spanned<f64>>,
     /// `above`/`tower`: seconds of simulated time the object must stay above it.
@@ -268,6 +317,19 @@ pub struct BodyFile {
     /// … or several placed parts.
     #[serde(default)]
     pub parts: Vec<Spanned<PartFile>>,
+    /// Display colour: `[r, g, b]` in [0, 1] or `"#rrggbb"` (default: the renderer's palette).
+    #[serde(default)]
+    pub colour: Option<Spanned<ColourFile>>,
+}
+
+/// A colour as the file writes it.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum ColourFile {
+    /// `[r, g, b]`, each in [0, 1].
+    Channels([f64; 3]),
+    /// `"#rrggbb"`.
+    Hex(String),
 }
 
 /// `[[joints]]`: `type` is `hinge`, `rope` or `fixed`.

@@ -12,11 +12,13 @@ mod emit;
 mod error;
 pub mod format;
 pub mod mesh;
+mod reach;
 
 pub use convert::{MAX_START_OVERLAP, tower_height};
 pub use emit::{NotExpressible, to_toml, to_toml_profiles};
 pub use error::SceneFileError;
 pub use format::{FORMAT_V1, SceneFile};
+pub use reach::{PlacementReach, check_reach, placement_reach};
 
 use crate::manip::TaskSpec;
 use crate::tasks::TaskOptions;
@@ -79,12 +81,26 @@ fn key_at(text: &str, offset: usize) -> String {
     }
 }
 
-/// Loads the scene file `text` (read from `origin`, against which mesh paths resolve and which
-/// errors name) as the task it describes under `options`.
+/// Loads the scene file `text` (read from `origin`, against which mesh and URDF paths resolve and
+/// which errors name) as the task it describes under `options`.
 pub fn load_scene(text: &str, origin: &Path, options: &TaskOptions) -> Result<TaskSpec, SceneFileError> {
+    load_scene_with(text, origin, options, None)
+}
+
+/// [`load_scene`] with the text of the URDF file `[robot] urdf` names given (a run's record of it)
+/// rather than read from its path.
+pub fn load_scene_with(text: &str, origin: &Path, options: &TaskOptions, urdf: Option<&str>) -> Result<TaskSpec, SceneFileError> {
     let file = parse_scene(text, origin)?;
     let name = origin.display().to_string();
-    convert::to_spec(&file, Locator::new(&name, text), origin, options)
+    convert::to_spec(&file, Locator::new(&name, text), origin, options, urdf)
+}
+
+/// The path of the URDF file the scene file `text` (read from `origin`) names in `[robot] urdf`,
+/// resolved against it; `None` when it names none or does not parse.
+pub fn urdf_path(text: &str, origin: &Path) -> Option<std::path::PathBuf> {
+    let file = parse_scene(text, origin).ok()?;
+    let rel = file.robot?.into_inner().urdf?.into_inner();
+    Some(origin.parent().unwrap_or(Path::new("")).join(rel))
 }
 
 /// Loads built-in task `name` from its embedded file.

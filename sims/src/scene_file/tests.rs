@@ -2,7 +2,7 @@
 //! error, valid scenes round-trip, and no input panics the loader.
 
 use super::*;
-use crate::manip::{Goal, Profile};
+use crate::manip::{Goal, ObjectStart, Profile, StartRegion};
 use crate::scene::{BodyDesc, Part, Pose, Scene, Shape};
 use glam::{Quat, Vec3};
 use proptest::prelude::*;
@@ -170,7 +170,10 @@ prop_compose! {
     fn scene_task()(
         objects in prop::collection::vec((shape(), f32s(0.01, 5.0), f32s(0.0, 1.5), f32s(0.0, 1.0), f32s(0.02, 0.3)), 1..5),
         fixed in prop::collection::vec((shape(), f32s(-3.0, 3.0), f32s(-3.0, 3.0), f32s(-std::f32::consts::PI, std::f32::consts::PI)), 0..3),
-        goal_kind in 0..4usize,
+        goal_kind in 0..6usize,
+        starts in prop::collection::vec((0..4usize, f32s(0.0, 1.0), f32s(-3.0, 3.0), f32s(0.0, 1.0), prop::option::of(f32s(-3.0, 3.0))), 5),
+        colours in prop::collection::vec(prop::option::of((f32s(0.0, 1.0), f32s(0.0, 1.0), f32s(0.0, 1.0))), 8),
+        home in prop::option::of(-0.15..0.15f64),
         height in f32s(0.0, 1.0),
         profile in prop_oneof![Just(Profile::Paper), Just(Profile::Reference)],
         linking in any::<bool>(),
@@ -179,13 +182,16 @@ prop_compose! {
         for (i, (s, x, y, yaw)) in fixed.into_iter().enumerate() {
             // Far apart in z so random fixed bodies never overlap dynamic ones.
             let pose = Pose::from_parts(Vec3::new(x, y, 10.0 + i as f32), Quat::from_rotation_z(yaw));
-            scene.add_body(BodyDesc::fixed(&format!("fixed_{i}"), vec![Part::new(s)], pose));
+            let mut b = BodyDesc::fixed(&format!("fixed_{i}"), vec![Part::new(s)], pose);
+            b.colour = colours[i].map(|(r, g, b)| [r, g, b]);
+            scene.add_body(b);
         }
         let mut ids = vec![];
         let mut start_z = vec![];
         for (i, (s, mass, friction, restitution, z)) in objects.into_iter().enumerate() {
-            let b = BodyDesc::dynamic(&format!("obj {i}"), s, mass, Pose::IDENTITY)
+            let mut b = BodyDesc::dynamic(&format!("obj {i}"), s, mass, Pose::IDENTITY)
                 .with_material(crate::scene::Material { friction, restitution });
+            b.colour = colours[3 + i].map(|(r, g, b)| [r, g, b]);
             ids.push(scene.add_body(b));
             start_z.push(z);
         }
@@ -194,7 +200,30 @@ prop_compose! {
             0 => Goal::Tower { height, hold: 2.0 },
             1 => Goal::Outside { slot: k - 1, radius: height + 0.5 },
             2 => Goal::Below { slot: 0, z: -height },
-            _ => Goal::SortedBands { bands: vec![(f32::NEG_INFINITY, height), (height, f32::INFINITY)][..k.min(2)].to_vec() },
+            3 => Goal::SortedBands { bands: vec![(f32::NEG_INFINITY, height), (height, f32::INFINITY)][..k.min(2)].to_vec() },
+            4 => Goal::AllOf(vec![Goal::Outside { slot: k - 1, radius: height + 0.5 }, Goal::Below { slot: 0, z: -height }]),
+            _ => Goal::AnyOf(vec![
+                Goal::Tower { height, hold: 1.0 },
+                Goal::AllOf(vec![Goal::Below { slot: 0, z: height }, Goal::AnyOf(vec![Goal::Outside { slot: 0, radius: 1.0 }])]),
+            ]),
+        };
+        // Objects with a fixed start pose stand 1 m apart, clear of one another.
+        let start: Vec<ObjectStart> = (0..k)
+            .map(|i| {
+                let (kind, a, b, c, yaw) = starts[i];
+                let yaw = yaw.map(|y| [y, y + c]);
+                match kind {
+                    0 => ObjectStart::Sampled { region: StartRegion::Placement, yaw },
+                    1 => ObjectStart::Sampled { region: StartRegion::Annulus { radius: [a, a + c], bearing: [b, b + c] }, yaw },
+                    2 => ObjectStart::Sampled { region: StartRegion::Rect { min: [b, a], max: [b + c, a + 0.5] }, yaw },
+                    _ => ObjectStart::Fixed(Pose::from_parts(Vec3::new(2.0 + i as f32, b, 0.3 + a), Quat::from_rotation_z(b))),
+                }
+            })
+            .collect();
+        let start = if start.iter().all(|s| *s == ObjectStart::PLACEMENT) { vec![] } else { start };
+        let robot = crate::manip::RobotMount {
+            home: home.map(|d| crate::arm::IIWA_HOME.iter().map(|v| v + d).collect()),
+            ..crate::manip::RobotMount::STACKING
         };
         let spec = TaskSpec {
             name: "random".into(),
@@ -207,9 +236,10 @@ prop_compose! {
             hinge: None,
             orientation: crate::manip::Orientation::Euler,
             start_z,
+            start,
             settle_start: false,
             reach: crate::manip::Reach::RELEASED,
-            robot: crate::manip::RobotMount::STACKING,
+            robot,
             goal,
             settle: crate::manip::Settle::FAST,
             carry: crate::manip::Carry::Component,
@@ -254,4 +284,241 @@ proptest! {
         let text = format!("{x}");
         prop_assert_eq!((text.parse::<f64>().unwrap() as f32).to_bits(), x.to_bits());
     }
+}
+
+/// SMALL with `extra` appended to its `[start]` table.
+fn with_start(extra: &str) -> String {
+    SMALL.replace("z = [0.05, 0.05]\n", &format!("z = [0.05, 0.05]\n{extra}"))
+}
+
+#[test]
+fn per_object_start_regions_yaw_ranges_and_fixed_poses_load() {
+    let s = load(&with_start(
+        "\n[start.objects.a]\nregion = { min = [0.3, -0.1], max = [0.4, 0.1] }\nyaw = [0.0, 0.5]\n\n\
+         [start.objects.b]\npose = { at = [0.5, 0.5, 0.05], rpy = [0.0, 0.0, 0.25] }\n",
+    ))
+    .unwrap();
+    assert_eq!(s.start[0], ObjectStart::Sampled { region: StartRegion::Rect { min: [0.3, -0.1], max: [0.4, 0.1] }, yaw: Some([0.0, 0.5]) });
+    let ObjectStart::Fixed(p) = s.start[1] else { panic!("{:?}", s.start[1]) };
+    assert_eq!(p.translation, Vec3::new(0.5, 0.5, 0.05));
+    assert!((p.rotation.to_euler(glam::EulerRot::ZYX).0 - 0.25).abs() < 1e-6);
+    // An annulus defaults to the placement radius and every bearing; a table with only `yaw`
+    // keeps the placement annulus.
+    let s = load(&with_start("\n[start.objects.b]\nregion = { bearing = [0.0, 1.0] }\n\n[start.objects.a]\nyaw = [-1.0, 1.0]\n")).unwrap();
+    assert_eq!(s.start[1], ObjectStart::Sampled { region: StartRegion::Annulus { radius: [0.45, 0.65], bearing: [0.0, 1.0] }, yaw: None });
+    assert_eq!(s.start[0], ObjectStart::Sampled { region: StartRegion::Placement, yaw: Some([-1.0, 1.0]) });
+    // A table that says nothing new is the default: no per-object starts at all.
+    assert!(load(&with_start("\n[start.objects.a]\n")).unwrap().start.is_empty());
+}
+
+#[test]
+fn bad_per_object_starts_name_their_key() {
+    let cases = [
+        ("\n[start.objects.ghost]\nyaw = [0.0, 1.0]\n", "start.objects.ghost", "not one of `objects`"),
+        ("\n[start.objects.a]\npose = { at = [0.5, 0.0, 0.05] }\nyaw = [0.0, 1.0]\n", "start.objects.a.pose", "no `region` or `yaw`"),
+        ("\n[start.objects.a]\nregion = { min = [0.4, 0.0], max = [0.3, 0.1] }\n", "start.objects.a.region", "lo ≤ hi"),
+        ("\n[start.objects.a]\nregion = { min = [0.4, 0.0] }\n", "start.objects.a.region", "a box"),
+        (
+            "\n[start.objects.a]\nregion = { min = [0.3, 0.0], max = [0.4, 0.1], radius = [0.1, 0.2] }\n",
+            "start.objects.a.region",
+            "or an annulus",
+        ),
+        ("\n[start.objects.a]\nregion = { radius = [-0.1, 0.2] }\n", "start.objects.a.region.radius", "at least 0"),
+        ("\n[start.objects.a]\nyaw = [1.0, 0.0]\n", "start.objects.a.yaw", "lo ≤ hi"),
+        (
+            "\n[start.objects.a]\npose = { at = [0.5, 0.0, 0.05] }\n\n[start.objects.b]\npose = { at = [0.55, 0.0, 0.05] }\n",
+            "start.objects.b.pose",
+            "clear of one another",
+        ),
+        ("\n[start.objects.a]\npose = { at = [0.5, 0.0, -0.02] }\n", "start.objects.a.pose", "inside 'floor'"),
+    ];
+    for (extra, key, message) in cases {
+        let e = err(&with_start(extra));
+        assert_eq!(e.key, key, "{e}");
+        assert!(e.message.contains(message) && e.line >= 8, "{e}");
+    }
+    let e = err(&with_start("\n[start.objects.a]\nregion = { centre = [0.3, 0.0] }\n"));
+    assert!(e.message.contains("centre") && e.line == 10, "{e}");
+}
+
+#[test]
+fn start_poses_honour_their_regions_and_the_default_draws_as_before() {
+    let mut s = load(SMALL).unwrap();
+    let mut rng = curio::rng::stream(7, 1);
+    let draws: Vec<[f32; 4]> = (0..2000).map(|_| std::array::from_fn(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0))).collect();
+    for u in &draws {
+        // The released sampler, as the simulator computed it before per-object starts.
+        let th = crate::manip::reparameterize(u[0], -std::f32::consts::PI, std::f32::consts::PI);
+        let r = crate::manip::reparameterize(u[1], s.reach.radius[0], s.reach.radius[1]);
+        let old = Pose::from_translation(Vec3::new(r * th.cos(), r * th.sin(), s.start_z[1]));
+        let new = s.start_pose(1, u);
+        assert_eq!(
+            (new.translation.to_array().map(f32::to_bits), new.rotation),
+            (old.translation.to_array().map(f32::to_bits), Quat::IDENTITY)
+        );
+    }
+    let fixed = Pose::from_parts(Vec3::new(0.1, 0.2, 0.3), Quat::from_rotation_z(0.4));
+    s.start = vec![
+        ObjectStart::Sampled { region: StartRegion::Rect { min: [0.3, -0.2], max: [0.5, -0.1] }, yaw: Some([0.5, 1.0]) },
+        ObjectStart::Sampled { region: StartRegion::Annulus { radius: [0.7, 0.8], bearing: [1.0, 1.5] }, yaw: None },
+    ];
+    for u in &draws {
+        let a = s.start_pose(0, u);
+        let (x, y) = (a.translation.x, a.translation.y);
+        assert!((0.3..0.5).contains(&x) && (-0.2..-0.1).contains(&y) && a.translation.z == 0.05, "{a:?}");
+        let yaw = a.rotation.to_euler(glam::EulerRot::ZYX).0;
+        assert!((0.5 - 1e-5..1.0 + 1e-5).contains(&yaw), "{yaw}");
+        let b = s.start_pose(1, u);
+        let (r, bearing) = (b.translation.truncate().length(), b.translation.y.atan2(b.translation.x));
+        assert!((0.7 - 1e-5..0.8 + 1e-5).contains(&r) && (1.0 - 1e-5..1.5 + 1e-5).contains(&bearing), "{b:?}");
+        assert_eq!(b.rotation, Quat::IDENTITY);
+    }
+    s.start[1] = ObjectStart::Fixed(fixed);
+    assert!(draws.iter().all(|u| s.start_pose(1, u) == fixed));
+    s.start.pop();
+    assert!(matches!(s.validate(), Err(crate::tasks::TaskError::Dimension { expected: 2, got: 1 })));
+}
+
+/// SMALL with another goal.
+fn with_goal(goal: &str) -> String {
+    SMALL.replace("goal = { type = \"above\", height = 0.05, hold = 1.0 }", &format!("goal = {goal}"))
+}
+
+#[test]
+fn all_of_and_any_of_goals_nest_to_a_documented_depth() {
+    let s = load(&with_goal(
+        r#"{ all-of = [{ type = "below", object = "a", height = 0.5 }, { any-of = [{ type = "beyond", object = "b", distance = 0.7 }, { type = "above", height = 0.2, hold = 1.0 }] }] }"#,
+    ))
+    .unwrap();
+    assert_eq!(
+        s.goal,
+        Goal::AllOf(vec![
+            Goal::Below { slot: 0, z: 0.5 },
+            Goal::AnyOf(vec![Goal::Outside { slot: 1, radius: 0.7 }, Goal::Tower { height: 0.2, hold: 1.0 }]),
+        ])
+    );
+    assert_eq!(s.goal.tower(), Some((0.2, 1.0)));
+    let leaf = r#"{ type = "below", object = "a", height = 0.5 }"#;
+    let nest = |depth: usize| (0..depth).fold(leaf.to_string(), |g, _| format!("{{ any-of = [{g}] }}"));
+    assert_eq!(load(&with_goal(&nest(crate::manip::MAX_GOAL_DEPTH))).unwrap().goal.depth(), crate::manip::MAX_GOAL_DEPTH);
+    let e = err(&with_goal(&nest(crate::manip::MAX_GOAL_DEPTH + 1)));
+    assert!(e.key.ends_with("any-of") && e.message.contains("at most 4 deep") && e.line == 4, "{e}");
+    let cases = [
+        (r#"{ all-of = [] }"#.to_string(), "goal.all-of", "at least one"),
+        (r#"{ all-of = [{ type = "below", object = "ghost", height = 0.5 }] }"#.into(), "goal.all-of[0].object", "ghost"),
+        (
+            format!(r#"{{ any-of = [{leaf}, {{ type = "near", objects = ["a"], point = [0.0, 0.0, 0.0] }}] }}"#),
+            "goal.any-of[1].radius",
+            "needs",
+        ),
+        (format!(r#"{{ type = "below", object = "a", height = 0.5, all-of = [{leaf}] }}"#), "goal", "or one of"),
+        (format!(r#"{{ all-of = [{leaf}], any-of = [{leaf}] }}"#), "goal", "or one of"),
+        (format!(r#"{{ all-of = [{leaf}], height = 0.5 }}"#), "goal.height", "belongs in one of its goals"),
+        (
+            r#"{ any-of = [{ type = "above", height = 0.2, hold = 1.0 }, { type = "above", height = 0.3, hold = 1.0 }] }"#.into(),
+            "goal",
+            "at most one above/tower",
+        ),
+    ];
+    for (g, key, message) in cases {
+        let e = err(&with_goal(&g));
+        assert_eq!((e.key.as_str(), e.line), (key, 4), "{e}");
+        assert!(e.message.contains(message), "{e}");
+    }
+}
+
+#[test]
+fn colours_load_as_channels_or_hex_and_bad_ones_are_refused() {
+    let s = load(
+        &SMALL.replace("mass = 0.1", "mass = 0.1\ncolour = \"#FF8000\"").replace("mass = 0.2", "mass = 0.2\ncolour = [0.25, 0.5, 1.0]"),
+    )
+    .unwrap();
+    assert_eq!(s.scene.bodies[1].colour, Some([1.0, 128.0 / 255.0, 0.0]));
+    assert_eq!(s.scene.bodies[2].colour, Some([0.25, 0.5, 1.0]));
+    assert_eq!(s.scene.bodies[0].colour, None);
+    for bad in ["\"#ff80\"", "\"red\"", "\"#gg0000\"", "[1.5, 0.0, 0.0]", "[-0.1, 0.0, 0.0]"] {
+        let e = err(&SMALL.replace("mass = 0.1", &format!("mass = 0.1\ncolour = {bad}")));
+        assert_eq!(e.line, 18, "{bad}: {e}");
+    }
+    let e = err(&SMALL.replace("mass = 0.1", "mass = 0.1\ncolour = \"#ff80\""));
+    assert_eq!(e.key, "bodies.a.colour", "{e}");
+}
+
+fn urdf_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("curio-scene-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn a_urdf_arm_named_in_the_file_loads_with_its_scale_and_home() {
+    let dir = urdf_dir("urdf");
+    let xml = crate::arm::Chain::iiwa14(1.0).unwrap().to_urdf("iiwa_copy");
+    std::fs::write(dir.join("arm.urdf"), &xml).unwrap();
+    let home = "[0.0, -0.2, 0.0, -1.9, 0.0, 1.44, 0.0]";
+    let robot = format!("\n[robot]\nurdf = \"arm.urdf\"\nscale = 1.5\nhome_bearing = 0.5\nhome = {home}\n");
+    // `[robot]` goes before the bodies' array of tables.
+    let text = SMALL.replacen("\n[[bodies]]", &format!("{robot}\n[[bodies]]"), 1);
+    let spec = load_scene(&text, &dir.join("scene.toml"), &TaskOptions::default()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let urdf = spec.robot.urdf.as_ref().unwrap();
+    assert_eq!((urdf.path.to_str(), &*urdf.xml), (Some("arm.urdf"), xml.as_str()));
+    let arm = spec.robot.build_arm().unwrap();
+    let plain = crate::arm::Arm::from_serial_urdf(&xml, crate::manip::URDF_LINK_RADIUS).unwrap();
+    assert!((arm.reach() - 1.5 * plain.reach()).abs() < 1e-9, "{} vs {}", arm.reach(), plain.reach());
+    assert_eq!(arm.home(), &[0.5, -0.2, 0.0, -1.9, 0.0, 1.44, 0.0]);
+    // Emitted and read back: the same task.
+    let back = load_scene(&to_toml(&spec, "s").unwrap(), &dir.join("again.toml"), &TaskOptions::default()).unwrap();
+    assert_eq!(back, spec);
+    // The recorded text stands in for a file that is gone; without it the file's line is named.
+    std::fs::remove_file(dir.join("arm.urdf")).unwrap();
+    assert_eq!(load_scene_with(&text, &dir.join("scene.toml"), &TaskOptions::default(), Some(&xml)).unwrap(), spec);
+    let e = load_scene(&text, &dir.join("scene.toml"), &TaskOptions::default()).unwrap_err();
+    assert_eq!((e.key.as_str(), e.line), ("robot.urdf", 10), "{e}");
+    assert_eq!(urdf_path(&text, &dir.join("scene.toml")), Some(dir.join("arm.urdf")));
+    let short = text.replace(home, "[0.0, 0.0]");
+    let e = load_scene_with(&short, &dir.join("scene.toml"), &TaskOptions::default(), Some(&xml)).unwrap_err();
+    assert_eq!(e.key, "robot.home", "{e}");
+    let both = text.replace("urdf = \"arm.urdf\"", "arm = \"iiwa14\"\nurdf = \"arm.urdf\"");
+    assert_eq!(load_scene_with(&both, &dir.join("scene.toml"), &TaskOptions::default(), Some(&xml)).unwrap_err().key, "robot.urdf");
+    let e = load_scene_with(&text, &dir.join("scene.toml"), &TaskOptions::default(), Some("<robot/>")).unwrap_err();
+    assert_eq!(e.key, "robot.urdf", "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_placement_region_out_of_the_arms_reach_is_refused_and_a_partly_reachable_one_warned() {
+    let iiwa = crate::arm::Arm::iiwa14(1.0).unwrap();
+    let placement = |radius: &str| {
+        SMALL.replace(
+            "\n[[bodies]]\nname = \"floor\"",
+            &format!("\n[placement]\nradius = {radius}\nheight = [0.1, 0.8]\nz_clip = 1.0\n\n[[bodies]]\nname = \"floor\""),
+        )
+    };
+    let check = |text: &str| check_reach(text, Path::new("my.toml"), &load(text).unwrap(), &iiwa);
+    let e = check(&placement("[2.0, 2.5]")).unwrap_err();
+    assert_eq!((e.line, e.column, e.key.as_str()), (10, 10, "placement.radius"), "{e}");
+    assert!(e.to_string().starts_with("my.toml:10:10: `placement.radius`: the arm reaches at most"), "{e}");
+    let w = check(&placement("[0.5, 1.6]")).unwrap().expect("a warning");
+    assert!(w.message.contains("extends to"), "{w}");
+    assert_eq!(check(&placement("[0.45, 0.65]")).unwrap(), None);
+    // The bound is the chain's (the iiwa 14 reaches about 0.8 m from its shoulder to the flange,
+    // plus the tool), so it grows with the arm's scale.
+    assert!((0.85..1.2).contains(&iiwa.reach()), "{}", iiwa.reach());
+    assert!((crate::arm::Arm::iiwa14(1.2).unwrap().reach() - 1.2 * iiwa.reach()).abs() < 1e-6);
+    // Every built-in task's placement region is within reach of the arm it names.
+    for &(name, text) in BUILTIN {
+        let spec = load_builtin(name, &TaskOptions::default()).unwrap().unwrap();
+        let arm = spec.robot.build_arm().unwrap();
+        assert_eq!(check_reach(text, Path::new(name), &spec, &arm), Ok(None), "{name}");
+    }
+}
+
+#[test]
+fn the_reach_of_a_region_combines_its_horizontal_and_vertical_extent() {
+    let reach = crate::manip::Reach { radius: [0.3, 0.4], height: [0.1, 0.9], z_clip: 0.5 };
+    let r = placement_reach(&reach, glam::DVec3::new(0.0, 0.0, 0.2), 1.0);
+    assert!((r.nearest - 0.3).abs() < 1e-6, "the shoulder's height is inside the clipped heights");
+    assert!((r.farthest - 0.4f64.hypot(0.3)).abs() < 1e-6, "the clip caps the heights at 0.5");
+    let r = placement_reach(&reach, glam::DVec3::new(1.0, 0.0, 0.0), 0.5);
+    assert!((r.nearest - 0.6f64.hypot(0.1)).abs() < 1e-6 && r.none_reachable() && r.partly_unreachable());
 }

@@ -65,6 +65,7 @@ pub fn bookshelf(name: &'static str, options: &TaskOptions) -> TaskSpec {
         hinge: None,
         orientation: crate::manip::Orientation::Euler,
         start_z: vec![ROD[2] / 2.0; 2],
+        start: vec![],
         settle_start: false,
         reach: Reach::RELEASED,
         robot: crate::manip::RobotMount::UNSCALED,

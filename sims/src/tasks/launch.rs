@@ -96,7 +96,8 @@ fn open_box(inner: f32, wall_h: f32, t: f32) -> Vec<Part> {
 
 /// The released scale; the arm waits facing +y, because at its +x home it would stand in the
 /// hanging bucket (or the released cup).
-pub const ROBOT: crate::manip::RobotMount = crate::manip::RobotMount { scale: 1.2, home_bearing: std::f64::consts::FRAC_PI_2 };
+pub const ROBOT: crate::manip::RobotMount =
+    crate::manip::RobotMount { scale: 1.2, home_bearing: std::f64::consts::FRAC_PI_2, urdf: None, home: None };
 
 /// Gap between the bucket's far wall and the gallows post (m).
 const GALLOWS_CLEARANCE: f32 = 0.04;
@@ -148,6 +149,7 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
         material: Material { friction: 1.0, restitution: 0.0 },
         pose: plank_pose,
         damping: 0.0,
+        colour: None,
     });
     scene.add_joint(JointDesc {
         name: "seesaw_hinge".into(),
@@ -173,6 +175,7 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
         pose: Pose::from_translation(bucket_origin),
         // Rope and air friction: a hanging bucket stops swinging within a second or so.
         damping: 3.0,
+        colour: None,
     });
     let pulley_at = Vec3::new(p.bucket_x, 0.0, p.hook_z + 0.3);
     let pulley = scene.add_body(BodyDesc::fixed(
@@ -224,6 +227,7 @@ pub fn launch_block_with(name: &'static str, options: &TaskOptions, p: &LaunchPa
         hinge: Some(HingeObs { body: plank, axis: Vec3::Y }),
         orientation: crate::manip::Orientation::Euler,
         start_z: vec![CUBE / 2.0; 5],
+        start: vec![],
         settle_start: true,
         reach: REACH,
         robot: ROBOT,
@@ -291,6 +295,7 @@ pub fn launch_block_reference(name: &'static str, options: &TaskOptions) -> Task
         hinge: None,
         orientation: crate::manip::Orientation::Euler,
         start_z: vec![CUBE / 2.0; 5],
+        start: vec![],
         settle_start: false,
         reach: REACH,
         robot: ROBOT,

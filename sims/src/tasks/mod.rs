@@ -106,6 +106,12 @@ pub enum TaskError {
     /// A task has no movable object, so no macro-action can change it.
     #[error("the task has no movable objects")]
     NoObjects,
+    /// The goal cannot be measured ([`crate::manip::Goal::check`]).
+    #[error("goal: {0}")]
+    Goal(crate::manip::GoalError),
+    /// A per-object start ([`crate::manip::ObjectStart`]) is out of its domain.
+    #[error("start: {0}")]
+    Start(String),
     /// A built-in task's scene file does not load (a broken build; the tests load every one).
     #[error("{0}")]
     Scene(SceneFileError),

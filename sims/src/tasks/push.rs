@@ -69,6 +69,7 @@ pub fn push_away(name: &'static str, target: Target, objects: usize, options: &T
         hinge: None,
         orientation: crate::manip::Orientation::Euler,
         start_z: z,
+        start: vec![],
         settle_start: false,
         reach: Reach::RELEASED,
         robot: crate::manip::RobotMount::UNSCALED,

@@ -47,6 +47,7 @@ pub fn stack(name: &'static str, tower: usize, cubes: usize, options: &TaskOptio
         hinge: None,
         orientation: crate::manip::Orientation::Euler,
         start_z: vec![BLOCK / 2.0; cubes],
+        start: vec![],
         settle_start: false,
         reach: Reach::RELEASED,
         robot: crate::manip::RobotMount::STACKING,
