@@ -74,7 +74,8 @@ fn a_bad_scene_file_is_one_line_naming_file_line_and_key() {
     let good = std::fs::read_to_string(data("mixed-tower.toml")).unwrap();
     let cases = [
         (good.replace("mass = 0.3", "mass = -0.3"), ":26:8: `bodies.big.mass`"),
-        (good.replace("mass = 0.3", "mass = 0.3\ncolour = \"red\""), "unknown field `colour`"),
+        (good.replace("mass = 0.3", "mass = 0.3\ncolor = \"red\""), "unknown field `color`"),
+        (good.replace("mass = 0.3", "mass = 0.3\ncolour = \"red\""), ":27:10: `bodies.big.colour`: a colour string is"),
         (
             good.replace("objects = [\"big\", \"small_a\", \"small_b\"]", "objects = [\"big\", \"small_a\", \"tiny\"]"),
             "no body is named 'tiny'",

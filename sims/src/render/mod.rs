@@ -241,8 +241,8 @@ impl Model {
 
     /// One group per body of `scene`, in body order (so a frame's poses are the bodies' poses):
     /// a body with a [`crate::scene::BodyDesc::colour`] in that colour, other dynamic bodies in
-    /// [`PALETTE`] colours by their order among the dynamic bodies, fixed ones in [`FIXED`], and fixed bodies whose top lies on z = 0 ([`Scene::add_floor`]) show the
-    /// ground grid.
+    /// [`PALETTE`] colours by their order among the dynamic bodies, fixed ones in [`FIXED`], and
+    /// fixed bodies whose top lies on z = 0 ([`Scene::add_floor`]) show the ground grid.
     pub fn from_scene(scene: &Scene) -> Result<Model, RenderError> {
         let mut model = Model::new();
         let mut dynamic = 0;

@@ -78,9 +78,9 @@ fn a_small_hand_written_scene_loads() {
 
 #[test]
 fn bad_input_names_file_line_and_key() {
-    let e = err(&SMALL.replace("mass = 0.1", "mass = 0.1\ncolour = \"red\""));
+    let e = err(&SMALL.replace("mass = 0.1", "mass = 0.1\ncolor = \"red\""));
     assert_eq!((e.file.as_str(), e.line), ("my.toml", 18), "{e}");
-    assert!(e.message.contains("colour"), "{e}");
+    assert!(e.message.contains("unknown field `color`"), "{e}");
     let e = err(&SMALL.replace("mass = 0.1", "mass = \"heavy\""));
     assert_eq!((e.line, e.key.as_str()), (17, "mass"), "{e}");
     let e = err(&SMALL.replace("mass = 0.1", "mass = -0.1"));
