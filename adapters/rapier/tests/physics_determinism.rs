@@ -220,7 +220,7 @@ fn bad_actions_are_infeasible_never_panics() {
             let k = sim.task().k();
             let cases = [
                 (MacroAction::PickPlace { object: k, position: [0.5, 0.0, 0.2], yaw: 0.0 }, Infeasible::BadAction),
-                (MacroAction::PickPlace { object: 0, position: [f32::NAN, 0.0, 0.2], yaw: 0.0 }, Infeasible::OutOfWorld),
+                (MacroAction::PickPlace { object: 0, position: [f32::NAN, 0.0, 0.2], yaw: 0.0 }, Infeasible::BadAction),
                 (MacroAction::PickPlace { object: 0, position: [0.5, 0.0, -0.5], yaw: 0.0 }, Infeasible::OutOfWorld),
                 (MacroAction::PickPlace { object: 0, position: [40.0, 0.0, 0.2], yaw: 0.0 }, Infeasible::OutOfWorld),
                 (MacroAction::PickPlace { object: 0, position: [0.5, 0.0, 0.2], yaw: f32::INFINITY }, Infeasible::BadAction),

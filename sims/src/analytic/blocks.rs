@@ -197,7 +197,7 @@ impl Simulator for Blocks {
 
     fn decode(&self, raw: &[f32]) -> Option<BlocksAction> {
         let k = self.k;
-        if raw.len() < k + 4 || raw[k..k + 4].iter().any(|v| !v.is_finite()) {
+        if raw.len() != k + 4 || raw.iter().any(|v| !v.is_finite()) {
             return None;
         }
         let object = argmax(&raw[..k])?;

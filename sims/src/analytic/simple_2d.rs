@@ -39,11 +39,19 @@ impl Simulator for Simple2d {
     }
 
     fn decode(&self, raw: &[f32]) -> Option<Move> {
-        let a = *raw.first()?;
-        a.is_finite().then_some(Move { angle: a * std::f32::consts::PI })
+        // Only the first value steers, but a raw action of another length, or with a
+        // non-finite value anywhere, is not one this world's policy produced.
+        match *raw {
+            [a, b] if a.is_finite() && b.is_finite() => Some(Move { angle: a * std::f32::consts::PI }),
+            _ => None,
+        }
     }
 
     fn expand(&mut self, s: &[f32; 2], m: &Move, _seed: u64) -> Outcome<[f32; 2]> {
+        // A hand-built Move with a non-finite angle would clamp NaN into the state.
+        if !m.angle.is_finite() {
+            return Outcome::Infeasible(curio::Infeasible::BadAction);
+        }
         let (sin, cos) = m.angle.sin_cos();
         Outcome::Child([(s[0] + Self::STEP * sin).clamp(-1.0, 1.0), (s[1] + Self::STEP * cos).clamp(-1.0, 1.0)])
     }

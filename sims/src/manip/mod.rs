@@ -20,6 +20,6 @@ pub use curio::Profile;
 pub use expander::{Expander, FeasibilityQuery, Teleport};
 pub use goal::{Evidence, Goal};
 pub use settle::{Settle, SettleRule};
-pub use sim::{ManipSim, WORLD_LIMIT};
+pub use sim::{MAX_SPEED, MAX_SPIN, MAX_TELEPORT_OVERLAP, ManipSim, WORLD_LIMIT};
 pub use spec::{Carry, HingeObs, MAX_KNOTS, MAX_LINKED_OBJECTS, Orientation, RobotMount, TaskSpec};
 pub use state::ManipState;

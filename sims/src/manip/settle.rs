@@ -3,7 +3,7 @@
 
 use super::ManipSim;
 use super::expander::Expander;
-use super::sim::sane;
+use super::sim::{sane, sane_velocity};
 use crate::physics::{Physics, StepParams};
 use curio::Infeasible;
 use serde::{Deserialize, Serialize};
@@ -67,8 +67,10 @@ impl Settle {
 }
 
 impl<P: Physics, E: Expander> ManipSim<P, E> {
+    /// Whether every dynamic body is inside the world and moving at a physical speed: a runaway
+    /// speed is a blow-up even before it carries the body out.
     pub(super) fn world_sane(&self) -> bool {
-        self.dynamic.iter().all(|&b| sane(&self.world.pose(b)))
+        self.dynamic.iter().all(|&b| sane(&self.world.pose(b)) && sane_velocity(&self.world.velocity(b)))
     }
 
     /// Steps until the settle rule fires; `Err` on a blow-up. Returns the step count.

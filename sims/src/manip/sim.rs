@@ -3,7 +3,7 @@
 
 use super::{Carry, Evidence, Expander, FeasibilityQuery, Goal, MacroAction, ManipState, TaskSpec, Teleport, reparameterize};
 use crate::physics::{Physics, PhysicsError, Velocity};
-use crate::scene::{BodyId, BodyParts, Pose, contact_point, parts_distance};
+use crate::scene::{BodyId, BodyParts, Pose, contact_point, parts_distance, penetration_depth};
 use crate::tasks::TaskError;
 use curio::{Infeasible, Outcome, SimSpec, Simulator};
 use glam::{EulerRot, Quat, Vec3};
@@ -12,8 +12,27 @@ use std::sync::Arc;
 /// Bodies whose position grows beyond this (or becomes non-finite) count as a physics blow-up.
 pub const WORLD_LIMIT: f32 = 50.0;
 
+/// Bodies moving faster than this (m/s) count as a physics blow-up: ten times what a fall from
+/// the workspace's 3 m ceiling reaches (7.7 m/s), far beyond anything a macro-action sets off.
+pub const MAX_SPEED: f32 = 75.0;
+
+/// Bodies spinning faster than this (rad/s, ~160 turns a second) count as a physics blow-up.
+pub const MAX_SPIN: f32 = 1000.0;
+
+/// The deepest a teleported object may overlap another body (m) — what the solver pushes out of
+/// a resting contact, as a scene file's start overlap (`scene_file::MAX_START_OVERLAP`). Deeper
+/// is a teleport *into* a body: the engine would eject it at whatever speed its penetration
+/// recovery allows, and the child would be the solver's artefact rather than a placement, so it
+/// is [`Infeasible::OutOfWorld`] (the pose is inside an obstacle).
+pub const MAX_TELEPORT_OVERLAP: f32 = 0.015;
+
 pub(super) fn sane(p: &Pose) -> bool {
     p.is_finite() && p.translation.abs().max_element() < WORLD_LIMIT
+}
+
+/// A velocity within [`MAX_SPEED`] and [`MAX_SPIN`] (and finite: NaN fails every comparison).
+pub(super) fn sane_velocity(v: &Velocity) -> bool {
+    v.linear.length_squared() < MAX_SPEED * MAX_SPEED && v.angular.length_squared() < MAX_SPIN * MAX_SPIN
 }
 
 /// A task running on physics engine `P`, with feasibility from `E`. Implements
@@ -216,7 +235,9 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
         let mut untied = state.untied;
         match *action {
             MacroAction::PickPlace { object, position, yaw } => {
-                if object >= k || !yaw.is_finite() {
+                // A non-finite parameter is a bad action, not a pose outside the world: no pose
+                // was asked for (the raw action's reasons count them apart).
+                if object >= k || !yaw.is_finite() || !position.iter().all(|c| c.is_finite()) {
                     return Err(Infeasible::BadAction);
                 }
                 let p = Vec3::from_array(position);
@@ -242,6 +263,18 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 }
                 self.moved.clear();
                 self.moved.extend(self.carried.iter().map(|&o| task.objects[o]));
+                let delta = goal * current.inverse();
+                // A target inside another body (or the floor) is refused before anything moves.
+                for &m in &self.moved {
+                    let to = if m == body { goal } else { delta * self.poses[m.index()] };
+                    let inside = BodyId::all(self.poses.len()).filter(|b| !self.moved.contains(b)).any(|b| {
+                        penetration_depth(&self.shapes[m.index()], &to, &self.shapes[b.index()], &self.poses[b.index()])
+                            > MAX_TELEPORT_OVERLAP
+                    });
+                    if inside {
+                        return Err(Infeasible::OutOfWorld);
+                    }
+                }
                 let query = FeasibilityQuery {
                     task: &task,
                     poses: &self.poses,
@@ -252,7 +285,6 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                     shapes: &self.shapes,
                 };
                 self.expander.check(&query, seed)?;
-                let delta = goal * current.inverse();
                 for idx in 0..self.moved.len() {
                     let m = self.moved[idx];
                     let to = if m == body { goal } else { delta * self.poses[m.index()] };

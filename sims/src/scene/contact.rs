@@ -78,3 +78,25 @@ mod tests {
         assert!(outside > 0.3);
     }
 }
+
+/// How deep two bodies' parts overlap at the given body poses (m; 0 when they do not overlap,
+/// and for pairs of shapes parry cannot measure). A part whose centre lies inside a part of the
+/// other body counts as infinitely deep: parry's contact query can fail on nearly coincident
+/// shapes (two equal boxes a rounding error apart report no contact at all), and a centre inside
+/// another body is the overlap this measures in any case.
+pub fn penetration_depth(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedShape, Pose)], pose_b: &Pose) -> f32 {
+    let mut deepest = 0.0f32;
+    for (sa, la) in a {
+        let pa = *pose_a * *la;
+        for (sb, lb) in b {
+            let pb = *pose_b * *lb;
+            if sb.as_ref().contains_point(&pb, pa.translation) || sa.as_ref().contains_point(&pa, pb.translation) {
+                return f32::INFINITY;
+            }
+            if let Ok(Some(c)) = parry3d::query::contact(&pa, sa.as_ref(), &pb, sb.as_ref(), 0.0) {
+                deepest = deepest.max(-c.dist);
+            }
+        }
+    }
+    deepest
+}

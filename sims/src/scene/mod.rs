@@ -12,7 +12,7 @@ pub use parry3d::math::Pose;
 
 mod contact;
 
-pub use contact::{BodyParts, TOUCH_DISTANCE, body_shapes, contact_point, parts_distance, touch};
+pub use contact::{BodyParts, TOUCH_DISTANCE, body_shapes, contact_point, parts_distance, penetration_depth, touch};
 
 /// A body of a [`Scene`]: its index in [`Scene::bodies`]. A typed handle, so a body is never
 /// confused with a movable object's index in a task's state (a plain `usize`).
