@@ -6,7 +6,13 @@
 
 mod atomic;
 mod baseline;
+#[cfg(test)]
+mod fuzz_props;
+// The input mangler the hostile-input tests of every crate share.
 mod interrupt;
+#[cfg(test)]
+#[path = "../kernel/tests/mangle/mod.rs"]
+mod mangle;
 mod progress;
 mod render;
 mod report;

@@ -67,7 +67,7 @@ pub enum View {
     Top,
 }
 
-fn parse_vec3(s: &str) -> Result<Vec3, String> {
+pub(crate) fn parse_vec3(s: &str) -> Result<Vec3, String> {
     let v: Vec<f32> = s.split(',').map(|p| p.trim().parse::<f32>().map_err(|e| format!("'{p}': {e}"))).collect::<Result<_, _>>()?;
     match v[..] {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Vec3::new(x, y, z)),
@@ -75,7 +75,7 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
     }
 }
 
-fn parse_size(s: &str) -> Result<(usize, usize), String> {
+pub(crate) fn parse_size(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("'{s}' is not WIDTHxHEIGHT with both in 8..=4096");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let (w, h) = (w.trim().parse::<usize>().map_err(|_| bad())?, h.trim().parse::<usize>().map_err(|_| bad())?);
@@ -86,7 +86,7 @@ fn parse_size(s: &str) -> Result<(usize, usize), String> {
 }
 
 impl RenderArgs {
-    fn camera(&self) -> Result<Camera, CliError> {
+    pub(crate) fn camera(&self) -> Result<Camera, CliError> {
         let (eye, target) = match (self.eye, self.target, self.camera) {
             (Some(e), Some(t), _) => (e, t),
             (_, _, View::Oblique) => (Vec3::new(1.25, -1.25, 1.05), Vec3::new(0.1, 0.0, 0.3)),
@@ -245,6 +245,12 @@ fn resimulate(run: &RunFile) -> Result<Rendered, String> {
         return Err(format!("the run holds no plan to render (status {})", run.status));
     }
     let spec = task_spec(run)?;
+    // The animation follows the recorded arm motions, which the replay below does not re-plan:
+    // a run is drawn only if `curio replay` accepts it, motions included, so an edited motion
+    // (a deleted waypoint, a joint value of 1e300) is refused rather than animated.
+    if run.arm || run.plan.iter().any(|s| s.motion.is_some()) {
+        curio_rapier::run::replay_run(run).map_err(|e| e.to_string())?;
+    }
     if run.arm {
         let mut expander = curio_rapier::run::arm_expander(&spec, run.robot.as_deref())?;
         let planner = expander.planner();
@@ -299,13 +305,20 @@ struct Frame {
     q: Option<Vec<f64>>,
 }
 
+/// The most frames one recorded arm path gets: a minute at 50 fps. An arm path the planner
+/// recorded takes seconds; the cap keeps a path whose joint values were edited to 1e300 from
+/// asking for more frames than memory holds.
+const MAX_PATH_FRAMES: usize = 3000;
+
 /// Joint values along `path` (waypoints, each a configuration) at `fps`, moving the fastest joint
-/// at [`JOINT_SPEED`]; the last frame is the last waypoint. At least one frame.
-fn along(path: &[Vec<f64>], fps: u32) -> Vec<Vec<f64>> {
+/// at [`JOINT_SPEED`] (faster on a path longer than [`MAX_PATH_FRAMES`] frames); the last frame
+/// is the last waypoint. At least one frame for a path with a waypoint.
+pub(crate) fn along(path: &[Vec<f64>], fps: u32) -> Vec<Vec<f64>> {
     let Some(last) = path.last() else { return Vec::new() };
     let seg: Vec<f64> = path.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)).collect();
     let total: f64 = seg.iter().sum();
-    let n = ((total / JOINT_SPEED * fps as f64).ceil() as usize).max(1);
+    // `as usize` saturates (and maps NaN to 0), so the cap bounds every total.
+    let n = ((total / JOINT_SPEED * fps as f64).ceil() as usize).clamp(1, MAX_PATH_FRAMES);
     (1..=n)
         .map(|k| {
             let mut s = total * k as f64 / n as f64;
@@ -535,4 +548,21 @@ fn read_tree(dir: &Path) -> Result<(Vec<u32>, Vec<f32>), CliError> {
     let (w, k) = (spec.row_len(), spec.k());
     let height = |obs: &[f32]| (0..k).filter_map(|i| obs.get(w * i + 2).copied()).fold(f32::NEG_INFINITY, f32::max);
     Ok((tree.nodes.iter().map(|n| n.depth).collect(), tree.nodes.iter().map(|n| height(&n.obs)).collect()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regression_a_huge_recorded_joint_path_gets_a_bounded_number_of_frames() {
+        // A run.json whose arm motion was edited to a joint value of 1e300 asked `along` for
+        // usize::MAX frames (an allocation failure, after minutes of trying).
+        for end in [1e300, f64::MAX, 1e12] {
+            let frames = along(&[vec![0.0, 0.0], vec![end, 0.0]], 50);
+            assert!(!frames.is_empty() && frames.len() <= MAX_PATH_FRAMES, "{end}: {}", frames.len());
+            assert_eq!(frames.last(), Some(&vec![end, 0.0]));
+        }
+        assert_eq!(along(&[vec![0.0], vec![1.5]], 10).len(), 10, "an ordinary path keeps its speed");
+    }
 }

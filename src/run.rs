@@ -309,7 +309,7 @@ pub(crate) fn byte_size(s: &str) -> Result<u64, String> {
     v.checked_mul(1 << shift).ok_or_else(|| format!("'{s}' is too large"))
 }
 
-fn unit_interval(s: &str) -> Result<f32, String> {
+pub(crate) fn unit_interval(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
         Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
         Ok(v) => Err(format!("must be in [0, 1], got {v}")),

@@ -57,36 +57,76 @@ impl Trial {
     }
 }
 
-/// The trials in `text` and the length of its complete lines: a last line without its newline
-/// (a write cut by a kill) is left out of both; any other line that is not a trial is an error.
-fn parse_log(text: &str, path: &Path) -> Result<(Vec<Trial>, usize), CliError> {
+/// How a log's text ends after its last line break.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Tail {
+    /// Nothing: the file ends on a line boundary (or is empty).
+    None,
+    /// A whole trial whose line break is missing (a file edited by hand): a finished trial.
+    Complete,
+    /// The start of a trial line cut short (a sweep killed mid-write).
+    Torn,
+}
+
+/// The first bytes of every trial line [`to_lines`] writes (`task` is the first field): a torn
+/// line is a prefix of it or starts with it, so a tail that is neither is not a torn trial.
+const LINE_START: &str = "{\"task\":";
+
+/// The trials in `text`, the length of its complete lines and how it ends. A last line without
+/// its newline is a finished trial if it parses as one, a torn one if it is the start of one (the
+/// beginning of a line [`to_lines`] writes, cut short); anything else — like any other line that
+/// is not a trial — is an error, so a file that merely is not a log is never mistaken for a
+/// torn one.
+fn parse_log(text: &str, path: &Path) -> Result<(Vec<Trial>, usize, Tail), CliError> {
     let complete = text.rfind('\n').map_or(0, |i| i + 1);
+    let bad =
+        |n: usize, e: &dyn std::fmt::Display| CliError::Input(format!("'{}' line {} is not a sweep trial: {e}", path.display(), n + 1));
     let mut trials = Vec::new();
+    let mut lines = 0;
     for (n, line) in text[..complete].lines().enumerate() {
+        lines = n + 1;
         if line.trim().is_empty() {
             continue;
         }
-        let t: Trial = serde_json::from_str(line)
-            .map_err(|e| CliError::Input(format!("'{}' line {} is not a sweep trial: {e}", path.display(), n + 1)))?;
-        trials.push(t);
+        trials.push(serde_json::from_str::<Trial>(line).map_err(|e| bad(n, &e))?);
     }
-    Ok((trials, complete))
+    let rest = &text[complete..];
+    let tail = if rest.trim().is_empty() {
+        Tail::None
+    } else if let Ok(t) = serde_json::from_str::<Trial>(rest) {
+        trials.push(t);
+        Tail::Complete
+    } else if LINE_START.starts_with(rest) || rest.starts_with(LINE_START) {
+        Tail::Torn
+    } else {
+        return Err(bad(lines, &"a last line that is neither a trial nor the start of one"));
+    };
+    Ok((trials, complete, tail))
 }
 
 /// Reads the finished trials of `path` before appending to it. A torn last line (a sweep killed
-/// mid-write) is dropped from the file, so appending continues on a line boundary; any other bad
-/// line is an error, so a file that is not a trial log is never appended to.
+/// mid-write) is dropped from the file, so appending continues on a line boundary; a finished
+/// last trial missing its line break gets it; any other bad line is an error and the file is left
+/// as it was, so a file that is not a trial log is never appended to or cut.
 pub fn read_log(path: &Path) -> Result<Vec<Trial>, CliError> {
     let text = match fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(e) => return Err(CliError::Input(format!("cannot read '{}': {e}", path.display()))),
     };
-    let (trials, complete) = parse_log(&text, path)?;
-    if complete < text.len() {
-        let f =
-            OpenOptions::new().write(true).open(path).map_err(|e| CliError::Input(format!("cannot repair '{}': {e}", path.display())))?;
-        f.set_len(complete as u64).map_err(|e| CliError::Input(format!("cannot repair '{}': {e}", path.display())))?;
+    let (trials, complete, tail) = parse_log(&text, path)?;
+    let repair = |e: std::io::Error| CliError::Input(format!("cannot repair '{}': {e}", path.display()));
+    match tail {
+        Tail::None => {}
+        Tail::Torn => {
+            let f = OpenOptions::new().write(true).open(path).map_err(repair)?;
+            f.set_len(complete as u64).map_err(repair)?;
+        }
+        Tail::Complete => {
+            use std::io::Write as _;
+            let mut f = OpenOptions::new().append(true).open(path).map_err(repair)?;
+            f.write_all(b"\n").map_err(repair)?;
+        }
     }
     Ok(trials)
 }
@@ -96,8 +136,8 @@ pub fn read_log(path: &Path) -> Result<Vec<Trial>, CliError> {
 /// missing from what is built on it.
 pub fn read_finished(path: &Path) -> Result<Vec<Trial>, CliError> {
     let text = fs::read_to_string(path).map_err(|e| CliError::Input(format!("cannot read '{}': {e}", path.display())))?;
-    let (trials, complete) = parse_log(&text, path)?;
-    if complete < text.len() {
+    let (trials, _, tail) = parse_log(&text, path)?;
+    if tail == Tail::Torn {
         return Err(CliError::Input(format!(
             "'{}' ends in a torn line (a sweep still running or killed); rerun that sweep to finish it",
             path.display()

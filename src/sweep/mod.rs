@@ -5,9 +5,9 @@
 //! Indexed Job) and their logs merged back with `curio sweep merge`.
 
 mod algos;
-mod log;
+pub(crate) mod log;
 mod merge;
-mod shard;
+pub(crate) mod shard;
 mod summary;
 mod transfer;
 
@@ -57,7 +57,7 @@ pub struct SweepArgs {
     /// ppo, a2c, ppo-rnd (alpha 0.5) and ppo-rnd-A for alpha A in 0, 0.1, 0.5, 0.9, 0.99, 1.
     #[arg(long, value_delimiter = ',', default_value = "csp")]
     pub algos: Vec<String>,
-    /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive.
+    /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive; at most a million ([`MAX_SEEDS`]).
     #[arg(long, default_value = "10", value_parser = parse_seeds)]
     pub seeds: Seeds,
     /// Sample budget of each trial.
@@ -117,21 +117,32 @@ pub struct Seeds {
     pub last: u64,
 }
 
-fn parse_seeds(s: &str) -> Result<Seeds, String> {
+/// The most seeds one sweep takes: a grid is built in memory before the first trial runs, so a
+/// range like `0..18446744073709551615` would allocate until the machine runs out (and its
+/// length would not fit a u64). A million seeds per task and configuration is far past any sweep
+/// the paper's statistics need.
+pub const MAX_SEEDS: u64 = 1_000_000;
+
+pub(crate) fn parse_seeds(s: &str) -> Result<Seeds, String> {
     let num = |t: &str| t.trim().parse::<u64>().map_err(|_| format!("'{t}' is not a seed (a non-negative integer)"));
-    match s.split_once("..") {
+    let seeds = match s.split_once("..") {
         Some((a, b)) => {
             let (first, last) = (num(a)?, num(b)?);
             if last < first {
                 return Err(format!("seed range {first}..{last} is empty"));
             }
-            Ok(Seeds { first, last })
+            Seeds { first, last }
         }
         None => match num(s)? {
-            0 => Err("the seed count must be at least 1".into()),
-            n => Ok(Seeds { first: 0, last: n - 1 }),
+            0 => return Err("the seed count must be at least 1".into()),
+            n => Seeds { first: 0, last: n - 1 },
         },
+    };
+    // `last - first` cannot overflow (last >= first); `+ 1` could, so compare before adding.
+    if seeds.last - seeds.first >= MAX_SEEDS {
+        return Err(format!("'{s}' is more than {MAX_SEEDS} seeds"));
     }
+    Ok(seeds)
 }
 
 /// Runs `curio sweep` or its subcommand.
