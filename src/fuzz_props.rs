@@ -123,10 +123,10 @@ proptest! {
         size in flag_value(), eye in flag_value(), target in flag_value(), fov in flag_value(),
     ) {
         let argv = ["curio", "render", "dir", "--size", &size, "--eye", &eye, "--target", &target, "--fov", &fov];
-        if let Ok(Cli { command: Command::Render(args) }) = Cli::try_parse_from(argv) {
-            if let Err(CliError::Input(msg)) = args.camera() {
-                prop_assert!(mangle::one_line(&msg), "{msg:?}");
-            }
+        if let Ok(Cli { command: Command::Render(args) }) = Cli::try_parse_from(argv)
+            && let Err(CliError::Input(msg)) = args.camera()
+        {
+            prop_assert!(mangle::one_line(&msg), "{msg:?}");
         }
     }
 }

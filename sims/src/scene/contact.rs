@@ -61,24 +61,6 @@ pub fn body_shapes(body: &BodyDesc) -> Option<Vec<(SharedShape, Pose)>> {
     body.parts.iter().map(|p| p.shape.to_parry().map(|s| (s, p.engine_local()))).collect()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scene::{Part, Shape};
-
-    #[test]
-    fn cylinder_axis_is_z() {
-        let p = Part::new(Shape::Cylinder { half_height: 0.5, radius: 0.1 });
-        let shapes = vec![(p.shape.to_parry().unwrap(), p.engine_local())];
-        let ball = vec![(SharedShape::ball(0.01), Pose::IDENTITY)];
-        // A point 0.45 m up the axis is inside; 0.45 m along y is outside.
-        let inside = parts_distance(&shapes, &Pose::IDENTITY, &ball, &Pose::from_translation(Vec3::new(0.0, 0.0, 0.45)));
-        let outside = parts_distance(&shapes, &Pose::IDENTITY, &ball, &Pose::from_translation(Vec3::new(0.0, 0.45, 0.0)));
-        assert_eq!(inside, 0.0);
-        assert!(outside > 0.3);
-    }
-}
-
 /// How deep two bodies' parts overlap at the given body poses (m; 0 when they do not overlap,
 /// and for pairs of shapes parry cannot measure). A part whose centre lies inside a part of the
 /// other body counts as infinitely deep: parry's contact query can fail on nearly coincident
@@ -99,4 +81,22 @@ pub fn penetration_depth(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedS
         }
     }
     deepest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Part, Shape};
+
+    #[test]
+    fn cylinder_axis_is_z() {
+        let p = Part::new(Shape::Cylinder { half_height: 0.5, radius: 0.1 });
+        let shapes = vec![(p.shape.to_parry().unwrap(), p.engine_local())];
+        let ball = vec![(SharedShape::ball(0.01), Pose::IDENTITY)];
+        // A point 0.45 m up the axis is inside; 0.45 m along y is outside.
+        let inside = parts_distance(&shapes, &Pose::IDENTITY, &ball, &Pose::from_translation(Vec3::new(0.0, 0.0, 0.45)));
+        let outside = parts_distance(&shapes, &Pose::IDENTITY, &ball, &Pose::from_translation(Vec3::new(0.0, 0.45, 0.0)));
+        assert_eq!(inside, 0.0);
+        assert!(outside > 0.3);
+    }
 }
