@@ -62,8 +62,8 @@ pub fn body_shapes(body: &BodyDesc) -> Option<Vec<(SharedShape, Pose)>> {
 }
 
 /// How deep two bodies' parts overlap at the given body poses (m; 0 when they do not overlap,
-/// and for pairs of shapes parry cannot measure). A part whose centre lies inside a part of the
-/// other body counts as infinitely deep: parry's contact query can fail on nearly coincident
+/// and for pairs of shapes parry cannot measure). A part whose centre (of its bounding box) lies inside a part of
+/// the other body counts as infinitely deep: parry's contact query can fail on nearly coincident
 /// shapes (two equal boxes a rounding error apart report no contact at all), and a centre inside
 /// another body is the overlap this measures in any case.
 pub fn penetration_depth(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedShape, Pose)], pose_b: &Pose) -> f32 {
@@ -72,7 +72,10 @@ pub fn penetration_depth(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedS
         let pa = *pose_a * *la;
         for (sb, lb) in b {
             let pb = *pose_b * *lb;
-            if sb.as_ref().contains_point(&pb, pa.translation) || sa.as_ref().contains_point(&pa, pb.translation) {
+            // The middle of each part's bounding box, not its frame's origin: a mesh may have
+            // its origin on a face (a wedge's on its base, which rests on the floor).
+            let (ca, cb) = (pa.transform_point(sa.compute_local_aabb().center()), pb.transform_point(sb.compute_local_aabb().center()));
+            if sb.as_ref().contains_point(&pb, ca) || sa.as_ref().contains_point(&pa, cb) {
                 return f32::INFINITY;
             }
             if let Ok(Some(c)) = parry3d::query::contact(&pa, sa.as_ref(), &pb, sb.as_ref(), 0.0) {
