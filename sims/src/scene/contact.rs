@@ -62,10 +62,10 @@ pub fn body_shapes(body: &BodyDesc) -> Option<Vec<(SharedShape, Pose)>> {
 }
 
 /// How deep two bodies' parts overlap at the given body poses (m; 0 when they do not overlap,
-/// and for pairs of shapes parry cannot measure). A part whose centre (of its bounding box) lies inside a part of
-/// the other body counts as infinitely deep: parry's contact query can fail on nearly coincident
-/// shapes (two equal boxes a rounding error apart report no contact at all), and a centre inside
-/// another body is the overlap this measures in any case.
+/// and for pairs of shapes parry cannot measure). A part whose centre (of its bounding box) lies
+/// inside a part of the other body counts as infinitely deep: parry's contact query can fail on
+/// nearly coincident shapes (two equal boxes a rounding error apart report no contact at all),
+/// and a centre inside another body is the overlap this measures in any case.
 pub fn penetration_depth(a: &[(SharedShape, Pose)], pose_a: &Pose, b: &[(SharedShape, Pose)], pose_b: &Pose) -> f32 {
     let mut deepest = 0.0f32;
     for (sa, la) in a {
