@@ -8,30 +8,9 @@
 use crate::{Cli, CliError, Command};
 use clap::Parser;
 use proptest::prelude::*;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use crate::mangle;
-
-/// Every file under `dir` with its bytes: what "unchanged" compares.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut todo = vec![dir.to_path_buf()];
-    while let Some(d) = todo.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                todo.push(p.clone());
-                out.insert(p, Vec::new());
-            } else {
-                out.insert(p.clone(), std::fs::read(&p).unwrap_or_default());
-            }
-        }
-    }
-    out
-}
+use crate::mangle::{self, snapshot};
 
 fn one_line_error(r: &Result<std::process::ExitCode, CliError>) -> Result<(), String> {
     match r {

@@ -8,8 +8,8 @@ mod atomic;
 mod baseline;
 #[cfg(test)]
 mod fuzz_props;
-// The input mangler the hostile-input tests of every crate share.
 mod interrupt;
+// The input mangler the hostile-input tests of every crate share.
 #[cfg(test)]
 #[path = "../kernel/tests/mangle/mod.rs"]
 mod mangle;

@@ -30,7 +30,7 @@ fn a_scene_file_with_mixed_blocks_plans_and_replays_without_the_file() {
     let scene = dir.join("mixed-tower.toml");
     std::fs::copy(data("mixed-tower.toml"), &scene).unwrap();
     let out = dir.join("run");
-    // Measured (teleporting, one thread): seeds 0, 1, 2 solve after 1,458, 3,939 and 649 samples.
+    // Measured (teleporting, one thread): seeds 0, 1, 2 solve after 2,427, 889 and 1,027 samples.
     let o = curio(&[
         "plan",
         "--scene",
@@ -46,9 +46,9 @@ fn a_scene_file_with_mixed_blocks_plans_and_replays_without_the_file() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let run = common::run_json(&out);
     assert_eq!(run["task"], "mixed-tower");
-    assert_eq!(run["samples"], 649, "the measured run");
+    assert_eq!(run["samples"], 1027, "the measured run");
     assert_eq!(run["scene"]["text"].as_str(), Some(std::fs::read_to_string(&scene).unwrap().as_str()));
     std::fs::remove_file(&scene).unwrap();
     let r = curio(&["replay", out.to_str().unwrap()]);
@@ -135,7 +135,7 @@ fn per_object_starts_and_an_all_of_goal_plan_and_the_start_honours_them() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success() || o.status.code() == Some(1), "{}", String::from_utf8_lossy(&o.stderr));
-    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let run = common::run_json(&out);
     let s: Vec<f64> = run["start_state"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     // The paper profile settles the start and encodes no orientation for cubes: x, y, z per object.
     assert_eq!(s.len(), 9, "{s:?}");
@@ -210,7 +210,7 @@ fn a_scene_naming_a_urdf_arm_records_its_text_for_replay() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success() || o.status.code() == Some(1), "{}", String::from_utf8_lossy(&o.stderr));
-    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let run = common::run_json(&out);
     assert_eq!(run["arm"], true);
     assert_eq!(run["scene"]["urdf"].as_str(), Some(xml.as_str()));
     // A missing URDF is one line naming the scene file's line and key.

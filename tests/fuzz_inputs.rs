@@ -5,31 +5,15 @@
 //! corrupted log, `curio report` on one.
 
 mod common;
+#[path = "../kernel/tests/mangle/mod.rs"]
+mod mangle;
 
 use common::{curio, one_error_line, tmp_in};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use mangle::snapshot;
+use std::path::Path;
 
 fn tmp(name: &str) -> common::Tmp {
     tmp_in("curio-fuzz-", name)
-}
-
-/// Every file under `dir` with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut todo = vec![dir.to_path_buf()];
-    while let Some(d) = todo.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                todo.push(p.clone());
-                out.insert(p, Vec::new());
-            } else {
-                out.insert(p.clone(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 /// Runs `curio args`, which must fail with exit status 2 and one error line, leaving `dir` as

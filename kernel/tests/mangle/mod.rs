@@ -153,3 +153,23 @@ pub fn each_number_swapped(text: &str) -> impl Iterator<Item = String> + '_ {
 pub fn one_line(msg: &str) -> bool {
     !msg.trim().is_empty() && !msg.contains('\n') && !msg.contains('\r')
 }
+
+/// Every file and folder under `dir` with its bytes (folders empty): what "a failed command left
+/// the folder unchanged" compares. Unreadable entries count as empty.
+pub fn snapshot(dir: &std::path::Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                todo.push(p.clone());
+                out.insert(p, Vec::new());
+            } else {
+                out.insert(p.clone(), std::fs::read(&p).unwrap_or_default());
+            }
+        }
+    }
+    out
+}

@@ -2,7 +2,7 @@
 //! [`Teleport`]) may veto a macro-action without changing anything else.
 
 use super::{MacroAction, TaskSpec};
-use crate::scene::{BodyId, BodyParts, Pose};
+use crate::scene::{BodyId, BodyParts, Pose, penetration_depth};
 use curio::Infeasible;
 use glam::Vec3;
 
@@ -41,12 +41,26 @@ pub trait Expander: Clone + Send {
     }
 }
 
-/// No robot: every PickPlace is feasible (the released planning path, `detailed_gmp = False`).
+/// No robot: every PickPlace is feasible (the released planning path, `detailed_gmp = False`)
+/// except one into another body.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Teleport;
 
 impl Expander for Teleport {
-    fn check(&mut self, _query: &FeasibilityQuery<'_>, _seed: u64) -> Result<(), Infeasible> {
+    /// A teleport has no motion that could be blocked; its one physical requirement is that no
+    /// moved body lands more than [`super::MAX_TELEPORT_OVERLAP`] inside a body that stays.
+    fn check(&mut self, q: &FeasibilityQuery<'_>, _seed: u64) -> Result<(), Infeasible> {
+        let Some((body, goal)) = q.target else { return Ok(()) };
+        let delta = goal * q.poses[body.index()].inverse();
+        for &m in q.moved {
+            let to = if m == body { goal } else { delta * q.poses[m.index()] };
+            let inside = BodyId::all(q.poses.len()).filter(|b| !q.moved.contains(b)).any(|b| {
+                penetration_depth(&q.shapes[m.index()], &to, &q.shapes[b.index()], &q.poses[b.index()]) > super::MAX_TELEPORT_OVERLAP
+            });
+            if inside {
+                return Err(Infeasible::OutOfWorld);
+            }
+        }
         Ok(())
     }
 }

@@ -3,7 +3,7 @@
 
 use super::{Carry, Evidence, Expander, FeasibilityQuery, MacroAction, ManipState, TaskSpec, Teleport};
 use crate::physics::{Physics, PhysicsError, Velocity};
-use crate::scene::{BodyId, BodyParts, Pose, contact_point, parts_distance, penetration_depth};
+use crate::scene::{BodyId, BodyParts, Pose, contact_point, parts_distance};
 use crate::tasks::TaskError;
 use curio::{Infeasible, Outcome, SimSpec, Simulator};
 use glam::{EulerRot, Quat, Vec3};
@@ -22,8 +22,9 @@ pub const MAX_SPIN: f32 = 1000.0;
 /// The deepest a teleported object may overlap another body (m) — what the solver pushes out of
 /// a resting contact, as a scene file's start overlap (`scene_file::MAX_START_OVERLAP`). Deeper
 /// is a teleport *into* a body: the engine would eject it at whatever speed its penetration
-/// recovery allows, and the child would be the solver's artefact rather than a placement, so it
-/// is [`Infeasible::OutOfWorld`] (the pose is inside an obstacle).
+/// recovery allows, and the child would be the solver's artefact rather than a placement, so
+/// [`Teleport`] refuses it as [`Infeasible::OutOfWorld`] (the pose is inside an obstacle). With
+/// an arm, the arm's own checks of the carried object decide (`arm::feasibility`).
 pub const MAX_TELEPORT_OVERLAP: f32 = 0.015;
 
 pub(super) fn sane(p: &Pose) -> bool {
@@ -285,17 +286,6 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 self.moved.clear();
                 self.moved.extend(self.carried.iter().map(|&o| task.objects[o]));
                 let delta = goal * current.inverse();
-                // A target inside another body (or the floor) is refused before anything moves.
-                for &m in &self.moved {
-                    let to = if m == body { goal } else { delta * self.poses[m.index()] };
-                    let inside = BodyId::all(self.poses.len()).filter(|b| !self.moved.contains(b)).any(|b| {
-                        penetration_depth(&self.shapes[m.index()], &to, &self.shapes[b.index()], &self.poses[b.index()])
-                            > MAX_TELEPORT_OVERLAP
-                    });
-                    if inside {
-                        return Err(Infeasible::OutOfWorld);
-                    }
-                }
                 let query = FeasibilityQuery {
                     task: &task,
                     poses: &self.poses,
