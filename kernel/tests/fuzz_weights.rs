@@ -201,6 +201,28 @@ fn empty_and_missing_files_are_one_line_errors() {
     }
 }
 
+#[test]
+fn regression_an_endless_or_huge_weights_file_is_refused_without_reading_it_all() {
+    // `--load-nets` read the whole file: /dev/zero read until memory ran out. Now a file is read
+    // to one byte past `MAX_WEIGHTS_FILE`. A sparse file stands in for a huge one (no disk used).
+    let dir = tempfile::tempdir().unwrap();
+    let huge = dir.path().join("huge.safetensors");
+    std::fs::File::create(&huge).unwrap().set_len(64 << 30).unwrap();
+    let endless = Path::new("/dev/zero");
+    for path in [huge.as_path(), endless].into_iter().filter(|p| p.exists()) {
+        // Both loaders (curiosity, policy) read through the one function.
+        for name in ["c:rnd", "p:ppo"] {
+            let mut m = module(name, 1);
+            let (result, largest) = largest_allocation_during(|| m.load(path));
+            match result {
+                Err(Error::Weights(msg)) => assert!(mangle::one_line(&msg) && msg.contains("MiB"), "{name} {}: {msg}", path.display()),
+                other => panic!("{name} {}: expected a weights error, got {other:?}", path.display()),
+            }
+            assert!(largest as u64 <= 2 * curio::nn::io::MAX_WEIGHTS_FILE + 4096, "{name}: allocated {largest} bytes");
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
 

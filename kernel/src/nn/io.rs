@@ -92,6 +92,28 @@ impl TensorWriter {
     }
 }
 
+/// The largest weights file [`read_weights_file`] reads. curio's networks are MLPs of a few
+/// hundred thousand parameters (~1 MB of f32); a file 256× that is not one of them, and a path
+/// such as `/dev/zero` must end in an error, not in reading until memory runs out.
+pub const MAX_WEIGHTS_FILE: u64 = 256 << 20;
+
+/// The bytes of the weights file at `path`, at most [`MAX_WEIGHTS_FILE`] of them: a longer file
+/// (or an endless one) is an [`Error::Weights`] after reading one byte past the limit.
+pub fn read_weights_file(path: &Path) -> Result<Vec<u8>, Error> {
+    use std::io::Read;
+    let io = |e: std::io::Error| Error::Io(format!("{}: {e}", path.display()));
+    let mut bytes = Vec::new();
+    std::fs::File::open(path).map_err(io)?.take(MAX_WEIGHTS_FILE + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > MAX_WEIGHTS_FILE {
+        return Err(Error::Weights(format!(
+            "{} is longer than {} MiB, larger than any curio network",
+            path.display(),
+            MAX_WEIGHTS_FILE >> 20
+        )));
+    }
+    Ok(bytes)
+}
+
 /// Reads named tensors of one safetensors file, checking names, dtypes and shapes.
 pub struct TensorReader<'a> {
     st: SafeTensors<'a>,

@@ -405,7 +405,7 @@ impl WorldModel {
     }
 
     fn load_impl(&mut self, path: &Path) -> Result<(), Error> {
-        let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+        let bytes = super::io::read_weights_file(path)?;
         let r = TensorReader::new(&bytes, self.name)?;
         let mask = r.index("predict_mask", self.spec.predict_mask.len())?;
         if mask != self.spec.predict_mask {

@@ -243,7 +243,7 @@ impl ActorCriticPolicy {
     }
 
     fn load_impl(&mut self, path: &Path) -> Result<(), Error> {
-        let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+        let bytes = crate::nn::io::read_weights_file(path)?;
         let r = TensorReader::new(&bytes, self.config.algo.name())?;
         let mut actor = self.ac.actor.clone();
         let mut critic = self.ac.critic.clone();
