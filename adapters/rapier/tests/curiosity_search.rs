@@ -1,9 +1,10 @@
-//! The mechanisms that make curiosity search efficient on a physical task, pinned on three-stack
-//! (paper profile, teleporting, RND): the adaptive gate opens early on its threshold, the
-//! inserted children are the most novel of their buffer, and a stack is novel to a module that
-//! has only seen scattered blocks; forward dynamics learns from the state before settling and so
-//! opens its gate too. Samples-to-goal itself is a distribution over seeds and is
-//! measured with `curio sweep` (docs/search-efficiency.md), not asserted here.
+//! The mechanisms that make curiosity search efficient on a physical task, pinned on three- and
+//! five-stack (paper profile, teleporting, RND): the adaptive gate opens early on its threshold,
+//! the inserted children are the most novel of their buffer, a stack is novel to a module that
+//! has only seen scattered blocks and a tower taller than any seen so far is more novel still;
+//! forward dynamics learns from the state before settling and so opens its gate too.
+//! Samples-to-goal itself is a distribution over seeds and is measured with `curio sweep`
+//! (docs/search-efficiency.md), not asserted here.
 
 use curio::nn::{DynamicsInput, FD_THRESHOLD, RND_THRESHOLD, WorldConfig, WorldModel};
 use curio::{
@@ -214,4 +215,90 @@ fn fd_opens_its_gate_from_the_prestate_and_never_from_the_parent() {
         let parent = fd_batches(seed, DynamicsInput::Parent, 8);
         assert!(parent.iter().all(|b| b.inserted == 0 && b.mean_novelty > 10.0 * FD_THRESHOLD), "seed {seed}: {parent:?}");
     }
+}
+
+/// Five-stack observation rows (x, y, z per cube; the paper profile leaves cubes' orientations
+/// out): the start state of `seed` with the cubes `seed % 5, seed % 5 + 1, …` (mod 5) moved into
+/// a tower of `height` at the first one's place.
+fn five_stack_rows(sim: &mut RapierSim, seeds: std::ops::Range<u64>, height: impl Fn(u64) -> usize) -> Vec<f32> {
+    let mut rows = Vec::new();
+    for s in seeds {
+        let mut obs = sim.start_state(s).unwrap().obs().to_vec();
+        assert_eq!(obs.len(), 15, "five cubes, positions only");
+        let base = (s % 5) as usize;
+        let (x, y) = (obs[3 * base], obs[3 * base + 1]);
+        for level in 0..height(s) {
+            let cube = (base + level) % 5;
+            obs[3 * cube..3 * cube + 3].copy_from_slice(&[x, y, 0.05 + 0.1 * level as f32]);
+        }
+        rows.extend(obs);
+    }
+    rows
+}
+
+/// Novelty of `scored` rows after three passes of `config`'s RND over `seen`.
+fn rnd_novelty(config: WorldConfig, seen: &[f32], scored: &[f32]) -> Vec<f32> {
+    let spec = five_stack().spec();
+    let (d, a) = (spec.obs_dim, spec.action_dim);
+    let (n, m) = (seen.len() / d, scored.len() / d);
+    let mut rnd = WorldModel::rnd(&spec, config, 1).unwrap();
+    rnd.reserve(&spec, n.max(m));
+    let actions = vec![0.0; n.max(m) * a];
+    let feasible = vec![true; n.max(m)];
+    fn samples<'s>(obs: &'s [f32], actions: &'s [f32], feasible: &'s [bool], d: usize, a: usize) -> Samples<'s> {
+        let k = obs.len() / d;
+        Samples {
+            obs_dim: d,
+            action_dim: a,
+            parent_obs: obs,
+            actions: &actions[..k * a],
+            child_obs: obs,
+            before_obs: obs,
+            feasible: &feasible[..k],
+        }
+    }
+    let mut rng = curio::rng::stream(2, 0);
+    for _ in 0..3 {
+        rnd.train(samples(seen, &actions, &feasible, d, a), &mut rng);
+    }
+    let mut out = vec![0.0; m];
+    rnd.score(samples(scored, &actions, &feasible, d, a), &mut out, &mut rng);
+    out
+}
+
+fn five_stack() -> RapierSim {
+    curio_rapier::build("five-stack", &TaskOptions::profile(Profile::Paper)).unwrap()
+}
+
+#[test]
+fn regression_a_clipped_input_normaliser_saw_a_four_block_tower_as_a_three_block_one() {
+    // What the search has seen halfway up five-stack: mostly scattered cubes, one state in eight
+    // a two-block tower, one in sixteen a three-block one. A four-block tower is the next step
+    // and must be the most novel thing on offer. Standardised inputs clipped at 5σ put its top
+    // cube (z = 0.35, ~6σ above the mean height) where a three-block tower's is, so RND scored
+    // the first four-block tower like the 150 three-block ones around it and selection did not
+    // come back to it (`curio plan five-stack --seed 10`: 17 expansions in 6,000 samples).
+    let mut sim = five_stack();
+    let seen = five_stack_rows(&mut sim, 0..2048, |s| match s % 16 {
+        0 => 3,
+        1 | 2 => 2,
+        _ => 0,
+    });
+    let three = five_stack_rows(&mut sim, 5000..5064, |_| 3);
+    let four = five_stack_rows(&mut sim, 5000..5064, |_| 4);
+    let contrast = |config: WorldConfig| {
+        let mut scored = three.clone();
+        scored.extend_from_slice(&four);
+        let novelty = rnd_novelty(config, &seen, &scored);
+        let (mut t, mut f) = (novelty[..64].to_vec(), novelty[64..].to_vec());
+        t.sort_by(f32::total_cmp);
+        f.sort_by(f32::total_cmp);
+        // Median four-block tower against the 95th percentile of the three-block ones.
+        f[32] / t[60]
+    };
+    let paper = contrast(WorldConfig::paper(RND_THRESHOLD));
+    // Measured: 1.94× unclipped, 1.33× clipped at 5σ (and 1.34× at 7σ, 1.90× at 10σ).
+    assert!(paper > 1.6, "a four-block tower scored {paper}× the three-block towers' 95th percentile");
+    let clipped = contrast(WorldConfig { inputs: curio::nn::Inputs::Standardized { clip: 5.0 }, ..WorldConfig::paper(RND_THRESHOLD) });
+    assert!(clipped < 1.5, "clipped at 5σ: {clipped}×, unclipped {paper}×");
 }

@@ -41,7 +41,7 @@ pub enum Inputs {
     Raw,
     /// Standardised by running mean and standard deviation, clipped at `clip` deviations.
     Standardized {
-        /// Clip in standard deviations (> 0).
+        /// Clip in standard deviations (> 0; `f32::INFINITY` for none).
         clip: f32,
     },
 }
@@ -92,6 +92,13 @@ impl WorldConfig {
     /// (paper profile, RND, uniform actions, orientations omitted, docs/search-efficiency.md):
     /// 1,440 samples at lr 5e-5 × 30 passes, 659 at 3e-4 × 30 (20 seeds), 1,385 and 1,726 at
     /// 3e-4 × 15 and × 50.
+    ///
+    /// Inputs are standardised and not clipped. A clip at 5σ saturated the height of a tower:
+    /// while the search has seen few towers, a fourth cube at z = 0.35 m is ~6σ above the mean
+    /// height, so a four-block tower looked like a three-block one to RND and selection lost it
+    /// among them. Five-stack (dev seeds 100–109, 60,000 samples) went from 10/10, median
+    /// 22,536 at 5σ to 9/10, 12,749 unclipped; three-stack was level (paired geometric mean of
+    /// the ratio 1.06 over 20 seeds); push-away from 9/10 to 10/10.
     pub fn paper(loss_threshold: f32) -> Self {
         Self {
             arch: MlpConfig::new(&[64, 64], Activation::Tanh),
@@ -100,7 +107,7 @@ impl WorldConfig {
             epochs: PAPER_EPOCHS,
             window: Some(1024),
             loss_threshold,
-            inputs: Inputs::Standardized { clip: 5.0 },
+            inputs: Inputs::Standardized { clip: f32::INFINITY },
             train_infeasible: false,
             dynamics_input: DynamicsInput::Parent,
         }
