@@ -1,6 +1,8 @@
 //! Novelty scoring: the [`Curiosity`] trait (the paper's curiosity module H), the batch view it
 //! reads, and `none`, the paper's "CSP-No Curiosity" ablation.
 
+use crate::checkpoint::CheckpointError;
+use crate::error::Error;
 use crate::rng::{PlanRng, unit_f32};
 use crate::sim::SimSpec;
 use std::ops::Range;
@@ -128,6 +130,22 @@ pub trait Curiosity: Send {
     fn loss_threshold(&self) -> f32 {
         f32::INFINITY
     }
+
+    /// Appends to `out` everything the module's future scores and training depend on (weights,
+    /// optimiser moments and step counts, normaliser statistics), bit for bit, for a
+    /// [`crate::Planner::checkpoint`]. The default refuses, so a module that does not say how it
+    /// is saved is never silently restored in a fresh state.
+    fn save_state(&self, out: &mut Vec<u8>) -> Result<(), Error> {
+        let _ = out;
+        Err(CheckpointError::Unsupported(format!("curiosity module '{}' cannot be saved", self.name())).into())
+    }
+
+    /// Restores what [`Curiosity::save_state`] wrote, into a module built as the saved one was;
+    /// bad bytes are an error and leave the module as it was. The default refuses.
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        let _ = bytes;
+        Err(CheckpointError::Unsupported(format!("curiosity module '{}' cannot be restored", self.name())).into())
+    }
 }
 
 impl<C: Curiosity + ?Sized> Curiosity for Box<C> {
@@ -151,6 +169,12 @@ impl<C: Curiosity + ?Sized> Curiosity for Box<C> {
     }
     fn loss_threshold(&self) -> f32 {
         (**self).loss_threshold()
+    }
+    fn save_state(&self, out: &mut Vec<u8>) -> Result<(), Error> {
+        (**self).save_state(out)
+    }
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        (**self).load_state(bytes)
     }
 }
 
@@ -181,5 +205,13 @@ impl Curiosity for NoCuriosity {
 
     fn learns(&self) -> bool {
         false
+    }
+
+    fn save_state(&self, _out: &mut Vec<u8>) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        if bytes.is_empty() { Ok(()) } else { Err(CheckpointError::Corrupt("state bytes for the stateless 'none' curiosity".into()).into()) }
     }
 }

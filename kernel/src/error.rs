@@ -61,6 +61,10 @@ pub enum Error {
     /// An I/O failure while reading or writing weights or exports.
     #[error("i/o error: {0}")]
     Io(String),
+    /// A checkpoint cannot be written, or the bytes given to restore are not a checkpoint of
+    /// this search ([`crate::checkpoint`]).
+    #[error(transparent)]
+    Checkpoint(#[from] crate::checkpoint::CheckpointError),
 }
 
 impl From<std::io::Error> for Error {

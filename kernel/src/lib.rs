@@ -33,6 +33,7 @@
 
 pub mod alloc_count;
 pub mod baselines;
+pub mod checkpoint;
 pub mod curiosity;
 pub mod error;
 pub mod export;
@@ -53,12 +54,13 @@ pub mod termination;
 pub mod tree;
 
 pub use baselines::{DrlAgent, DrlConfig, Her, HerConfig, Rrt, RrtConfig};
+pub use checkpoint::{CheckpointError, StateCodec, StateStorage};
 pub use curiosity::{Curiosity, NoCuriosity, Samples};
 pub use error::Error;
 pub use export::{NodeData, TreeData};
 pub use observer::{BatchReport, Observer, SampleOutcome};
 pub use plan::{Plan, PlanStep, Status};
-pub use planner::{Insertion, Planner, PlannerConfig, Profile, RewardKind};
+pub use planner::{Boundary, Insertion, Planner, PlannerConfig, Profile, RewardKind};
 pub use policy::{Feedback, Policy, RandomPolicy};
 pub use progress::Progress;
 pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, StepRecord, replay, replay_records};

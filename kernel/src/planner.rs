@@ -16,6 +16,7 @@ use crate::tree::{NodeId, Tree};
 use std::time::Instant;
 
 mod batch;
+mod checkpoint;
 mod config;
 pub(crate) mod expand;
 mod pool;
@@ -46,6 +47,33 @@ pub struct Planner<S: Simulator, C: Curiosity, P: Policy> {
     progress: Progress,
     buffer: Buffer<S::State>,
     round: Round<S::State>,
+    /// The master seed (checked when a checkpoint is restored).
+    seed: u64,
+    /// The streams and counters at the start of the last batch, kept while that batch was cut
+    /// short by a stop: a checkpoint then saves them, so that a resumed search redraws the
+    /// whole batch as an uninterrupted one would.
+    interrupted: Option<Mark>,
+}
+
+/// Streams and counters at the start of a batch (plain copies: no allocation).
+#[derive(Clone)]
+struct Mark {
+    rng: PlanRng,
+    policy_rng: PlanRng,
+    curiosity_rng: PlanRng,
+    progress: Progress,
+}
+
+/// Where a search stands between two batches, as [`Planner::solve_with`]'s hook sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Boundary {
+    /// Samples the next batch draws: the batch size, or fewer where the budget ends first.
+    pub next_batch: usize,
+    /// Whether the budget shortens the next batch. The search's state now is then the last one a
+    /// longer search shares with it: after a short batch, a search with a larger budget would
+    /// have run a full one instead. A checkpoint meant for resuming under a larger budget is
+    /// taken here.
+    pub shortened: bool,
 }
 
 impl<S, C, P> Planner<S, C, P>
@@ -91,6 +119,8 @@ where
             progress: Progress { nodes: 1, ..Progress::default() },
             round,
             config,
+            seed,
+            interrupted: None,
         })
     }
 
@@ -167,8 +197,23 @@ where
     /// policy's `act` for that batch gets no feedback), and the status is the stop's. A search
     /// that is never interrupted is bit-for-bit the same whatever the thread count.
     pub fn solve<T: Termination, O: Observer<S>>(&mut self, termination: &T, observer: &mut O) -> Result<Status<S>, Error> {
+        self.solve_with(termination, observer, |_, _| Ok(()))
+    }
+
+    /// [`Planner::solve`], calling `at_boundary` between batches: after the termination check
+    /// lets the next batch run and before it starts, with the planner as it stands there (e.g. to
+    /// write a [`Planner::checkpoint`]). An error from the hook ends the search with that error.
+    /// The hook runs on the planner's thread, off the per-sample path; nothing it does can change
+    /// the search, which only reads the planner.
+    pub fn solve_with<T, O, F>(&mut self, termination: &T, observer: &mut O, mut at_boundary: F) -> Result<Status<S>, Error>
+    where
+        T: Termination,
+        O: Observer<S>,
+        F: FnMut(&Self, Boundary) -> Result<(), Error>,
+    {
+        let hook: &mut dyn FnMut(&Self, Boundary) -> Result<(), Error> = &mut at_boundary;
         if self.helpers.is_empty() {
-            return self.search(termination, observer, None);
+            return self.search(termination, observer, None, hook);
         }
         // The helper threads live for this call, not for one batch: spawning allocates, and a
         // batch of fast samples would spend more on spawning than on expanding.
@@ -183,7 +228,7 @@ where
                 scope.spawn(move || pool.serve(sim));
             }
             let mut workers = Workers { pool, local: pool.local() };
-            self.search(termination, observer, Some(&mut workers))
+            self.search(termination, observer, Some(&mut workers), hook)
         });
         self.helpers = helpers;
         result
@@ -195,6 +240,7 @@ where
         termination: &T,
         observer: &mut O,
         mut workers: Option<&mut Workers<'_, S::State>>,
+        at_boundary: &mut dyn FnMut(&Self, Boundary) -> Result<(), Error>,
     ) -> Result<Status<S>, Error> {
         let started = Instant::now();
         let base = self.progress.elapsed;
@@ -214,6 +260,14 @@ where
             }
             let allowance = termination.sample_allowance(&self.progress).max(1);
             let n = (self.config.batch_size as u64).min(allowance) as usize;
+            at_boundary(self, Boundary { next_batch: n, shortened: n < self.config.batch_size })?;
+            let mark = Mark {
+                rng: self.rng.clone(),
+                policy_rng: self.policy_rng.clone(),
+                curiosity_rng: self.curiosity_rng.clone(),
+                progress: self.progress,
+            };
+            self.interrupted = None;
             let at_start = self.progress;
             let poll = || {
                 let mut p = at_start;
@@ -233,6 +287,7 @@ where
                 }
                 BatchEnd::Interrupted(reason) => {
                     self.progress.elapsed = base + started.elapsed();
+                    self.interrupted = Some(mark);
                     return Ok(Status::stopped(reason));
                 }
             }

@@ -1,6 +1,8 @@
 //! Action selection: the [`Policy`] trait (the paper's actor-critic pi, V) and `random`, the
 //! "No AC" ablation that draws raw actions uniformly in [-1, 1].
 
+use crate::checkpoint::CheckpointError;
+use crate::error::Error;
 use crate::rng::{PlanRng, uniform_f32};
 use crate::sim::SimSpec;
 
@@ -48,6 +50,22 @@ pub trait Policy: Send {
     fn feedback(&mut self, feedback: Feedback<'_>, rng: &mut PlanRng) {
         let _ = (feedback, rng);
     }
+
+    /// Appends to `out` everything the policy's future actions and updates depend on (weights,
+    /// optimiser moments and step counts, the rollout gathered so far), bit for bit, for a
+    /// [`crate::Planner::checkpoint`], which is taken between batches: an `act` not answered
+    /// yet is not part of it. The default refuses (see [`crate::Curiosity::save_state`]).
+    fn save_state(&self, out: &mut Vec<u8>) -> Result<(), Error> {
+        let _ = out;
+        Err(CheckpointError::Unsupported(format!("policy '{}' cannot be saved", self.name())).into())
+    }
+
+    /// Restores what [`Policy::save_state`] wrote, into a policy built as the saved one was; bad
+    /// bytes are an error and leave the policy as it was. The default refuses.
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        let _ = bytes;
+        Err(CheckpointError::Unsupported(format!("policy '{}' cannot be restored", self.name())).into())
+    }
 }
 
 impl<P: Policy + ?Sized> Policy for Box<P> {
@@ -62,6 +80,12 @@ impl<P: Policy + ?Sized> Policy for Box<P> {
     }
     fn feedback(&mut self, feedback: Feedback<'_>, rng: &mut PlanRng) {
         (**self).feedback(feedback, rng)
+    }
+    fn save_state(&self, out: &mut Vec<u8>) -> Result<(), Error> {
+        (**self).save_state(out)
+    }
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        (**self).load_state(bytes)
     }
 }
 
@@ -85,5 +109,13 @@ impl Policy for RandomPolicy {
         for a in actions {
             *a = uniform_f32(rng, -1.0, 1.0);
         }
+    }
+
+    fn save_state(&self, _out: &mut Vec<u8>) -> Result<(), Error> {
+        Ok(())
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        if bytes.is_empty() { Ok(()) } else { Err(CheckpointError::Corrupt("state bytes for the stateless 'random' policy".into()).into()) }
     }
 }

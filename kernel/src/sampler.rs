@@ -146,6 +146,43 @@ impl NoveltySampler {
         }
     }
 
+    /// What [`NoveltySampler::restore`] needs to rebuild this sampler exactly: the first `len`
+    /// leaf weights and the standardisation they were computed under.
+    pub(crate) fn write(&self, w: &mut crate::checkpoint::Writer) {
+        w.f64s(&self.sums[self.cap..self.cap + self.len]);
+        w.f64(self.mean);
+        w.f64(self.inv_std);
+        w.f64(self.z_ref);
+    }
+
+    /// The sampler [`NoveltySampler::write`] saved, for a tree of `capacity` nodes. Leaf weights
+    /// are kept as saved (they were fixed under the standardisation of their time, which a
+    /// rebuild would change) and every inner sum is recomputed from them, which gives the very
+    /// sums the saved sampler held: each is always the sum of its two children.
+    pub(crate) fn read(
+        selection: Selection,
+        capacity: usize,
+        r: &mut crate::checkpoint::Reader<'_>,
+    ) -> Result<Self, crate::checkpoint::CheckpointError> {
+        use crate::checkpoint::CheckpointError;
+        let leaves = r.f64s("selection weights")?;
+        let (mean, inv_std, z_ref) = (r.f64("selection mean")?, r.f64("selection spread")?, r.f64("selection reference")?);
+        if leaves.len() > capacity || leaves.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
+            return Err(CheckpointError::Corrupt("selection weights out of range".into()));
+        }
+        if !(mean.is_finite() && inv_std.is_finite() && z_ref.is_finite()) {
+            return Err(CheckpointError::Corrupt("selection standardisation is not finite".into()));
+        }
+        let mut s = Self::new(selection, capacity);
+        s.len = leaves.len();
+        s.sums[s.cap..s.cap + s.len].copy_from_slice(&leaves);
+        for i in (1..s.cap).rev() {
+            s.sums[i] = s.sums[2 * i] + s.sums[2 * i + 1];
+        }
+        (s.mean, s.inv_std, s.z_ref) = (mean, inv_std, z_ref);
+        Ok(s)
+    }
+
     /// Makes room for `n` nodes (a reallocation: only [`crate::Tree::reserve`] calls it).
     pub(crate) fn grow_to(&mut self, n: usize) {
         if n > self.cap {
@@ -199,6 +236,11 @@ impl NoveltySampler {
             k /= 2;
             self.sums[k] = self.sums[2 * k] + self.sums[2 * k + 1];
         }
+    }
+
+    /// Nodes weighed.
+    pub(crate) fn len(&self) -> usize {
+        self.len
     }
 
     /// Heap bytes held by the sum-tree.

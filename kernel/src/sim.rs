@@ -112,6 +112,16 @@ impl InfeasibleCounts {
         self.0.iter().sum()
     }
 
+    /// The counts in [`Infeasible::ALL`]'s order (for a checkpoint).
+    pub fn to_array(&self) -> [u64; Infeasible::ALL.len()] {
+        self.0
+    }
+
+    /// The counts [`InfeasibleCounts::to_array`] gave.
+    pub fn from_array(counts: [u64; Infeasible::ALL.len()]) -> Self {
+        Self(counts)
+    }
+
     /// `(reason, count)` for every reason, zeros included, in [`Infeasible::ALL`]'s order.
     pub fn iter(&self) -> impl Iterator<Item = (Infeasible, u64)> + '_ {
         Infeasible::ALL.iter().map(|&r| (r, self.get(r)))

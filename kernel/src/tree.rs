@@ -477,6 +477,132 @@ impl<St> Tree<St> {
         self.capacity = capacity;
     }
 
+    /// Writes every column but the states, and the sampler, for a checkpoint.
+    pub(crate) fn write_columns(&self, w: &mut crate::checkpoint::Writer) {
+        w.u64(self.obs_dim as u64);
+        w.u64(self.action_dim as u64);
+        w.u32s(self.parent.iter().copied());
+        w.u32s(self.depth.iter().copied());
+        w.f32s(&self.novelty);
+        w.u64s(&self.seed);
+        w.u32s(self.batch.iter().copied());
+        w.bools(&self.live);
+        w.u32s(self.expansions.iter().flat_map(|e| [e.tried, e.feasible]).collect::<Vec<_>>().into_iter());
+        w.f32s(&self.obs);
+        w.f32s(&self.actions);
+        self.sampler.write(w);
+    }
+
+    /// Reads what [`Tree::write_columns`] wrote, for a tree of `capacity` nodes whose states
+    /// `states(i, parent, seed, action row, obs row)` gives in id order (parents before children:
+    /// `states` may look at the states made so far). Checks every column's length and the
+    /// parent links; never panics on bad bytes.
+    pub(crate) fn read_columns(
+        r: &mut crate::checkpoint::Reader<'_>,
+        selection: Selection,
+        capacity: usize,
+        root: St,
+        mut state: impl FnMut(&[St], usize, usize, u64, &[f32], &[f32]) -> Result<St, crate::checkpoint::CheckpointError>,
+    ) -> Result<Self, crate::checkpoint::CheckpointError> {
+        use crate::checkpoint::CheckpointError;
+        let bad = |m: &str| CheckpointError::Corrupt(format!("tree: {m}"));
+        let obs_dim = r.usize("tree obs_dim")?;
+        let action_dim = r.usize("tree action_dim")?;
+        let parent = r.u32s("tree parents")?;
+        let n = parent.len();
+        let depth = r.u32s("tree depths")?;
+        let novelty = r.f32s("tree novelty")?;
+        let seed = r.u64s("tree seeds")?;
+        let batch = r.u32s("tree batches")?;
+        let live = r.bools("tree live flags")?;
+        let ex = r.u32s("tree expansions")?;
+        let obs = r.f32s("tree observations")?;
+        let actions = r.f32s("tree actions")?;
+        if n == 0 || n > capacity {
+            return Err(bad(&format!("{n} nodes for a capacity of {capacity}")));
+        }
+        if [depth.len(), novelty.len(), seed.len(), batch.len(), live.len()].iter().any(|&l| l != n)
+            || ex.len() != 2 * n
+            || Some(obs.len()) != n.checked_mul(obs_dim)
+            || Some(actions.len()) != n.checked_mul(action_dim)
+        {
+            return Err(bad("columns of different lengths"));
+        }
+        if parent[0] != NO_PARENT || depth[0] != 0 || !live[0] {
+            return Err(bad("the root is not a live root"));
+        }
+        for i in 1..n {
+            let p = parent[i] as usize;
+            if p >= i || depth[i] != depth[p].wrapping_add(1) {
+                return Err(bad(&format!("node {i} has parent {p} and depth {}", depth[i])));
+            }
+        }
+        if novelty.iter().any(|v| !v.is_finite()) || obs.iter().any(|v| !v.is_finite()) {
+            return Err(bad("non-finite novelty or observation"));
+        }
+        let expansions: Vec<Expansions> = ex.chunks_exact(2).map(|c| Expansions { tried: c[0], feasible: c[1] }).collect();
+        if expansions.iter().any(|e| e.feasible > e.tried) {
+            return Err(bad("more feasible expansions than expansions"));
+        }
+        let sampler = NoveltySampler::read(selection, capacity, r)?;
+        if sampler.len() != n {
+            return Err(bad("the selection weights are not one per node"));
+        }
+        let mut states = Vec::with_capacity(capacity);
+        states.push(root);
+        for i in 1..n {
+            let st = state(
+                &states,
+                i,
+                parent[i] as usize,
+                seed[i],
+                &actions[i * action_dim..(i + 1) * action_dim],
+                &obs[i * obs_dim..(i + 1) * obs_dim],
+            )?;
+            states.push(st);
+        }
+        let reserve = |mut v: Vec<_>| {
+            v.reserve_exact(capacity - v.len());
+            v
+        };
+        let mut obs = obs;
+        obs.reserve_exact((capacity - n) * obs_dim);
+        let mut actions = actions;
+        actions.reserve_exact((capacity - n) * action_dim);
+        Ok(Self {
+            obs_dim,
+            action_dim,
+            parent: reserve(parent),
+            depth: reserve(depth),
+            novelty: {
+                let mut v = novelty;
+                v.reserve_exact(capacity - n);
+                v
+            },
+            seed: {
+                let mut v = seed;
+                v.reserve_exact(capacity - n);
+                v
+            },
+            batch: reserve(batch),
+            live: {
+                let mut v = live;
+                v.reserve_exact(capacity - n);
+                v
+            },
+            expansions: {
+                let mut v = expansions;
+                v.reserve_exact(capacity - n);
+                v
+            },
+            obs,
+            actions,
+            states,
+            sampler,
+            capacity,
+        })
+    }
+
     /// Maps the payloads, keeping everything else.
     pub fn map_states<T>(self, f: impl FnMut(St) -> T) -> Tree<T> {
         Tree {

@@ -56,6 +56,23 @@ impl<T: Real> Adam<T> {
         self.t
     }
 
+    /// The step count and the first and second moments, for a checkpoint.
+    pub fn state(&self) -> (u32, &[T], &[T]) {
+        (self.t, &self.m, &self.v)
+    }
+
+    /// Replaces the step count and moments with saved ones of the same length; `false` (and
+    /// nothing changed) when the lengths differ.
+    pub fn set_state(&mut self, t: u32, m: &[T], v: &[T]) -> bool {
+        if m.len() != self.m.len() || v.len() != self.v.len() {
+            return false;
+        }
+        self.t = t;
+        self.m.copy_from_slice(m);
+        self.v.copy_from_slice(v);
+        true
+    }
+
     /// Forgets the moments and the step count.
     pub fn reset(&mut self) {
         self.t = 0;

@@ -3,6 +3,7 @@
 //! `out × in` layout), next to the normaliser statistics and the RND permutation; every shape,
 //! name or kind mismatch is an [`Error::Weights`].
 
+use super::adam::Adam;
 use super::mlp::Mlp;
 use super::norm::RunningNorm;
 use super::real::Real;
@@ -80,15 +81,29 @@ impl TensorWriter {
         self.real(&format!("{prefix}count"), &[1], &[norm.count()]);
     }
 
+    /// Adds an optimiser's step count (`{prefix}steps` metadata) and moments (`{prefix}m`,
+    /// `{prefix}v`), for a checkpoint.
+    pub fn adam<T: Real>(&mut self, prefix: &str, adam: &Adam<T>) {
+        let (t, m, v) = adam.state();
+        self.meta(&format!("{prefix}steps"), t.to_string());
+        self.real(&format!("{prefix}m"), &[m.len()], m);
+        self.real(&format!("{prefix}v"), &[v.len()], v);
+    }
+
     /// Writes the file.
     pub fn write(self, path: &Path) -> Result<(), Error> {
+        let bytes = self.to_bytes()?;
+        std::fs::write(path, bytes).map_err(|e| Error::Io(format!("{}: {e}", path.display())))
+    }
+
+    /// The file's bytes (what [`TensorWriter::write`] writes), e.g. for a checkpoint.
+    pub fn to_bytes(self) -> Result<Vec<u8>, Error> {
         let mut views = Vec::with_capacity(self.tensors.len());
         for (name, dtype, shape, bytes) in &self.tensors {
             let v = TensorView::new(*dtype, shape.clone(), bytes).map_err(|e| Error::Weights(format!("tensor {name}: {e}")))?;
             views.push((name.clone(), v));
         }
-        let bytes = safetensors::serialize(views, Some(self.meta)).map_err(|e| Error::Weights(format!("serialising: {e}")))?;
-        std::fs::write(path, bytes).map_err(|e| Error::Io(format!("{}: {e}", path.display())))
+        safetensors::serialize(views, Some(self.meta)).map_err(|e| Error::Weights(format!("serialising: {e}")))
     }
 }
 
@@ -208,6 +223,30 @@ impl<'a> TensorReader<'a> {
             self.real(&format!("{prefix}layer{l}.bias"), &[o], b)?;
         }
         Ok(())
+    }
+
+    /// Reads an optimiser's state ([`TensorWriter::adam`]) into `adam`, whose size must match;
+    /// on error `adam` is unchanged.
+    pub fn adam<T: Real>(&self, prefix: &str, adam: &mut Adam<T>) -> Result<(), Error> {
+        let n = adam.state().1.len();
+        let t: u32 = self
+            .meta(&format!("{prefix}steps"))
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| Error::Weights(format!("{prefix}steps missing or not a count")))?;
+        let mut m = vec![T::ZERO; n];
+        let mut v = vec![T::ZERO; n];
+        self.real(&format!("{prefix}m"), &[n], &mut m)?;
+        self.real(&format!("{prefix}v"), &[n], &mut v)?;
+        if v.iter().any(|x| x.to_f64() < 0.0) {
+            return Err(Error::Weights(format!("{prefix}v holds a negative second moment")));
+        }
+        adam.set_state(t, &m, &v);
+        Ok(())
+    }
+
+    /// Reads a scalar stored as a metadata entry (counters of a checkpoint).
+    pub fn meta_parse<V: std::str::FromStr>(&self, key: &str) -> Result<V, Error> {
+        self.meta(key).and_then(|s| s.parse().ok()).ok_or_else(|| Error::Weights(format!("{key} missing or malformed")))
     }
 
     /// Reads a normaliser's statistics.

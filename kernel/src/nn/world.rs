@@ -390,6 +390,11 @@ impl WorldModel {
     }
 
     fn save_impl(&self, path: &Path) -> Result<(), Error> {
+        self.weights().write(path)
+    }
+
+    /// The networks, normaliser and target as a weights file holds them.
+    fn weights(&self) -> TensorWriter {
         let mut w = TensorWriter::new(self.name);
         w.meta("obs_dim", self.spec.obs_dim.to_string());
         w.meta("action_dim", self.spec.action_dim.to_string());
@@ -401,12 +406,22 @@ impl WorldModel {
             Target::RandomMlp { net } => w.mlp("target.", net),
             Target::Dynamics => {}
         }
-        w.write(path)
+        w
     }
 
     fn load_impl(&mut self, path: &Path) -> Result<(), Error> {
         let bytes = super::io::read_weights_file(path)?;
         let r = TensorReader::new(&bytes, self.name)?;
+        let (net, norm, target) = self.read_weights(&r)?;
+        self.net = net;
+        self.norm = norm;
+        self.target = target;
+        self.adam.reset();
+        Ok(())
+    }
+
+    /// The networks, normaliser and target `r` holds, checked against this module's shapes.
+    fn read_weights(&self, r: &TensorReader<'_>) -> Result<(Mlp<f32>, RunningNorm, Target), Error> {
         let mask = r.index("predict_mask", self.spec.predict_mask.len())?;
         if mask != self.spec.predict_mask {
             return Err(Error::Weights(format!("predict_mask {mask:?} in file, {:?} in this simulator", self.spec.predict_mask)));
@@ -430,11 +445,7 @@ impl WorldModel {
             Target::RandomMlp { net } => r.mlp("target.", net)?,
             Target::Dynamics => {}
         }
-        self.net = net;
-        self.norm = norm;
-        self.target = target;
-        self.adam.reset();
-        Ok(())
+        Ok((net, norm, target))
     }
 }
 
@@ -511,6 +522,29 @@ impl Curiosity for WorldModel {
 
     fn loss_threshold(&self) -> f32 {
         self.config.loss_threshold
+    }
+
+    fn save_state(&self, out: &mut Vec<u8>) -> Result<(), Error> {
+        let mut w = self.weights();
+        w.adam("adam.", &self.adam);
+        w.real("last_loss", &[1], &[self.last_loss]);
+        out.extend_from_slice(&w.to_bytes()?);
+        Ok(())
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        let r = TensorReader::new(bytes, self.name)?;
+        let (net, norm, target) = self.read_weights(&r)?;
+        let mut adam = self.adam.clone();
+        r.adam("adam.", &mut adam)?;
+        let mut last = [0.0f32];
+        r.real("last_loss", &[1], &mut last)?;
+        self.net = net;
+        self.norm = norm;
+        self.target = target;
+        self.adam = adam;
+        self.last_loss = last[0];
+        Ok(())
     }
 }
 

@@ -89,3 +89,28 @@ impl curio::GoalConditioned for Simple2d {
         achieved[0] >= desired[0] && achieved[1] >= desired[1]
     }
 }
+
+/// A point's two coordinates by their bits: the state is its own encoding.
+impl curio::StateCodec for Simple2d {
+    fn state_storage(&self) -> curio::StateStorage {
+        curio::StateStorage::Encoded
+    }
+
+    fn encode_state(&self, state: &[f32; 2], out: &mut Vec<u8>) -> Result<(), curio::CheckpointError> {
+        for v in state {
+            out.extend_from_slice(&v.to_bits().to_le_bytes());
+        }
+        Ok(())
+    }
+
+    fn decode_state(&self, bytes: &[u8]) -> Result<[f32; 2], curio::CheckpointError> {
+        match bytes {
+            [a @ .., b0, b1, b2, b3] if a.len() == 4 => {
+                let x = f32::from_bits(u32::from_le_bytes([a[0], a[1], a[2], a[3]]));
+                let y = f32::from_bits(u32::from_le_bytes([*b0, *b1, *b2, *b3]));
+                Ok([x, y])
+            }
+            _ => Err(curio::CheckpointError::Corrupt(format!("a simple-2d state is 8 bytes, got {}", bytes.len()))),
+        }
+    }
+}

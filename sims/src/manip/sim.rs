@@ -411,3 +411,16 @@ where
         self.goal_holds(state)
     }
 }
+
+/// A manipulation state is an engine snapshot (rapier's contact caches, islands, sleep timers),
+/// which no stable encoding captures; a checkpoint rebuilds it instead by re-expanding each
+/// node's action and seed from its parent, exact by the determinism the planner's plan replay
+/// already relies on (`curio::checkpoint`).
+impl<P: Physics, E: Expander> curio::StateCodec for ManipSim<P, E>
+where
+    P::Snapshot: 'static,
+{
+    fn state_storage(&self) -> curio::StateStorage {
+        curio::StateStorage::Replayed
+    }
+}

@@ -233,13 +233,90 @@ impl ActorCriticPolicy {
     }
 
     fn save_impl(&self, path: &Path) -> Result<(), Error> {
+        self.weights().write(path)
+    }
+
+    /// The networks as a weights file holds them.
+    fn weights(&self) -> TensorWriter {
         let mut w = TensorWriter::new(self.config.algo.name());
         w.meta("obs_dim", self.spec.obs_dim.to_string());
         w.meta("action_dim", self.spec.action_dim.to_string());
         w.mlp("actor.", &self.ac.actor);
         w.mlp("critic.", &self.ac.critic);
         w.real("log_std", &[self.spec.action_dim], &self.ac.log_std);
-        w.write(path)
+        w
+    }
+
+    /// The checkpoint of [`Policy::save_state`]: the weights, Adam, the rollout rows gathered
+    /// since the last update and its shuffling order (which every update permutes further), and
+    /// the update counters.
+    fn state_bytes(&self) -> Result<Vec<u8>, Error> {
+        let mut w = self.weights();
+        w.adam("adam.", &self.ac.adam);
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let r = &self.rollout;
+        let n = r.len;
+        w.meta("rollout.len", n.to_string());
+        w.real("rollout.obs", &[n * d], &r.obs[..n * d]);
+        w.real("rollout.next_obs", &[n * d], &r.next_obs[..n * d]);
+        w.real("rollout.u", &[n * a], &r.u[..n * a]);
+        w.real("rollout.log_prob", &[n], &r.log_prob[..n]);
+        w.real("rollout.reward", &[n], &r.reward[..n]);
+        w.index("rollout.feasible", &r.feasible[..n].iter().map(|&f| f as usize).collect::<Vec<_>>());
+        w.index("rollout.order", &r.order.iter().map(|&o| o as usize).collect::<Vec<_>>());
+        w.meta("stats.updates", self.stats.updates.to_string());
+        w.real("stats", &[3], &[self.stats.action_loss, self.stats.value_loss, self.stats.mean_reward]);
+        w.to_bytes()
+    }
+
+    fn load_state_bytes(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        let r = TensorReader::new(bytes, self.config.algo.name())?;
+        let mut actor = self.ac.actor.clone();
+        let mut critic = self.ac.critic.clone();
+        let mut log_std = self.ac.log_std.clone();
+        r.mlp("actor.", &mut actor)?;
+        r.mlp("critic.", &mut critic)?;
+        r.real("log_std", &[self.spec.action_dim], &mut log_std)?;
+        let mut adam = self.ac.adam.clone();
+        r.adam("adam.", &mut adam)?;
+        let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
+        let n: usize = r.meta_parse("rollout.len")?;
+        if n > self.rollout.cap {
+            return Err(Error::Weights(format!("rollout of {n} rows, the policy holds {}", self.rollout.cap)));
+        }
+        let mut rollout = self.rollout.clone();
+        r.real("rollout.obs", &[n * d], &mut rollout.obs[..n * d])?;
+        r.real("rollout.next_obs", &[n * d], &mut rollout.next_obs[..n * d])?;
+        r.real("rollout.u", &[n * a], &mut rollout.u[..n * a])?;
+        r.real("rollout.log_prob", &[n], &mut rollout.log_prob[..n])?;
+        r.real("rollout.reward", &[n], &mut rollout.reward[..n])?;
+        for (dst, f) in rollout.feasible.iter_mut().zip(r.index("rollout.feasible", n)?) {
+            *dst = match f {
+                0 => false,
+                1 => true,
+                _ => return Err(Error::Weights("rollout.feasible holds a value that is not 0 or 1".into())),
+            };
+        }
+        let order = r.index("rollout.order", rollout.order.len())?;
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        if sorted.iter().enumerate().any(|(i, &o)| i != o) {
+            return Err(Error::Weights("rollout.order is not a permutation".into()));
+        }
+        rollout.order = order.into_iter().map(|o| o as u32).collect();
+        rollout.len = n;
+        rollout.pending = 0;
+        let mut stats = [0.0f64; 3];
+        r.real("stats", &[3], &mut stats)?;
+        let updates = r.meta_parse("stats.updates")?;
+        self.ac.actor = actor;
+        self.ac.critic = critic;
+        self.ac.log_std = log_std;
+        self.ac.adam = adam;
+        self.rollout = rollout;
+        self.stats = UpdateStats { action_loss: stats[0], value_loss: stats[1], mean_reward: stats[2], updates };
+        self.refresh_std();
+        Ok(())
     }
 
     fn load_impl(&mut self, path: &Path) -> Result<(), Error> {
@@ -325,6 +402,15 @@ impl Policy for ActorCriticPolicy {
             self.update(rng);
             self.shift_remainder();
         }
+    }
+
+    fn save_state(&self, out: &mut Vec<u8>) -> Result<(), Error> {
+        out.extend_from_slice(&self.state_bytes()?);
+        Ok(())
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
+        self.load_state_bytes(bytes)
     }
 }
 

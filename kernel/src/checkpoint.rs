@@ -1,0 +1,385 @@
+//! Checkpoints exist so a long search survives a killed job: the planner's whole state — tree,
+//! candidate buffer, learned modules with their optimiser moments, every random stream and the
+//! counters — as one self-checking byte string that [`crate::Planner::restore`] turns back into
+//! the same search, bit for bit.
+//!
+//! ## Format
+//!
+//! ```text
+//! magic "CURIOCKP" (8 bytes) | format version u32 | payload length u64 | FNV-1a-64 of the payload u64 | payload
+//! ```
+//!
+//! All integers are little-endian and floats are stored as their bit patterns, so a restored
+//! value is the saved one exactly. The payload is a sequence of length-prefixed sections read
+//! by [`Reader`], whose every read is bounds-checked: a truncated, corrupted or foreign byte
+//! string is a [`CheckpointError`], never a panic or an allocation larger than the input.
+//!
+//! ## States
+//!
+//! A tree node's simulator state is either encoded by the simulator ([`StateStorage::Encoded`],
+//! through [`StateCodec`]) or not stored at all ([`StateStorage::Replayed`]): the restore then
+//! rebuilds it by expanding the node's recorded action and seed from its parent's state, which
+//! the [`Simulator`] contract (expansion is a pure function of state, action and seed) makes the
+//! very state the search had. Either way the restored state's observation is checked against the
+//! stored row bit for bit.
+
+use crate::sim::Simulator;
+
+/// The first bytes of every checkpoint.
+pub const MAGIC: &[u8; 8] = b"CURIOCKP";
+
+/// The format version this build writes and the only one it reads.
+pub const VERSION: u32 = 1;
+
+/// Bytes before the payload: magic, version, length, checksum.
+pub const HEADER_LEN: usize = 8 + 4 + 8 + 8;
+
+/// Why a checkpoint cannot be written or restored. Every variant's message is one line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CheckpointError {
+    /// The bytes do not start with [`MAGIC`].
+    #[error("not a curio checkpoint")]
+    NotACheckpoint,
+    /// Written by a build with another format version.
+    #[error("checkpoint format version {found}, this build reads version {expected}")]
+    Version {
+        /// The file's version.
+        found: u32,
+        /// [`VERSION`].
+        expected: u32,
+    },
+    /// Shorter than its header says (a write cut short, a truncated copy).
+    #[error("checkpoint is truncated ({got} of {expected} bytes)")]
+    Truncated {
+        /// Bytes present.
+        got: u64,
+        /// Bytes the header announces.
+        expected: u64,
+    },
+    /// The payload's checksum does not match: the bytes were changed after writing.
+    #[error("checkpoint is corrupt (checksum mismatch)")]
+    Checksum,
+    /// The payload parsed but holds values no planner wrote.
+    #[error("checkpoint is corrupt: {0}")]
+    Corrupt(String),
+    /// The checkpoint belongs to another search (task, seed, configuration, modules).
+    #[error("checkpoint does not match this run: {0}")]
+    Mismatch(String),
+    /// A part of the search cannot be saved (a module or simulator without checkpoint support).
+    #[error("cannot checkpoint: {0}")]
+    Unsupported(String),
+    /// A restored state does not reproduce the observation saved with it: the simulator is not
+    /// deterministic, or not the one the checkpoint was written with.
+    #[error("restoring node {node} gave another state than the saved one: the simulator is not deterministic or not this run's")]
+    Diverged {
+        /// The node (or, past the tree, the candidate buffer row `nodes + row`).
+        node: usize,
+    },
+}
+
+/// How a simulator's states go into a checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateStorage {
+    /// [`StateCodec::encode_state`] writes each state and [`StateCodec::decode_state`] reads it.
+    Encoded,
+    /// Nothing is stored; each state is rebuilt by re-expanding its edge from its parent (see the
+    /// module docs). For worlds whose state is an engine's internals (contact caches, islands),
+    /// which no stable encoding captures but re-simulation reproduces exactly.
+    Replayed,
+}
+
+/// A simulator whose search can be checkpointed: how its states are saved and restored.
+///
+/// Contract for [`StateStorage::Encoded`]: `decode_state(encode_state(s))` is a state that
+/// behaves exactly as `s` does (same observation, same expansions, same goal test).
+pub trait StateCodec: Simulator {
+    /// How this simulator's states are stored.
+    fn state_storage(&self) -> StateStorage;
+
+    /// Appends `state`'s encoding to `out`. Only called for [`StateStorage::Encoded`]; the
+    /// default refuses.
+    fn encode_state(&self, state: &Self::State, out: &mut Vec<u8>) -> Result<(), CheckpointError> {
+        let _ = (state, out);
+        Err(CheckpointError::Unsupported("this simulator does not encode its states".into()))
+    }
+
+    /// The state `bytes` encode (all of them). Only called for [`StateStorage::Encoded`]; the
+    /// default refuses. Bad bytes are an error, never a panic.
+    fn decode_state(&self, bytes: &[u8]) -> Result<Self::State, CheckpointError> {
+        let _ = bytes;
+        Err(CheckpointError::Unsupported("this simulator does not decode states".into()))
+    }
+}
+
+/// FNV-1a, 64 bits: a checksum against torn or altered files (not against an adversary), with
+/// no dependency and fixed output on every platform.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Wraps `payload` in the header (magic, version, length, checksum).
+pub fn seal(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&fnv1a64(payload).to_le_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// The payload of a sealed checkpoint, after checking magic, version, length and checksum.
+pub fn open(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(CheckpointError::NotACheckpoint);
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(CheckpointError::Truncated { got: bytes.len() as u64, expected: HEADER_LEN as u64 });
+    }
+    let u32_at = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().expect("4 bytes"));
+    let u64_at = |i: usize| u64::from_le_bytes(bytes[i..i + 8].try_into().expect("8 bytes"));
+    let version = u32_at(8);
+    if version != VERSION {
+        return Err(CheckpointError::Version { found: version, expected: VERSION });
+    }
+    let len = u64_at(12);
+    let body = &bytes[HEADER_LEN..];
+    if (body.len() as u64) < len {
+        return Err(CheckpointError::Truncated { got: bytes.len() as u64, expected: HEADER_LEN as u64 + len });
+    }
+    if body.len() as u64 > len {
+        return Err(CheckpointError::Corrupt(format!("{} bytes past the announced end", body.len() as u64 - len)));
+    }
+    if fnv1a64(body) != u64_at(20) {
+        return Err(CheckpointError::Checksum);
+    }
+    Ok(body)
+}
+
+/// The caller's metadata a checkpoint stores ([`crate::Planner::checkpoint`]'s `meta`), after
+/// checking the header and checksum, without building a planner.
+pub fn caller_meta(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
+    Reader::new(open(bytes)?).bytes("caller metadata")
+}
+
+/// Appends little-endian values and length-prefixed byte strings.
+#[derive(Debug, Default)]
+pub struct Writer {
+    /// The bytes so far.
+    pub buf: Vec<u8>,
+}
+
+impl Writer {
+    /// An empty writer.
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// Appends a `u8`.
+    pub fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+    /// Appends a `u32`.
+    pub fn u32(&mut self, v: u32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// Appends a `u64`.
+    pub fn u64(&mut self, v: u64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// Appends an `f32` by its bits.
+    pub fn f32(&mut self, v: f32) {
+        self.u32(v.to_bits());
+    }
+    /// Appends an `f64` by its bits.
+    pub fn f64(&mut self, v: f64) {
+        self.u64(v.to_bits());
+    }
+    /// Appends a length-prefixed byte string.
+    pub fn bytes(&mut self, b: &[u8]) {
+        self.u64(b.len() as u64);
+        self.buf.extend_from_slice(b);
+    }
+    /// Appends a length-prefixed run of `f32`s.
+    pub fn f32s(&mut self, v: &[f32]) {
+        self.u64(v.len() as u64);
+        self.buf.reserve(v.len() * 4);
+        for &x in v {
+            self.f32(x);
+        }
+    }
+    /// Appends a length-prefixed run of `f64`s.
+    pub fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        for &x in v {
+            self.f64(x);
+        }
+    }
+    /// Appends a length-prefixed run of `u32`s.
+    pub fn u32s(&mut self, v: impl ExactSizeIterator<Item = u32>) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.u32(x);
+        }
+    }
+    /// Appends a length-prefixed run of `u64`s.
+    pub fn u64s(&mut self, v: &[u64]) {
+        self.u64(v.len() as u64);
+        for &x in v {
+            self.u64(x);
+        }
+    }
+    /// Appends a length-prefixed run of booleans, one byte each.
+    pub fn bools(&mut self, v: &[bool]) {
+        self.u64(v.len() as u64);
+        self.buf.extend(v.iter().map(|&b| b as u8));
+    }
+}
+
+/// Reads what [`Writer`] wrote; every read checks the bytes left, so bad input is an error.
+#[derive(Debug, Clone)]
+pub struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+fn corrupt(what: &str) -> CheckpointError {
+    CheckpointError::Corrupt(format!("{what} runs past the end"))
+}
+
+impl<'a> Reader<'a> {
+    /// A reader at the start of `bytes`.
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, at: 0 }
+    }
+
+    /// Bytes not read yet.
+    pub fn remaining(&self) -> usize {
+        self.bytes.len() - self.at
+    }
+
+    /// Fails unless every byte was read.
+    pub fn finish(&self, what: &str) -> Result<(), CheckpointError> {
+        if self.remaining() == 0 { Ok(()) } else { Err(CheckpointError::Corrupt(format!("{} stray bytes after {what}", self.remaining()))) }
+    }
+
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], CheckpointError> {
+        if n > self.remaining() {
+            return Err(corrupt(what));
+        }
+        let s = &self.bytes[self.at..self.at + n];
+        self.at += n;
+        Ok(s)
+    }
+
+    /// Reads a `u8`.
+    pub fn u8(&mut self, what: &str) -> Result<u8, CheckpointError> {
+        Ok(self.take(1, what)?[0])
+    }
+    /// Reads a `u32`.
+    pub fn u32(&mut self, what: &str) -> Result<u32, CheckpointError> {
+        Ok(u32::from_le_bytes(self.take(4, what)?.try_into().expect("4 bytes")))
+    }
+    /// Reads a `u64`.
+    pub fn u64(&mut self, what: &str) -> Result<u64, CheckpointError> {
+        Ok(u64::from_le_bytes(self.take(8, what)?.try_into().expect("8 bytes")))
+    }
+    /// Reads an `f32`.
+    pub fn f32(&mut self, what: &str) -> Result<f32, CheckpointError> {
+        Ok(f32::from_bits(self.u32(what)?))
+    }
+    /// Reads an `f64`.
+    pub fn f64(&mut self, what: &str) -> Result<f64, CheckpointError> {
+        Ok(f64::from_bits(self.u64(what)?))
+    }
+    /// Reads a `u64` that must fit a `usize`.
+    pub fn usize(&mut self, what: &str) -> Result<usize, CheckpointError> {
+        usize::try_from(self.u64(what)?).map_err(|_| CheckpointError::Corrupt(format!("{what} is out of range")))
+    }
+
+    /// A length prefix for `elem`-byte elements, checked against the bytes left before anything
+    /// is allocated.
+    fn len(&mut self, elem: usize, what: &str) -> Result<usize, CheckpointError> {
+        let n = self.u64(what)?;
+        if n.checked_mul(elem as u64).is_none_or(|b| b > self.remaining() as u64) {
+            return Err(corrupt(what));
+        }
+        Ok(n as usize)
+    }
+
+    /// Reads a length-prefixed byte string.
+    pub fn bytes(&mut self, what: &str) -> Result<&'a [u8], CheckpointError> {
+        let n = self.len(1, what)?;
+        self.take(n, what)
+    }
+    /// Reads a length-prefixed run of `f32`s.
+    pub fn f32s(&mut self, what: &str) -> Result<Vec<f32>, CheckpointError> {
+        let n = self.len(4, what)?;
+        let b = self.take(n * 4, what)?;
+        Ok(b.chunks_exact(4).map(|c| f32::from_bits(u32::from_le_bytes(c.try_into().expect("4 bytes")))).collect())
+    }
+    /// Reads a length-prefixed run of `f64`s.
+    pub fn f64s(&mut self, what: &str) -> Result<Vec<f64>, CheckpointError> {
+        let n = self.len(8, what)?;
+        let b = self.take(n * 8, what)?;
+        Ok(b.chunks_exact(8).map(|c| f64::from_bits(u64::from_le_bytes(c.try_into().expect("8 bytes")))).collect())
+    }
+    /// Reads a length-prefixed run of `u32`s.
+    pub fn u32s(&mut self, what: &str) -> Result<Vec<u32>, CheckpointError> {
+        let n = self.len(4, what)?;
+        let b = self.take(n * 4, what)?;
+        Ok(b.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes"))).collect())
+    }
+    /// Reads a length-prefixed run of `u64`s.
+    pub fn u64s(&mut self, what: &str) -> Result<Vec<u64>, CheckpointError> {
+        let n = self.len(8, what)?;
+        let b = self.take(n * 8, what)?;
+        Ok(b.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
+    }
+    /// Reads a length-prefixed run of booleans (bytes 0 or 1).
+    pub fn bools(&mut self, what: &str) -> Result<Vec<bool>, CheckpointError> {
+        let n = self.len(1, what)?;
+        self.take(n, what)?
+            .iter()
+            .map(|&b| match b {
+                0 => Ok(false),
+                1 => Ok(true),
+                _ => Err(CheckpointError::Corrupt(format!("{what} holds a byte that is not a boolean"))),
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sealed_bytes_open_and_every_damage_is_an_error() {
+        let mut w = Writer::new();
+        w.f32s(&[1.5, -0.0, f32::MIN_POSITIVE]);
+        w.bools(&[true, false]);
+        let sealed = seal(&w.buf);
+        let body = open(&sealed).unwrap();
+        let mut r = Reader::new(body);
+        let v = r.f32s("v").unwrap();
+        assert_eq!(v.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), [1.5f32, -0.0, f32::MIN_POSITIVE].map(f32::to_bits));
+        assert_eq!(r.bools("b").unwrap(), [true, false]);
+        r.finish("test").unwrap();
+        for cut in 0..sealed.len() {
+            assert!(open(&sealed[..cut]).is_err(), "cut at {cut}");
+        }
+        let mut flipped = sealed.clone();
+        *flipped.last_mut().unwrap() ^= 1;
+        assert_eq!(open(&flipped), Err(CheckpointError::Checksum));
+        // A huge length prefix is refused before anything is allocated.
+        let mut w = Writer::new();
+        w.u64(u64::MAX / 2);
+        assert!(Reader::new(&w.buf).f32s("v").is_err());
+    }
+}
