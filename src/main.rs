@@ -6,6 +6,7 @@
 
 mod atomic;
 mod baseline;
+mod checkpoint;
 #[cfg(test)]
 mod fuzz_props;
 mod interrupt;

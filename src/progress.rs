@@ -100,13 +100,20 @@ impl<S: Simulator> Observer<S> for Bar {
 /// bytes; a 10^7-sample run at B = 128 keeps ~8 MB.
 #[derive(Debug, Default)]
 pub struct BatchLog {
+    /// The lines of the batches before a resumed run's checkpoint.
+    prior: String,
     reports: Vec<BatchReport>,
 }
 
 impl BatchLog {
+    /// A log that continues `prior` (JSON lines of [`BatchLog::to_jsonl`], from a checkpoint).
+    pub fn with_prior(prior: String) -> Self {
+        Self { prior, reports: Vec::new() }
+    }
+
     /// The log as JSON lines, one object per batch in order, every infeasibility reason named.
     pub fn to_jsonl(&self) -> String {
-        let mut out = String::new();
+        let mut out = self.prior.clone();
         for r in &self.reports {
             let infeasible: serde_json::Map<String, serde_json::Value> =
                 r.infeasible.iter().map(|(why, n)| (why.name().to_string(), n.into())).collect();

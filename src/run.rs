@@ -3,10 +3,15 @@
 
 use crate::CliError;
 use crate::atomic::write_atomic;
+use crate::checkpoint::{Identity, Resume};
 use crate::progress::{Bar, BatchLog};
 use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
-use curio::{MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, Status, StepRecord, TerminationExt};
+use curio::{
+    MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, StateCodec, Status, StepRecord,
+    TerminationExt,
+};
 use curio_rapier::run::{ArmSim, BestNode, CURIOSITY_STREAM, POLICY_STREAM, RunFile, Task, build_spec_with_arm, parse_profile, start_seed};
+use std::cell::RefCell;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -20,7 +25,7 @@ pub const DEFAULT_MAX_NODES: usize = 1 << 20;
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
     /// Task name (see `curio tasks`); with `--scene`, the file's task instead.
-    #[arg(required_unless_present = "scene", default_value = "")]
+    #[arg(required_unless_present_any = ["scene", "resume"], default_value = "")]
     pub task: String,
     /// Plan the task a scene file describes (`curio scene show NAME` prints a built-in one to
     /// start from; docs/scene-files.md describes the format).
@@ -103,6 +108,18 @@ pub struct PlanArgs {
     /// `graphml` or `none` (a run of millions of samples writes hundreds of MB of tree).
     #[arg(long, default_value = "both", value_enum)]
     pub tree: TreeFiles,
+    /// Write the whole search state into the run folder's checkpoint.bin every N samples (at
+    /// the first batch boundary past each N), and when the run stops unsolved (Ctrl-C, a
+    /// budget); `--resume` continues from it. 0 disables checkpoints. Default: 10000 on
+    /// physical tasks, 0 on analytic ones (a run of seconds). Only for `--algo csp`.
+    #[arg(long)]
+    pub checkpoint_every: Option<u64>,
+    /// Continue the run in this folder from its checkpoint: task, seed and every setting come
+    /// from the checkpoint; only the budget (`--max-samples`, `--max-seconds`, `--max-memory`),
+    /// `--threads` and `--checkpoint-every` may be given. The run ends with the plan the
+    /// uninterrupted run would have found, and its run.json counts the whole run.
+    #[arg(long, conflicts_with_all = ["task", "scene", "seed", "algo", "alpha", "curiosity", "policy", "profile", "batch_size", "out", "save_nets", "load_nets", "transfer", "no_arm", "max_nodes", "robot", "tree"])]
+    pub resume: Option<PathBuf>,
 }
 
 /// Which saved networks a run starts from: the paper's transfer conditions (§4.4) beyond "none".
@@ -238,6 +255,9 @@ impl PlanArgs {
             return fail(format!("task '{name}' with the arm: {why}; pass --no-arm or --profile reference"));
         }
         let (curiosity, policy) = self.parts()?;
+        if self.algo != "csp" && self.checkpoint_every.is_some_and(|n| n > 0) {
+            return fail(format!("--checkpoint-every: checkpoints are for --algo csp, not {}", self.algo));
+        }
         if self.algo == "her" {
             for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
                 if let Some(dir) = dir {
@@ -338,9 +358,14 @@ pub(crate) fn count(n: impl Into<u64>, noun: &str) -> String {
 /// folder with status `aborted` and exits with [`crate::interrupt::INTERRUPTED`].
 pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
     crate::interrupt::install()?;
+    let resume = match &args.resume {
+        Some(dir) => Some(crate::checkpoint::load(args, dir)?),
+        None => None,
+    };
+    let args = resume.as_ref().map_or(args, |r| &r.args);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.task, args.seed)));
     let existed = out.exists();
-    let run = execute(args, Some(&out), true).inspect_err(|_| {
+    let run = execute_resumed(args, Some(&out), true, resume.as_ref()).inspect_err(|_| {
         if !existed {
             // remove_dir removes only an empty folder: whatever was written stays.
             let _ = fs::remove_dir(&out);
@@ -368,6 +393,11 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
 /// Plans `args` and returns the run record; writes the run folder into `out` when given (checked
 /// for writability before any planning time is spent) and draws a progress bar when `progress`.
 pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
+    execute_resumed(args, out, progress, None)
+}
+
+/// [`execute`], continuing from `resume`'s checkpoint when given.
+fn execute_resumed(args: &PlanArgs, out: Option<&Path>, progress: bool, resume: Option<&Resume>) -> Result<RunFile, CliError> {
     args.validate()?;
     let options = curio_sims::TaskOptions::profile(args.profile);
     if let Some(scene) = &args.scene_source {
@@ -383,7 +413,7 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
         if let Some(out) = out {
             ensure_writable(out)?;
         }
-        return plan_physical(args, out, progress, spec);
+        return plan_physical(args, out, progress, spec, resume);
     }
     let task = Task::by_name(&args.task).map_err(CliError::Input)?;
     if let Some(out) = out {
@@ -394,30 +424,36 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
         Task::Simple2d => {
             let sim = curio_sims::analytic::Simple2d;
             let root = sim.start_state();
-            plan_with(args, out, progress, sim, root, &no_motions)
+            plan_with(args, out, progress, sim, root, &no_motions, resume)
         }
         Task::Blocks(sim) => {
             let root = sim.start_state(start_seed);
-            plan_with(args, out, progress, sim, root, &no_motions)
+            plan_with(args, out, progress, sim, root, &no_motions, resume)
         }
         Task::Physical(name) => {
             let spec = curio_sims::task_spec(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
-            plan_physical(args, out, progress, spec)
+            plan_physical(args, out, progress, spec, resume)
         }
     }
 }
 
 /// Plans a physical task on rapier, with the arm or teleporting.
-fn plan_physical(args: &PlanArgs, out: Option<&Path>, progress: bool, spec: curio_sims::TaskSpec) -> Result<RunFile, CliError> {
+fn plan_physical(
+    args: &PlanArgs,
+    out: Option<&Path>,
+    progress: bool,
+    spec: curio_sims::TaskSpec,
+    resume: Option<&Resume>,
+) -> Result<RunFile, CliError> {
     let start_seed = start_seed(args.seed);
     if args.arm() {
         let mut sim = build_spec_with_arm(spec, args.robot.as_deref()).map_err(CliError::Input)?;
         let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-        plan_with(args, out, progress, sim, root, &arm_motions)
+        plan_with(args, out, progress, sim, root, &arm_motions, resume)
     } else {
         let mut sim = curio_rapier::RapierSim::new(spec).map_err(|e| CliError::Input(e.to_string()))?;
         let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-        plan_with(args, out, progress, sim, root, &no_motions)
+        plan_with(args, out, progress, sim, root, &no_motions, resume)
     }
 }
 
@@ -437,7 +473,8 @@ pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets
     let (curiosity, policy) = args.parts()?;
     let mut curiosity = curio::nn::curiosity_by_name(curiosity, spec, args.profile, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
     let mut policy = curio::nn::policy_by_name(policy, spec, args.profile, curio::derive_seed(args.seed, POLICY_STREAM))?;
-    if let Some(dir) = &args.load_nets {
+    // A resumed run's networks come from its checkpoint.
+    if let Some(dir) = args.load_nets.as_ref().filter(|_| args.resume.is_none()) {
         let (want_curiosity, want_policy) = (args.transfer.curiosity(), args.transfer.policy());
         // Loading nothing would run a transfer condition that is really "no transfer".
         if !(want_curiosity && curiosity.has_nets() || want_policy && policy.has_nets()) {
@@ -601,6 +638,7 @@ fn arm_motions(
     Ok(motions.into_iter().map(|m| m.and_then(|m| serde_json::to_value(m).ok())).collect())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn plan_with<S>(
     args: &PlanArgs,
     out: Option<&Path>,
@@ -608,9 +646,10 @@ fn plan_with<S>(
     sim: S,
     root: S::State,
     motions: Motions<'_, S>,
+    resume: Option<&Resume>,
 ) -> Result<RunFile, CliError>
 where
-    S: SampleConfiguration + curio::GoalConditioned,
+    S: SampleConfiguration + curio::GoalConditioned + StateCodec,
 {
     if args.algo != "csp" {
         return crate::baseline::plan_baseline(args, out, progress, sim, root, motions);
@@ -620,17 +659,53 @@ where
         ensure_writable(dir)?;
     }
     let (curiosity, policy) = nets_for(args, &sim.spec())?;
-    let mut planner = Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?;
-    let mut watch = (Bar::new(args.max_samples, progress), BatchLog::default());
+    let mut planner = match resume {
+        Some(r) => Planner::resume(sim, curiosity, policy, root, config.clone(), args.seed, &r.bytes)
+            .map_err(|e| CliError::Input(format!("cannot resume from '{}': {e}", out.unwrap_or(Path::new(".")).display())))?,
+        None => Planner::new(sim, curiosity, policy, root, config.clone(), args.seed)?,
+    };
+    if let Some(dir) = out.filter(|_| resume.is_some()) {
+        crate::checkpoint::remove_stale(dir);
+    }
+    let every = checkpoint_every(args);
+    let ck_dir = out.filter(|_| every > 0);
+    let prior_wall = resume.map_or(0.0, |r| r.wall_s);
+    let log = RefCell::new(BatchLog::with_prior(resume.map(|r| r.batches.clone()).unwrap_or_default()));
+    let mut watch = (Bar::new(args.max_samples, progress), SharedLog(&log));
     let started = Instant::now();
-    let status = planner.solve(&budget(args), &mut watch)?;
-    let wall_s = started.elapsed().as_secs_f64();
+    let write_checkpoint = |p: &Planner<S, _, _>, dir: &Path| -> Result<(), CliError> {
+        let wall = prior_wall + started.elapsed().as_secs_f64();
+        let meta = serde_json::to_vec(&Identity::of(args, wall, log.borrow().to_jsonl())).expect("a run description serialises");
+        let bytes = p.checkpoint(&meta)?;
+        crate::checkpoint::write(dir, &bytes)
+    };
+    let mut last = planner.progress().samples;
+    // Set once the budget shortens the next batch: the checkpoint taken just before it is the
+    // last one a run with a larger budget shares, so nothing after it is saved.
+    let mut frozen = false;
+    let status = planner.solve_with(&budget(args), &mut watch, |p, b| {
+        let Some(dir) = ck_dir.filter(|_| !frozen) else { return Ok(()) };
+        let samples = p.progress().samples;
+        if samples >= last.saturating_add(every) || b.shortened {
+            write_checkpoint(p, dir).map_err(|CliError::Input(m)| curio::Error::Io(m))?;
+            last = samples;
+        }
+        frozen = b.shortened;
+        Ok(())
+    })?;
+    if let Some(dir) = ck_dir
+        && !frozen
+        && !matches!(status, Status::Solved(_))
+    {
+        write_checkpoint(&planner, dir)?;
+    }
+    let wall_s = prior_wall + started.elapsed().as_secs_f64();
     watch.0.finish();
     if let Some(dir) = &args.save_nets {
         save_nets(args, &planner.simulator().spec(), dir, planner.curiosity(), planner.policy())?;
     }
     let searched = Searched {
-        batches: &watch.1,
+        batches: &log.borrow(),
         status: &status,
         progress: planner.progress(),
         nodes: planner.tree().len(),
@@ -639,7 +714,30 @@ where
         tree: out.filter(|_| args.tree.any()).map(|_| planner.export()),
         best: best_node(planner.tree(), planner.simulator()),
     };
-    finish_run(args, out, planner.simulator(), planner.tree().root_state(), searched, motions)
+    let run = finish_run(args, out, planner.simulator(), planner.tree().root_state(), searched, motions)?;
+    if let Some(dir) = out.filter(|_| run.solved) {
+        // Removed only once run.json holds the plan: a kill before that leaves the checkpoint.
+        crate::checkpoint::remove(dir);
+    }
+    Ok(run)
+}
+
+/// `--checkpoint-every`, or its default: [`crate::checkpoint::DEFAULT_EVERY_PHYSICAL`] on
+/// physical tasks, 0 (off) on analytic ones.
+fn checkpoint_every(args: &PlanArgs) -> u64 {
+    args.checkpoint_every.unwrap_or_else(|| {
+        let physical = args.scene_source.is_some() || matches!(Task::by_name(&args.task), Ok(Task::Physical(_)));
+        if physical { crate::checkpoint::DEFAULT_EVERY_PHYSICAL } else { 0 }
+    })
+}
+
+/// The batch log as an observer, shared with the checkpoint hook that saves it.
+struct SharedLog<'a>(&'a RefCell<BatchLog>);
+
+impl<S: Simulator> curio::Observer<S> for SharedLog<'_> {
+    fn batch_trained(&mut self, r: &curio::BatchReport) {
+        curio::Observer::<S>::batch_trained(&mut *self.0.borrow_mut(), r);
+    }
 }
 
 /// The best node of `tree` as [`BestNode`] defines it, with the path to it; `None` for a tree

@@ -212,6 +212,10 @@ impl Curiosity for NoCuriosity {
     }
 
     fn load_state(&mut self, bytes: &[u8]) -> Result<(), Error> {
-        if bytes.is_empty() { Ok(()) } else { Err(CheckpointError::Corrupt("state bytes for the stateless 'none' curiosity".into()).into()) }
+        if bytes.is_empty() {
+            Ok(())
+        } else {
+            Err(CheckpointError::Corrupt("state bytes for the stateless 'none' curiosity".into()).into())
+        }
     }
 }

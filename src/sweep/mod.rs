@@ -369,6 +369,9 @@ fn plan_args(task: &str, a: &Algo, name: &str, seed: u64, args: &SweepArgs, thre
         max_nodes: crate::run::DEFAULT_MAX_NODES,
         robot: None,
         tree: crate::run::TreeFiles::None,
+        // A trial is rerun whole when a sweep resumes (its log keeps finished trials only).
+        checkpoint_every: Some(0),
+        resume: None,
     }
 }
 

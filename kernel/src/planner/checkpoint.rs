@@ -54,8 +54,10 @@ fn write_progress(w: &mut Writer, p: &Progress) {
 fn read_progress(r: &mut Reader<'_>) -> Result<Progress, CheckpointError> {
     let samples = r.u64("samples")?;
     let feasible = r.u64("feasible samples")?;
-    let infeasible: [u64; 7] =
-        r.u64s("infeasible counts")?.try_into().map_err(|_| CheckpointError::Corrupt("infeasible counts: wrong number of reasons".into()))?;
+    let infeasible: [u64; 7] = r
+        .u64s("infeasible counts")?
+        .try_into()
+        .map_err(|_| CheckpointError::Corrupt("infeasible counts: wrong number of reasons".into()))?;
     let infeasible = InfeasibleCounts::from_array(infeasible);
     if feasible.checked_add(infeasible.iter().map(|(_, n)| n).fold(0u64, u64::saturating_add)) != Some(samples) {
         return Err(CheckpointError::Corrupt("the sample counts do not add up".into()));
@@ -150,7 +152,15 @@ where
     /// corrupt or truncated one, or a restored state that does not reproduce its saved
     /// observation is an [`Error::Checkpoint`]. The curiosity module's and policy's own
     /// state replaces whatever weights they were built with.
-    pub fn resume(sim: S, curiosity: C, policy: P, root: S::State, config: PlannerConfig, seed: u64, checkpoint: &[u8]) -> Result<Self, Error> {
+    pub fn resume(
+        sim: S,
+        curiosity: C,
+        policy: P,
+        root: S::State,
+        config: PlannerConfig,
+        seed: u64,
+        checkpoint: &[u8],
+    ) -> Result<Self, Error> {
         let mut planner = Self::new(sim, curiosity, policy, root, config, seed)?;
         planner.restore(checkpoint)?;
         Ok(planner)
@@ -166,12 +176,10 @@ where
         if saved != ours.as_bytes() {
             let saved: serde_json::Value = serde_json::from_slice(saved).unwrap_or(serde_json::Value::Null);
             let ours: serde_json::Value = serde_json::from_str(&ours).expect("our identity is JSON");
-            let differs = ours
-                .as_object()
-                .into_iter()
-                .flatten()
-                .find(|(k, v)| saved.get(k.as_str()) != Some(v))
-                .map_or_else(|| "its description".to_string(), |(k, v)| format!("{k} is {} there, {v} here", saved.get(k.as_str()).unwrap_or(&serde_json::Value::Null)));
+            let differs = ours.as_object().into_iter().flatten().find(|(k, v)| saved.get(k.as_str()) != Some(v)).map_or_else(
+                || "its description".to_string(),
+                |(k, v)| format!("{k} is {} there, {v} here", saved.get(k.as_str()).unwrap_or(&serde_json::Value::Null)),
+            );
             return Err(mismatch(format!("it was written by another search ({differs})")));
         }
         let mut progress = read_progress(&mut r)?;
@@ -185,23 +193,24 @@ where
         let mut obs = vec![0.0f32; d];
         let root = self.tree.root_state().clone();
         let sim = &mut self.sim;
-        let mut restore_state = |sim: &mut S, parent: &S::State, node: usize, seed: u64, action: &[f32], want: &[f32]| -> Result<S::State, CheckpointError> {
-            let st = match storage {
-                StateStorage::Encoded => {
-                    let st = sim.decode_state(states.bytes("an encoded state")?)?;
-                    sim.observe(&st, &mut obs);
-                    st
+        let mut restore_state =
+            |sim: &mut S, parent: &S::State, node: usize, seed: u64, action: &[f32], want: &[f32]| -> Result<S::State, CheckpointError> {
+                let st = match storage {
+                    StateStorage::Encoded => {
+                        let st = sim.decode_state(states.bytes("an encoded state")?)?;
+                        sim.observe(&st, &mut obs);
+                        st
+                    }
+                    StateStorage::Replayed => {
+                        let e = expand_one(sim, parent, action, seed, &mut obs);
+                        e.child.ok_or(CheckpointError::Diverged { node })?
+                    }
+                };
+                if !same_bits(&obs, want) {
+                    return Err(CheckpointError::Diverged { node });
                 }
-                StateStorage::Replayed => {
-                    let e = expand_one(sim, parent, action, seed, &mut obs);
-                    e.child.ok_or(CheckpointError::Diverged { node })?
-                }
+                Ok(st)
             };
-            if !same_bits(&obs, want) {
-                return Err(CheckpointError::Diverged { node });
-            }
-            Ok(st)
-        };
         let tree = Tree::read_columns(&mut r, self.config.selection, self.config.node_capacity, root, |made, i, p, seed, action, want| {
             restore_state(sim, &made[p], i, seed, action, want)
         })?;

@@ -435,7 +435,10 @@ impl curio::StateCodec for Blocks {
         for (b, c) in s.blocks.iter_mut().zip(bytes.chunks_exact(14)) {
             let f = |i: usize| f32::from_bits(u32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]));
             *b = BlockPose { x: f(0), y: f(4), yaw: f(8), level: c[12], on: c[13] };
-            if !(b.x.is_finite() && b.y.is_finite() && b.yaw.is_finite()) || (b.on != u8::MAX && b.on as usize >= self.k) || b.level as usize >= self.k {
+            if !(b.x.is_finite() && b.y.is_finite() && b.yaw.is_finite())
+                || (b.on != u8::MAX && b.on as usize >= self.k)
+                || b.level as usize >= self.k
+            {
                 return Err(bad("a block out of range".into()));
             }
         }

@@ -1,0 +1,190 @@
+//! `curio plan --checkpoint-every N` and `--resume DIR` through the binary: a run stopped by a
+//! smaller budget, by Ctrl-C or by `kill -9` at random moments (checkpoint writes included)
+//! resumes to the plan, sample count and tree size of the uninterrupted run; a damaged or
+//! foreign checkpoint is one error line, exit 2, and leaves the folder as it was.
+
+mod common;
+
+use common::{curio, one_error_line, run_json, tmp_in};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> common::Tmp {
+    tmp_in("curio-cli-ckpt-", name)
+}
+
+fn out_of(o: &std::process::Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// The run.json fields a resumed run must reproduce.
+fn outcome(dir: &Path) -> (serde_json::Value, serde_json::Value, serde_json::Value, serde_json::Value, serde_json::Value) {
+    let r = run_json(dir);
+    (r["status"].clone(), r["plan"].clone(), r["samples"].clone(), r["nodes"].clone(), r["batches"].clone())
+}
+
+/// Every file of `dir` with its bytes.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
+        .collect();
+    v.sort();
+    v
+}
+
+const BLOCKS: &[&str] = &["plan", "blocks-3", "--seed", "5", "--threads", "1", "--checkpoint-every", "128"];
+
+#[test]
+fn a_blocks_run_stopped_by_its_budget_resumes_to_the_uninterrupted_plan() {
+    let full = tmp("full");
+    let o = curio(&[BLOCKS, &["--out", full.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", out_of(&o));
+    assert!(!full.join("checkpoint.bin").exists(), "a solved run keeps no checkpoint");
+    let want = outcome(&full);
+    let samples = want.2.as_u64().unwrap();
+    assert!(samples > 384, "seed 5 needs more than three batches ({samples})");
+    // Stops on a batch boundary, inside the second batch (a budget that shortens the last batch)
+    // and half-way; resumed on 1 and 2 threads.
+    for (stop, threads) in [(128, "1"), (200, "2"), (samples / 2, "1")] {
+        let dir = tmp("part");
+        let o = curio(&[BLOCKS, &["--max-samples", &stop.to_string(), "--out", dir.to_str().unwrap()]].concat());
+        assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+        assert_eq!(run_json(&dir)["status"], "budget:samples");
+        assert!(dir.join("checkpoint.bin").exists());
+        let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--threads", threads]);
+        assert!(o.status.success(), "stopped at {stop}: {}", out_of(&o));
+        assert_eq!(outcome(&dir), want, "stopped at {stop}, resumed on {threads} threads");
+        let lines = std::fs::read_to_string(dir.join("batches.jsonl")).unwrap().lines().count() as u64;
+        assert_eq!(Some(lines), want.4.as_u64(), "batches.jsonl describes the whole run");
+    }
+}
+
+#[test]
+fn a_damaged_or_foreign_checkpoint_is_one_error_line_and_changes_nothing() {
+    let dir = tmp("part");
+    let o = curio(&[BLOCKS, &["--max-samples", "256", "--out", dir.to_str().unwrap()]].concat());
+    assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+    let path = dir.join("checkpoint.bin");
+    let good = std::fs::read(&path).unwrap();
+    let refused = |bytes: &[u8], want: &str| {
+        std::fs::write(&path, bytes).unwrap();
+        let before = snapshot(&dir);
+        let o = curio(&["plan", "--resume", dir.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
+        let line = one_error_line(&o);
+        assert!(line.contains(want), "{line:?} should say {want:?}");
+        assert_eq!(snapshot(&dir), before, "a refused resume leaves the folder as it was");
+    };
+    refused(&good[..good.len() / 3], "truncated");
+    let mut flipped = good.clone();
+    let n = flipped.len();
+    flipped[n - 7] ^= 4;
+    refused(&flipped, "checksum");
+    refused(b"{\"not\": \"a checkpoint\"}", "not a curio checkpoint");
+    // A checkpoint whose run description was edited: another curio build, another seed.
+    let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+        let body = curio::checkpoint::open(&good).unwrap();
+        let mut r = curio::checkpoint::Reader::new(body);
+        let mut meta: serde_json::Value = serde_json::from_slice(r.bytes("meta").unwrap()).unwrap();
+        f(&mut meta);
+        let mut w = curio::checkpoint::Writer::new();
+        w.bytes(&serde_json::to_vec(&meta).unwrap());
+        w.buf.extend_from_slice(&body[body.len() - r.remaining()..]);
+        curio::checkpoint::seal(&w.buf)
+    };
+    refused(&edit(&|m| m["curio"] = "0.0.1".into()), "written by curio 0.0.1");
+    refused(&edit(&|m| m["seed"] = 6.into()), "seed");
+    refused(&edit(&|m| m["batch_size"] = 64.into()), "config");
+    std::fs::write(&path, &good).unwrap();
+    let none = tmp("empty");
+    std::fs::create_dir_all(&*none).unwrap();
+    let o = curio(&["plan", "--resume", none.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(one_error_line(&o).contains("checkpoint.bin"));
+    // Flags that fix what the run is are refused next to --resume.
+    let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--seed", "3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
+    assert!(curio(&["plan", "--resume", dir.to_str().unwrap()]).status.success());
+}
+
+/// A three-stack run (rapier, teleporting) checkpointing at every batch boundary.
+const THREE: &[&str] = &["plan", "three-stack", "--no-arm", "--seed", "1", "--threads", "1", "--checkpoint-every", "1"];
+
+fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_curio")).args(args).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+/// The checkpoint in `dir` is whole (header, length, checksum) when there is one.
+fn checkpoint_is_whole(dir: &Path) -> bool {
+    std::fs::read(dir.join("checkpoint.bin")).map_or(true, |b| curio::checkpoint::open(&b).is_ok())
+}
+
+#[test]
+fn kill_9_at_random_moments_then_resume_gives_the_uninterrupted_plan() {
+    let full = tmp("full");
+    let started = Instant::now();
+    let o = curio(&[THREE, &["--max-samples", "5000", "--out", full.to_str().unwrap()]].concat());
+    let uninterrupted = started.elapsed();
+    assert!(o.status.success(), "{}", out_of(&o));
+    let want = outcome(&full);
+    let dir = tmp("killed");
+    // Fixed "random" moments, as fractions of the uninterrupted run's time.
+    let mut kills = 0;
+    let mut first = true;
+    for frac in [0.31, 0.17, 0.43, 0.23, 0.37] {
+        let args: Vec<&str> = if first {
+            [THREE, &["--max-samples", "5000", "--out", dir.to_str().unwrap()]].concat()
+        } else {
+            vec!["plan", "--resume", dir.to_str().unwrap()]
+        };
+        let mut child = spawn(&args);
+        if first {
+            // The first kill waits for a checkpoint to exist, so there is always one to resume.
+            while !dir.join("checkpoint.bin").exists() {
+                assert!(child.try_wait().unwrap().is_none(), "the run ended before its first checkpoint");
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            first = false;
+        }
+        std::thread::sleep(uninterrupted.mul_f64(frac));
+        if child.try_wait().unwrap().is_some() {
+            break; // finished before the kill
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        kills += 1;
+        assert!(checkpoint_is_whole(&dir), "after kill {kills} the checkpoint is the previous or the new one, never torn");
+        assert!(dir.join("checkpoint.bin").exists());
+    }
+    assert!(kills >= 2, "the test killed the run {kills} times");
+    // One Ctrl-C too: the run stops at a sample boundary, writes its checkpoint and exits 130.
+    let child = spawn(&["plan", "--resume", dir.to_str().unwrap()]);
+    std::thread::sleep(uninterrupted.mul_f64(0.2));
+    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let o = child.wait_with_output().unwrap();
+    eprintln!("killed {kills} times; the Ctrl-C run exited {:?}", o.status.code());
+    if o.status.code() == Some(130) {
+        assert_eq!(run_json(&dir)["status"], "aborted");
+        assert!(checkpoint_is_whole(&dir) && dir.join("checkpoint.bin").exists());
+    }
+    if run_json_solved(&dir) {
+        assert_eq!(outcome(&dir), want);
+        return;
+    }
+    let o = curio(&["plan", "--resume", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", out_of(&o));
+    assert_eq!(outcome(&dir), want, "after {kills} kills and a Ctrl-C");
+    assert!(!dir.join("checkpoint.bin").exists());
+    let stray: Vec<_> = snapshot(&dir).into_iter().map(|(n, _)| n).filter(|n| n.starts_with('.')).collect();
+    assert!(stray.is_empty(), "temporary files of killed writes are cleaned up: {stray:?}");
+}
+
+fn run_json_solved(dir: &Path) -> bool {
+    std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|r| r["solved"] == true)
+}
