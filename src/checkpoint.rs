@@ -13,9 +13,10 @@ use std::path::{Path, PathBuf};
 /// The checkpoint's file name inside a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
-/// Default `--checkpoint-every` on physical tasks: 10,000 samples, a minute or two of search on
-/// three-stack, so a killed run loses at most that much while the checkpoint's cost (a few
-/// hundred milliseconds for a tree of thousands of nodes) stays under 1 % of the search.
+/// Default `--checkpoint-every` on physical tasks: 10,000 samples, 10–60 s of search on
+/// three-stack (with or without the arm), so a killed run loses at most that much, while a
+/// checkpoint costs milliseconds: 0.68 MB, 5 ms to encode and 3 ms to write and fsync at 4,000
+/// nodes (debug build, `adapters/rapier/tests/checkpoint_cost.rs`).
 pub const DEFAULT_EVERY_PHYSICAL: u64 = 10_000;
 
 /// The largest checkpoint `--resume` reads: far above any tree `--max-nodes` allows on the

@@ -188,3 +188,72 @@ fn run_json_solved(dir: &Path) -> bool {
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .is_some_and(|r| r["solved"] == true)
 }
+
+/// `curio sweep` killed with `kill -9` while a trial runs keeps every finished trial, and rerunning
+/// the command runs only the unfinished one.
+#[test]
+fn a_sweep_killed_mid_trial_keeps_finished_trials_and_reruns_only_the_rest() {
+    let log = tmp("sweep.jsonl");
+    let args = [
+        "sweep",
+        "--tasks",
+        "blocks-3,three-stack",
+        "--algos",
+        "csp-noarm",
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        "--max-samples",
+        "3000",
+        "--out",
+        log.to_str().unwrap(),
+    ];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_curio")).args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let started = Instant::now();
+    // The blocks-3 trial finishes in moments; three-stack then runs for seconds.
+    while std::fs::read_to_string(&*log).map_or(0, |t| t.lines().count()) < 1 {
+        assert!(started.elapsed() < Duration::from_secs(60), "the blocks-3 trial did not finish");
+        assert!(child.try_wait().unwrap().is_none(), "the sweep ended before the kill");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(child.try_wait().unwrap().is_none(), "three-stack finished before the kill");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let kept = std::fs::read_to_string(&*log).unwrap();
+    let first: Vec<&str> = kept.lines().collect();
+    assert_eq!(first.len(), 1, "only the finished trial is logged: {kept}");
+    assert!(first[0].contains("\"blocks-3\""));
+    let o = curio(&args);
+    assert!(o.status.success(), "{}", out_of(&o));
+    let text = std::fs::read_to_string(&*log).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    assert_eq!(lines[0], first[0], "the finished trial is kept as it was, not rerun");
+    assert!(lines[1].contains("\"three-stack\""));
+}
+
+/// `--max-nodes` (a full tree) and `--max-memory` stop a run as exhausted, with a checkpoint.
+#[test]
+fn full_trees_and_memory_limits_stop_as_exhausted_with_a_checkpoint() {
+    let full = tmp("full");
+    assert!(curio(&[BLOCKS, &["--out", full.to_str().unwrap()]].concat()).status.success());
+    for (flag, value, status) in [("--max-nodes", "12", "budget:tree-full"), ("--max-memory", "1K", "budget:memory")] {
+        let dir = tmp("stopped");
+        let o = curio(&[BLOCKS, &[flag, value, "--out", dir.to_str().unwrap()]].concat());
+        assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+        assert_eq!(run_json(&dir)["status"], status);
+        assert!(checkpoint_is_whole(&dir) && dir.join("checkpoint.bin").exists(), "{flag}");
+        let o = curio(&["plan", "--resume", dir.to_str().unwrap()]);
+        if flag == "--max-memory" {
+            // The limit is a budget flag: the resumed run has none and finishes the search.
+            assert!(o.status.success(), "{}", out_of(&o));
+            assert_eq!(outcome(&dir), outcome(&full));
+        } else {
+            // The tree's size is part of the run: resumed, it is full again at once.
+            assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+            assert_eq!(run_json(&dir)["status"], status);
+        }
+    }
+}

@@ -495,13 +495,16 @@ impl<St> Tree<St> {
 
     /// Reads what [`Tree::write_columns`] wrote, for a tree of `capacity` nodes whose states
     /// `states(i, parent, seed, action row, obs row)` gives in id order (parents before children:
-    /// `states` may look at the states made so far). Checks every column's length and the
-    /// parent links; never panics on bad bytes.
+    /// `states` may look at the states made so far). Checks every column's length, the parent
+    /// links and that the saved root is `root_obs` before any state is made; never panics on bad
+    /// bytes.
     pub(crate) fn read_columns(
         r: &mut crate::checkpoint::Reader<'_>,
         selection: Selection,
         capacity: usize,
         root: St,
+        root_obs: &[f32],
+        expected_action_dim: usize,
         mut state: impl FnMut(&[St], usize, usize, u64, &[f32], &[f32]) -> Result<St, crate::checkpoint::CheckpointError>,
     ) -> Result<Self, crate::checkpoint::CheckpointError> {
         use crate::checkpoint::CheckpointError;
@@ -547,6 +550,15 @@ impl<St> Tree<St> {
         let sampler = NoveltySampler::read(selection, capacity, r)?;
         if sampler.len() != n {
             return Err(bad("the selection weights are not one per node"));
+        }
+        if action_dim != expected_action_dim {
+            return Err(bad(&format!("actions of {action_dim} values, this run's have {expected_action_dim}")));
+        }
+        if obs_dim != root_obs.len() {
+            return Err(bad(&format!("observations of {obs_dim} values, this run's have {}", root_obs.len())));
+        }
+        if obs.len() < root_obs.len() || obs[..root_obs.len()].iter().zip(root_obs).any(|(a, b)| a.to_bits() != b.to_bits()) {
+            return Err(CheckpointError::Mismatch("its start state is not this run's".into()));
         }
         let mut states = Vec::with_capacity(capacity);
         states.push(root);

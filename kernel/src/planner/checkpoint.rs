@@ -192,6 +192,7 @@ where
         let mut states = Reader::new(states_blob);
         let mut obs = vec![0.0f32; d];
         let root = self.tree.root_state().clone();
+        let root_obs = self.tree.root_obs().to_vec();
         let sim = &mut self.sim;
         let mut restore_state =
             |sim: &mut S, parent: &S::State, node: usize, seed: u64, action: &[f32], want: &[f32]| -> Result<S::State, CheckpointError> {
@@ -211,12 +212,16 @@ where
                 }
                 Ok(st)
             };
-        let tree = Tree::read_columns(&mut r, self.config.selection, self.config.node_capacity, root, |made, i, p, seed, action, want| {
-            restore_state(sim, &made[p], i, seed, action, want)
-        })?;
-        if !same_bits(tree.root_obs(), self.tree.root_obs()) {
-            return Err(mismatch("its start state is not this run's".into()));
-        }
+        let tree = Tree::read_columns(
+            &mut r,
+            self.config.selection,
+            self.config.node_capacity,
+            root,
+            &root_obs,
+            a,
+            |made, i, p, seed, action, want| restore_state(sim, &made[p], i, seed, action, want),
+        )?;
+
         let buffer = BufferRows::read(&mut r, d, a)?;
         let curiosity_state = r.bytes("curiosity state")?;
         let policy_state = r.bytes("policy state")?;

@@ -271,6 +271,42 @@ impl curio::GoalConditioned for Blocks {
     }
 }
 
+/// Per block x, y, yaw by their bits, then level and support: 14 bytes a block.
+impl curio::StateCodec for Blocks {
+    fn state_storage(&self) -> curio::StateStorage {
+        curio::StateStorage::Encoded
+    }
+
+    fn encode_state(&self, state: &BlocksState, out: &mut Vec<u8>) -> Result<(), curio::CheckpointError> {
+        for b in state.blocks() {
+            for v in [b.x, b.y, b.yaw] {
+                out.extend_from_slice(&v.to_bits().to_le_bytes());
+            }
+            out.extend_from_slice(&[b.level, b.on]);
+        }
+        Ok(())
+    }
+
+    fn decode_state(&self, bytes: &[u8]) -> Result<BlocksState, curio::CheckpointError> {
+        let bad = |m: String| curio::CheckpointError::Corrupt(format!("blocks state: {m}"));
+        if bytes.len() != self.k * 14 {
+            return Err(bad(format!("{} bytes for {} blocks", bytes.len(), self.k)));
+        }
+        let mut s = BlocksState { k: self.k as u8, blocks: [BlockPose::default(); MAX_BLOCKS] };
+        for (b, c) in s.blocks.iter_mut().zip(bytes.chunks_exact(14)) {
+            let f = |i: usize| f32::from_bits(u32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]));
+            *b = BlockPose { x: f(0), y: f(4), yaw: f(8), level: c[12], on: c[13] };
+            if !(b.x.is_finite() && b.y.is_finite() && b.yaw.is_finite())
+                || (b.on != u8::MAX && b.on as usize >= self.k)
+                || b.level as usize >= self.k
+            {
+                return Err(bad("a block out of range".into()));
+            }
+        }
+        Ok(s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -407,41 +443,5 @@ mod tests {
                 assert!((a.x - b.x).abs() > H || (a.y - b.y).abs() > H);
             }
         }
-    }
-}
-
-/// Per block x, y, yaw by their bits, then level and support: 14 bytes a block.
-impl curio::StateCodec for Blocks {
-    fn state_storage(&self) -> curio::StateStorage {
-        curio::StateStorage::Encoded
-    }
-
-    fn encode_state(&self, state: &BlocksState, out: &mut Vec<u8>) -> Result<(), curio::CheckpointError> {
-        for b in state.blocks() {
-            for v in [b.x, b.y, b.yaw] {
-                out.extend_from_slice(&v.to_bits().to_le_bytes());
-            }
-            out.extend_from_slice(&[b.level, b.on]);
-        }
-        Ok(())
-    }
-
-    fn decode_state(&self, bytes: &[u8]) -> Result<BlocksState, curio::CheckpointError> {
-        let bad = |m: String| curio::CheckpointError::Corrupt(format!("blocks state: {m}"));
-        if bytes.len() != self.k * 14 {
-            return Err(bad(format!("{} bytes for {} blocks", bytes.len(), self.k)));
-        }
-        let mut s = BlocksState { k: self.k as u8, blocks: [BlockPose::default(); MAX_BLOCKS] };
-        for (b, c) in s.blocks.iter_mut().zip(bytes.chunks_exact(14)) {
-            let f = |i: usize| f32::from_bits(u32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]));
-            *b = BlockPose { x: f(0), y: f(4), yaw: f(8), level: c[12], on: c[13] };
-            if !(b.x.is_finite() && b.y.is_finite() && b.yaw.is_finite())
-                || (b.on != u8::MAX && b.on as usize >= self.k)
-                || b.level as usize >= self.k
-            {
-                return Err(bad("a block out of range".into()));
-            }
-        }
-        Ok(s)
     }
 }
