@@ -131,10 +131,12 @@ fn kill_9_at_random_moments_then_resume_gives_the_uninterrupted_plan() {
     assert!(o.status.success(), "{}", out_of(&o));
     let want = outcome(&full);
     let dir = tmp("killed");
-    // Fixed "random" moments, as fractions of the uninterrupted run's time.
+    // Fixed "random" moments, as fractions of the uninterrupted run's time; a negative one is
+    // "as soon as a checkpoint's temporary file appears", a kill in the middle of its write.
     let mut kills = 0;
+    let mut mid_write = 0u32;
     let mut first = true;
-    for frac in [0.31, 0.17, 0.43, 0.23, 0.37] {
+    for frac in [0.15, -1.0, 0.1, -1.0, 0.12] {
         let args: Vec<&str> = if first {
             [THREE, &["--max-samples", "5000", "--out", dir.to_str().unwrap()]].concat()
         } else {
@@ -149,31 +151,48 @@ fn kill_9_at_random_moments_then_resume_gives_the_uninterrupted_plan() {
             }
             first = false;
         }
-        std::thread::sleep(uninterrupted.mul_f64(frac));
+        if frac < 0.0 {
+            let t = Instant::now();
+            while !std::fs::read_dir(&*dir).unwrap().flatten().any(|e| e.file_name().to_string_lossy().starts_with(".checkpoint.tmp-")) {
+                // Best effort: on a fast file system the file lives for microseconds.
+                if child.try_wait().unwrap().is_some() || t.elapsed() > uninterrupted.mul_f64(0.1) {
+                    break;
+                }
+            }
+        } else {
+            std::thread::sleep(uninterrupted.mul_f64(frac));
+        }
         if child.try_wait().unwrap().is_some() {
             break; // finished before the kill
         }
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
         kills += 1;
+        // A temporary file left behind is a kill in the middle of a checkpoint write.
+        mid_write += snapshot(&dir).iter().any(|(n, _)| n.starts_with(".checkpoint.tmp-")) as u32;
         assert!(checkpoint_is_whole(&dir), "after kill {kills} the checkpoint is the previous or the new one, never torn");
         assert!(dir.join("checkpoint.bin").exists());
     }
-    assert!(kills >= 2, "the test killed the run {kills} times");
+    assert!(kills >= 4, "the test killed the run {kills} times");
     // One Ctrl-C too: the run stops at a sample boundary, writes its checkpoint and exits 130.
     let child = spawn(&["plan", "--resume", dir.to_str().unwrap()]);
-    std::thread::sleep(uninterrupted.mul_f64(0.2));
+    std::thread::sleep(uninterrupted.mul_f64(0.15));
     let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
     let o = child.wait_with_output().unwrap();
-    eprintln!("killed {kills} times; the Ctrl-C run exited {:?}", o.status.code());
-    if o.status.code() == Some(130) {
-        assert_eq!(run_json(&dir)["status"], "aborted");
-        assert!(checkpoint_is_whole(&dir) && dir.join("checkpoint.bin").exists());
-    }
+    eprintln!("killed {kills} times ({mid_write} during a checkpoint write); the Ctrl-C run exited {:?}", o.status.code());
     if run_json_solved(&dir) {
+        // The run finished before the signal.
         assert_eq!(outcome(&dir), want);
         return;
     }
+    assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(run_json(&dir)["status"], "aborted");
+    assert!(checkpoint_is_whole(&dir) && dir.join("checkpoint.bin").exists());
+    // What a kill in the middle of a write leaves, whether or not one of the kills above landed
+    // there: the previous checkpoint and a partial temporary file, which the resume ignores and
+    // removes.
+    let partial = std::fs::read(dir.join("checkpoint.bin")).unwrap();
+    std::fs::write(dir.join(".checkpoint.tmp-4194304.bin"), &partial[..partial.len() / 2]).unwrap();
     let o = curio(&["plan", "--resume", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", out_of(&o));
     assert_eq!(outcome(&dir), want, "after {kills} kills and a Ctrl-C");
