@@ -98,6 +98,7 @@ fn a_damaged_or_foreign_checkpoint_is_one_error_line_and_changes_nothing() {
     refused(&edit(&|m| m["curio"] = "0.0.1".into()), "written by curio 0.0.1");
     refused(&edit(&|m| m["seed"] = 6.into()), "seed");
     refused(&edit(&|m| m["batch_size"] = 64.into()), "config");
+    refused(&edit(&|m| m["task"] = "blocks-4".into()), "another search");
     std::fs::write(&path, &good).unwrap();
     let none = tmp("empty");
     std::fs::create_dir_all(&*none).unwrap();
