@@ -573,42 +573,25 @@ impl<St> Tree<St> {
             )?;
             states.push(st);
         }
-        let reserve = |mut v: Vec<_>| {
-            v.reserve_exact(capacity - v.len());
+        // The restored tree has the room a fresh one reserves, so the search goes on without
+        // allocating on its path.
+        fn with_room<T>(mut v: Vec<T>, rows: usize, width: usize) -> Vec<T> {
+            v.reserve_exact(rows * width);
             v
-        };
-        let mut obs = obs;
-        obs.reserve_exact((capacity - n) * obs_dim);
-        let mut actions = actions;
-        actions.reserve_exact((capacity - n) * action_dim);
+        }
+        let room = capacity - n;
         Ok(Self {
             obs_dim,
             action_dim,
-            parent: reserve(parent),
-            depth: reserve(depth),
-            novelty: {
-                let mut v = novelty;
-                v.reserve_exact(capacity - n);
-                v
-            },
-            seed: {
-                let mut v = seed;
-                v.reserve_exact(capacity - n);
-                v
-            },
-            batch: reserve(batch),
-            live: {
-                let mut v = live;
-                v.reserve_exact(capacity - n);
-                v
-            },
-            expansions: {
-                let mut v = expansions;
-                v.reserve_exact(capacity - n);
-                v
-            },
-            obs,
-            actions,
+            parent: with_room(parent, room, 1),
+            depth: with_room(depth, room, 1),
+            novelty: with_room(novelty, room, 1),
+            seed: with_room(seed, room, 1),
+            batch: with_room(batch, room, 1),
+            live: with_room(live, room, 1),
+            expansions: with_room(expansions, room, 1),
+            obs: with_room(obs, room, obs_dim),
+            actions: with_room(actions, room, action_dim),
             states,
             sampler,
             capacity,
