@@ -373,10 +373,10 @@ pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<Ru
     if let Some(scene) = &args.scene_source {
         let spec = scene.load(&options).map_err(CliError::Input)?;
         if args.arm() {
-            // An arm that cannot reach the placement region would spend the budget on
-            // infeasible samples: refused (or warned about) before anything is planned.
+            // An arm that cannot reach the placement region or an object's start would spend the
+            // budget on infeasible samples: refused (or warned about) before anything is planned.
             let arm = curio_rapier::run::task_arm(&spec, args.robot.as_deref()).map_err(CliError::Input)?;
-            if let Some(warning) = scene.check_reach(&spec, &arm).map_err(CliError::Input)? {
+            for warning in scene.check_reach(&spec, &arm).map_err(CliError::Input)? {
                 eprintln!("warning: {warning}");
             }
         }

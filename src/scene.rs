@@ -67,24 +67,31 @@ pub fn command(cmd: &SceneCommand) -> Result<ExitCode, CliError> {
     }
 }
 
-/// Prints which arm the file names and whether it reaches the placement region (the check
-/// `curio plan` makes with the arm): an error when it reaches none of it, a warning on stderr
-/// when it misses part of it.
+/// Prints which arm the file names, where its base stands and whether it reaches the placement
+/// region and the objects' starts (the check `curio plan` makes with the arm): an error when it
+/// reaches none of one, a warning on stderr per region it misses part of.
 fn reach_line(source: &SceneSource, spec: &curio_sims::TaskSpec) -> Result<(), CliError> {
     let arm = curio_rapier::run::task_arm(spec, None).map_err(CliError::Input)?;
-    let warning = source.check_reach(spec, &arm).map_err(CliError::Input)?;
+    let warnings = source.check_reach(spec, &arm).map_err(CliError::Input)?;
     let name = spec.robot.urdf.as_ref().map_or_else(|| "iiwa14".to_string(), |u| format!("urdf '{}'", u.path.display()));
-    let r = curio_sims::scene_file::placement_reach(&spec.reach, arm.base_anchor(), arm.reach());
-    let verdict = if warning.is_some() { "reaches part of the placement region" } else { "reaches the placement region" };
+    let centre = spec.base_xy().map(f64::from);
+    let r = curio_sims::scene_file::placement_reach(&spec.reach, centre, arm.base_anchor(), arm.reach());
+    let verdict = if r.partly_unreachable() { "reaches part of the placement region" } else { "reaches the placement region" };
+    let b = spec.robot.base;
+    let base = if b == curio_sims::RobotBase::ORIGIN {
+        String::new()
+    } else {
+        format!(", base at [{}, {}, {}] yaw {}", b.at[0], b.at[1], b.at[2], b.yaw)
+    };
     println!(
-        "  arm       {name}, {} joints, scale {}: reach {:.3} m, {verdict} ({:.3}–{:.3} m away)",
+        "  arm       {name}, {} joints, scale {}{base}: reach {:.3} m, {verdict} ({:.3}–{:.3} m away)",
         arm.dof(),
         spec.robot.scale,
         r.reach,
         r.nearest,
         r.farthest
     );
-    if let Some(w) = warning {
+    for w in warnings {
         eprintln!("warning: {w}");
     }
     Ok(())

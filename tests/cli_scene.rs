@@ -218,3 +218,95 @@ fn a_scene_naming_a_urdf_arm_records_its_text_for_replay() {
     let line = one_error_line(&curio(&["scene", "check", scene.to_str().unwrap()]));
     assert!(line.contains("`robot.urdf`: cannot read"), "{line}");
 }
+
+#[test]
+fn an_arm_on_a_moved_base_plans_its_scene_and_the_same_scene_at_the_origin_is_refused() {
+    let dir = tmp("moved");
+    let scene = dir.join("moved-base.toml");
+    std::fs::copy(data("moved-base.toml"), &scene).unwrap();
+    let o = curio(&["scene", "check", scene.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("base at [0, 1.5, 0] yaw 1.5707964"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(o.stderr.is_empty(), "no region is out of reach: {}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("run");
+    let o = curio(&[
+        "plan",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--seed",
+        "0",
+        "--threads",
+        "1",
+        "--max-samples",
+        "2000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let run = common::run_json(&out);
+    assert_eq!((run["arm"].as_bool(), run["solved"].as_bool()), (Some(true), Some(true)));
+    // Measured (with the arm, one thread): seeds 0, 1, 2 solve after 24, 250 and 20 samples.
+    assert_eq!(run["samples"], 24, "the measured run");
+    let r = curio(&["replay", out.to_str().unwrap()]);
+    assert!(r.status.success(), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    // The base left at the origin: green's start box is out of the arm's reach.
+    let text = std::fs::read_to_string(&scene).unwrap().replace("base = { at = [0.0, 1.5, 0.0], yaw = 1.5707964 }\n", "");
+    let origin = dir.join("origin.toml");
+    std::fs::write(&origin, text).unwrap();
+    let want = format!("{}:15:10: `start.objects.green.region`: the arm reaches at most", origin.display());
+    for args in [vec!["scene", "check", origin.to_str().unwrap()], vec!["plan", "--scene", origin.to_str().unwrap(), "--max-samples", "10"]]
+    {
+        let line = one_error_line(&curio(&args));
+        assert!(line.contains(&want) && line.contains("never be picked"), "{line} lacks {want}");
+    }
+}
+
+#[test]
+fn a_mesh_is_recorded_in_the_run_and_replays_after_the_file_is_gone_or_changed() {
+    let dir = tmp("mesh");
+    std::fs::copy(data("wedge.obj"), dir.join("ramp.obj")).unwrap();
+    // The mixed tower with a fixed wedge well away from the blocks, its hull read from ramp.obj.
+    let ramp = "\n[[bodies]]\nname = \"ramp\"\nfixed = true\npose = { at = [2.0, 2.0, 0.0] }\nshape = { mesh = \"ramp.obj\" }\n";
+    let text = format!("{}{ramp}", std::fs::read_to_string(data("mixed-tower.toml")).unwrap());
+    let scene = dir.join("ramp.toml");
+    std::fs::write(&scene, &text).unwrap();
+    let out = dir.join("run");
+    let o = curio(&[
+        "plan",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--seed",
+        "2",
+        "--no-arm",
+        "--threads",
+        "1",
+        "--max-samples",
+        "3000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let run = common::run_json(&out);
+    // A fixed body 2.8 m from the tower changes nothing about it: the 1,027 samples of the
+    // mixed-tower run without it.
+    assert_eq!(run["samples"], 1027);
+    let mesh = &run["scene"]["meshes"]["ramp.obj"];
+    assert_eq!(mesh["points"].as_array().map(Vec::len), Some(6), "{mesh}");
+    assert_eq!(mesh["points"][4], serde_json::json!([-0.3, -0.1, 0.25]));
+    assert_eq!(mesh["hash"].as_str().map(str::len), Some(16), "{mesh}");
+    let replay = || curio(&["replay", out.to_str().unwrap()]);
+    // Gone, then replaced by a different mesh: the replay uses the recorded vertices.
+    std::fs::remove_file(dir.join("ramp.obj")).unwrap();
+    let r = replay();
+    assert!(r.status.success(), "{}{}", String::from_utf8_lossy(&r.stdout), String::from_utf8_lossy(&r.stderr));
+    std::fs::write(dir.join("ramp.obj"), "v 0 0 0\nv 9 0 0\nv 0 9 0\nv 0 0 9\n").unwrap();
+    assert!(replay().status.success());
+    // An edited record is refused rather than replayed as another body.
+    let path = out.join("run.json");
+    let good = std::fs::read_to_string(&path).unwrap();
+    let mut edited: serde_json::Value = serde_json::from_str(&good).unwrap();
+    edited["scene"]["meshes"]["ramp.obj"]["points"][4][2] = serde_json::json!(0.3);
+    std::fs::write(&path, serde_json::to_string(&edited).unwrap()).unwrap();
+    let line = one_error_line(&replay());
+    assert!(line.contains("mesh 'ramp.obj' do not match their hash"), "{line}");
+}

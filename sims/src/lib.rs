@@ -14,8 +14,8 @@ pub mod scene_file;
 pub mod tasks;
 
 pub use manip::{
-    Evidence, Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, Orientation, Profile, RobotMount, Settle, SettleRule,
-    TaskSpec, Teleport,
+    Evidence, Expander, FeasibilityQuery, MacroAction, ManipSim, ManipState, Orientation, Profile, RobotBase, RobotMount, Settle,
+    SettleRule, TaskSpec, Teleport,
 };
 pub use physics::{Physics, PhysicsError, StepParams, Velocity};
 pub use scene::{BodyId, JointId, Pose, Scene};

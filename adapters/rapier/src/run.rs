@@ -96,7 +96,8 @@ pub fn build_spec_with_arm(spec: TaskSpec, robot: Option<&Path>) -> Result<ArmSi
 
 /// The arm that decides feasibility for `spec`: the one its [`curio_sims::RobotMount`] describes
 /// (the iiwa 14 as the task mounts it, or a scene file's URDF arm), or, when `robot` names a URDF
-/// file (`curio plan --robot`), that serial arm, unscaled at its own home, whatever the task says.
+/// file (`curio plan --robot`), that serial arm, unscaled at its own home, whatever the task says
+/// about its arm — standing on the task's base, which is part of the scene's layout.
 pub fn task_arm(spec: &TaskSpec, robot: Option<&Path>) -> Result<Arm, String> {
     match robot {
         None => spec.robot.build_arm().map_err(|e| match &spec.robot.urdf {
@@ -105,7 +106,9 @@ pub fn task_arm(spec: &TaskSpec, robot: Option<&Path>) -> Result<Arm, String> {
         }),
         Some(path) => {
             let xml = std::fs::read_to_string(path).map_err(|e| format!("cannot read robot '{}': {e}", path.display()))?;
-            RobotMount::from_urdf(path, &xml).build_arm().map_err(|e| format!("robot '{}': {e}", path.display()))
+            // The scene's base stays: it is where the robot stands, whichever robot it is.
+            let mount = RobotMount { base: spec.robot.base, ..RobotMount::from_urdf(path, &xml) };
+            mount.build_arm().map_err(|e| format!("robot '{}': {e}", path.display()))
         }
     }
 }
@@ -119,9 +122,9 @@ pub fn arm_expander(spec: &TaskSpec, robot: Option<&Path>) -> Result<ArmExpander
 }
 
 /// A user's scene file as a run records it: where it was read from (mesh and URDF paths resolve
-/// against it), its whole text and the text of the URDF arm it names, so the run replays without
-/// the files and whatever became of them.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// against it), its whole text, the text of the URDF arm it names and the vertices of the mesh
+/// files it names, so the run replays without the files and whatever became of them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SceneSource {
     /// The file's path as given.
     pub path: PathBuf,
@@ -131,28 +134,81 @@ pub struct SceneSource {
     /// read (absent from older run files: the URDF is then read from its path again).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub urdf: Option<String>,
+    /// The mesh files its shapes name (`mesh = "wedge.obj"`), by the path as the file writes it,
+    /// each that could be read (absent from older run files: meshes are then read from their
+    /// paths again).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub meshes: BTreeMap<String, RecordedMesh>,
+}
+
+/// A mesh file as a run records it: its vertices (all a convex hull needs, before the shape's
+/// `scale`) and their hash, which a replay checks so that an edited record is refused rather than
+/// replayed as a different body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordedMesh {
+    /// The vertices, in file order.
+    pub points: Vec<[f32; 3]>,
+    /// `curio_sims::scene_file::mesh::points_hash` of the vertices, 16 hex digits.
+    pub hash: String,
+}
+
+impl RecordedMesh {
+    /// The record of the vertices `points`.
+    pub fn new(points: &[glam::Vec3]) -> Self {
+        Self { points: points.iter().map(|p| p.to_array()).collect(), hash: hash_hex(points) }
+    }
+
+    /// The vertices, when they still hash to the recorded hash.
+    pub fn verified(&self) -> Option<Vec<glam::Vec3>> {
+        let points: Vec<glam::Vec3> = self.points.iter().map(|&p| glam::Vec3::from_array(p)).collect();
+        (hash_hex(&points) == self.hash).then_some(points)
+    }
+}
+
+fn hash_hex(points: &[glam::Vec3]) -> String {
+    format!("{:016x}", curio_sims::scene_file::mesh::points_hash(points))
 }
 
 impl SceneSource {
-    /// Reads the scene file at `path`, and the URDF file it names if any (a missing or unreadable
-    /// one is left to [`SceneSource::load`] to report, with its line).
+    /// Reads the scene file at `path`, and the URDF and mesh files it names (one that is missing,
+    /// unreadable or malformed is left to [`SceneSource::load`] to report, with its line).
     pub fn read(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read scene '{}': {e}", path.display()))?;
         let urdf = curio_sims::scene_file::urdf_path(&text, path).and_then(|p| std::fs::read_to_string(p).ok());
-        Ok(Self { path: path.to_path_buf(), text, urdf })
+        let meshes = curio_sims::scene_file::mesh_paths(&text, path)
+            .into_iter()
+            .filter_map(|(rel, file)| curio_sims::scene_file::mesh::read_points(&file).ok().map(|p| (rel, RecordedMesh::new(&p))))
+            .collect();
+        Ok(Self { path: path.to_path_buf(), text, urdf, meshes })
     }
 
-    /// The task the file describes under `options` (`curio_sims::scene_file::load_scene_with`),
-    /// its URDF arm from the recorded text.
+    /// The task the file describes under `options`
+    /// (`curio_sims::scene_file::load_scene_attached`), its URDF arm from the recorded text and
+    /// its meshes from the recorded vertices; an error when a recorded mesh no longer matches its
+    /// hash (the record was edited).
     pub fn load(&self, options: &TaskOptions) -> Result<TaskSpec, String> {
-        curio_sims::scene_file::load_scene_with(&self.text, &self.path, options, self.urdf.as_deref()).map_err(|e| e.to_string())
+        let mut meshes = BTreeMap::new();
+        for (rel, m) in &self.meshes {
+            let points = m.verified().ok_or_else(|| {
+                format!(
+                    "{}: the recorded vertices of mesh '{rel}' do not match their hash {}: the record was edited",
+                    self.path.display(),
+                    m.hash
+                )
+            })?;
+            meshes.insert(rel.clone(), points);
+        }
+        let attached = curio_sims::scene_file::Attached { urdf: self.urdf.as_deref(), meshes: Some(&meshes) };
+        curio_sims::scene_file::load_scene_attached(&self.text, &self.path, options, attached).map_err(|e| e.to_string())
     }
 
-    /// Checks that `arm` reaches the file's placement region
-    /// (`curio_sims::scene_file::check_reach`): an error when it reaches none of it, a warning
-    /// line (returned) when it misses part of it.
-    pub fn check_reach(&self, spec: &TaskSpec, arm: &Arm) -> Result<Option<String>, String> {
-        curio_sims::scene_file::check_reach(&self.text, &self.path, spec, arm).map(|w| w.map(|w| w.to_string())).map_err(|e| e.to_string())
+    /// Checks that `arm` reaches the file's placement region and every object's start region
+    /// (`curio_sims::scene_file::check_reach`): an error when it reaches none of one, a warning
+    /// line (returned) per region it misses part of.
+    pub fn check_reach(&self, spec: &TaskSpec, arm: &Arm) -> Result<Vec<String>, String> {
+        curio_sims::scene_file::check_reach(&self.text, &self.path, spec, arm)
+            .map(|w| w.iter().map(ToString::to_string).collect())
+            .map_err(|e| e.to_string())
     }
 }
 

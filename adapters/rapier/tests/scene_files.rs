@@ -1,9 +1,10 @@
 //! Scene files on rapier: every built-in file starts exactly like the Rust builder it replaced,
 //! and user-made scenes (a wedge ramp from an OBJ mesh, blocks of mixed sizes) play out.
 
+use curio::Outcome;
 use curio::Simulator;
 use curio_rapier::RapierSim;
-use curio_sims::scene_file::{BUILTIN, load_builtin, load_scene};
+use curio_sims::scene_file::{BUILTIN, check_reach, load_builtin, load_scene};
 use curio_sims::tasks::coded_task_spec;
 use curio_sims::{Profile, TaskOptions};
 use std::path::PathBuf;
@@ -128,4 +129,52 @@ fn combined_goals_keep_the_goal_vector_contract() {
         }
         assert_eq!(seen, [true, true], "goal {g}: both verdicts are exercised");
     }
+}
+
+/// `tests/data/scenes/moved-base.toml` without its `base` line: the same file with the arm at the
+/// origin.
+fn base_at_origin(text: &str) -> String {
+    let moved = "base = { at = [0.0, 1.5, 0.0], yaw = 1.5707964 }\n";
+    assert!(text.contains(moved));
+    text.replace(moved, "")
+}
+
+#[test]
+fn an_arm_on_a_moved_base_stacks_the_cubes_beside_it_and_one_at_the_origin_cannot() {
+    let (text, path) = scene("moved-base.toml");
+    let spec = load_scene(&text, &path, &TaskOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let arm = spec.robot.build_arm().unwrap();
+    assert_eq!(check_reach(&text, &path, &spec, &arm), Ok(vec![]), "every region is within the moved arm's reach");
+    let mut sim = curio_rapier::run::build_spec_with_arm(spec, None).unwrap();
+    let start = sim.start_state(3).unwrap();
+    let w = sim.task().row_len();
+    let (x, y) = (start.obs()[w], start.obs()[w + 1]);
+    assert!((x - 0.0).hypot(y - 1.5) > 0.4 && y > 1.5, "red starts on its annulus about the base: {:?}", start.obs());
+    // Green onto red, planned by the moved arm (IK, motions, collision checks all where it stands).
+    let end = run(&mut sim, &start, &[pp(0, x, y, 0.16, 0.0)]);
+    assert!(sim.is_goal(&end), "{:?}", end.obs());
+
+    // With the base at the origin the file is refused before planning, and the arm could not
+    // make that PickPlace anyway: green starts 2 m away.
+    let origin = base_at_origin(&text);
+    let spec0 = load_scene(&origin, &path, &TaskOptions::default()).unwrap();
+    let e = check_reach(&origin, &path, &spec0, &spec0.robot.build_arm().unwrap()).unwrap_err();
+    assert_eq!((e.key.as_str(), e.line), ("start.objects.green.region", 15), "{e}");
+    let mut sim0 = curio_rapier::run::build_spec_with_arm(spec0, None).unwrap();
+    let start0 = sim0.start_state(3).unwrap();
+    let (x0, y0) = (start0.obs()[w], start0.obs()[w + 1]);
+    assert!(matches!(sim0.expand(&start0, &pp(0, x0, y0, 0.16, 0.0), 0), Outcome::Infeasible(_)));
+}
+
+#[test]
+fn the_beyond_goal_measures_from_the_moved_base() {
+    let goal = "{ type = \"beyond\", object = \"a\", distance = 0.8 }";
+    let text = two_cubes("", goal).replacen("\n[[bodies]]", "\n[robot]\nbase = { at = [1.0, 1.0, 0.0] }\n\n[[bodies]]", 1);
+    let mut sim = sim_of(&text, Profile::Paper);
+    let pose = |x: f32, y: f32| curio_sims::Pose::from_translation(glam::Vec3::new(x, y, 0.05));
+    // 0.9 m from the base but 0.1 m from the origin, and the other way round.
+    let far = sim.state_from_poses(&[pose(0.1, 0.0), pose(1.0, 1.5)]).unwrap();
+    assert!(sim.is_goal(&far));
+    let near = sim.state_from_poses(&[pose(1.5, 1.2), pose(1.0, 1.5)]).unwrap();
+    assert!(!sim.is_goal(&near));
 }

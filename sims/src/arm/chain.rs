@@ -120,10 +120,14 @@ pub enum ChainError {
     InvalidValue(String),
 }
 
-/// A serial chain from a base link to a tip link: the joints in order, fixed ones included.
+/// A serial chain from a base link to a tip link: the joints in order, fixed ones included, and
+/// where the base link stands in the world (its mount).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chain {
     base: String,
+    /// The base link's pose in the world: forward kinematics starts from it, so every frame,
+    /// axis and IK target is in world coordinates. The identity for a chain as built or loaded.
+    mount: Frame,
     joints: Vec<Joint>,
     /// Index into `joints` of each moving joint, in order.
     moving: Vec<usize>,
@@ -154,7 +158,22 @@ impl Chain {
         if moving.is_empty() {
             return Err(ChainError::InvalidValue("the chain has no moving joint".into()));
         }
-        Ok(Self { base: base.into(), joints, moving })
+        Ok(Self { base: base.into(), mount: Frame::IDENTITY, joints, moving })
+    }
+
+    /// The chain with its base link standing at `mount` in the world (a robot base moved off the
+    /// origin). A finite rigid transform; the rotation is normalised.
+    pub fn with_mount(mut self, mount: Frame) -> Result<Self, ChainError> {
+        if !(mount.translation.is_finite() && mount.rotation.is_finite() && mount.rotation.length() > 0.5) {
+            return Err(ChainError::InvalidValue("the base mount is not a finite rigid transform".into()));
+        }
+        self.mount = Frame { rotation: mount.rotation.normalize(), translation: mount.translation };
+        Ok(self)
+    }
+
+    /// The base link's pose in the world ([`Chain::with_mount`]; the identity unless moved).
+    pub fn mount(&self) -> &Frame {
+        &self.mount
     }
 
     /// The KUKA LBR iiwa 14 as in Drake's `iiwa14_polytope_collision.urdf` (the model the
@@ -278,7 +297,8 @@ impl Chain {
         }
     }
 
-    /// Writes the chain as a URDF document (links without geometry), named `name`.
+    /// Writes the chain as a URDF document (links without geometry), named `name`. The mount is
+    /// not part of it: a URDF describes the robot, not where it stands.
     pub fn to_urdf(&self, name: &str) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"{}\"/>", self.base);

@@ -6,13 +6,15 @@ use curio::PlanRng;
 use curio::rng::unit_f64;
 use glam::{DQuat, DVec3};
 
-/// FK output and workspace: every link frame in the base frame, plus each moving joint's world
-/// axis and anchor (what the Jacobian needs). Sized once per chain.
+/// FK output and workspace: every link frame in the world (the chain's mount, [`Chain::mount`],
+/// is the base link's frame), plus each moving joint's world axis and anchor (what the Jacobian
+/// needs). Sized once per chain.
 #[derive(Debug, Clone)]
 pub struct Fk {
-    /// `frames[0]` is the base link, `frames[k + 1]` the child link of joint `k`.
+    /// `frames[0]` is the base link (at the chain's mount), `frames[k + 1]` the child link of
+    /// joint `k`.
     pub frames: Vec<Frame>,
-    /// Per moving joint: (anchor point, unit axis) in the base frame.
+    /// Per moving joint: (anchor point, unit axis) in the world.
     pub axes: Vec<(DVec3, DVec3)>,
 }
 
@@ -43,7 +45,9 @@ impl Chain {
 
     #[inline]
     fn forward_with<const AXES: bool>(&self, q: &[f64], fk: &mut Fk) {
-        let mut t = Frame::IDENTITY;
+        // An unmoved chain's mount is the identity, the frame this walk always started from, so
+        // its frames are bit for bit what they were before chains had mounts.
+        let mut t = *self.mount();
         fk.frames[0] = t;
         let mut m = 0;
         for (k, j) in self.joints().iter().enumerate() {
@@ -117,7 +121,7 @@ pub enum IkMode {
 /// What IK should achieve: a pose (or position) for one frame of the chain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkTarget {
-    /// The target pose in the base frame.
+    /// The target pose in the world (the frame the chain's mount is given in).
     pub pose: Frame,
     /// The frame to place ([`Chain::frame_of`]); past the end means the chain's tip.
     pub frame: usize,

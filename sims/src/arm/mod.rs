@@ -122,12 +122,12 @@ impl Arm {
     }
 
     /// The iiwa 14 as a task mounts it: at the mount's scale, home [`IIWA_HOME`] turned about
-    /// the first joint to the mount's bearing.
+    /// the first joint to the mount's bearing, the base where the mount's base stands.
     pub fn iiwa14_mounted(mount: &crate::manip::RobotMount) -> Result<Self, ArmError> {
         let arm = Self::iiwa14(mount.scale)?;
         let mut home = arm.home.clone();
         home[0] += mount.home_bearing;
-        arm.with_home(home)
+        arm.with_home(home)?.with_mount(mount.base.frame())
     }
 
     /// An arm from a chain that ends at the flange. `radii[k]` is the capsule radius of frame
@@ -262,9 +262,18 @@ impl Arm {
         Ok(self)
     }
 
+    /// The arm with its base standing at `mount` in the world ([`Chain::with_mount`]): kinematics,
+    /// IK targets, collision checks and [`Arm::base_anchor`] all follow it. The collision model's
+    /// self-collision pairs do not depend on where the base stands, so they are kept.
+    pub fn with_mount(mut self, mount: Frame) -> Result<Self, ArmError> {
+        self.chain = self.chain.with_mount(mount)?;
+        Ok(self)
+    }
+
     /// The pivot the reach bound is measured from: the second moving joint's anchor if it lies
     /// on the first joint's axis (the iiwa's shoulder: turning joint 1 does not move it), else
-    /// the first joint's anchor. Zero-pose coordinates, which for that point hold in every pose.
+    /// the first joint's anchor. Zero-pose world coordinates (the chain's mount applied), which
+    /// for that point hold in every pose.
     pub fn base_anchor(&self) -> DVec3 {
         self.pivot().1
     }

@@ -4,10 +4,11 @@
 use super::TaskSpec;
 use serde::{Deserialize, Serialize};
 
-/// Where PickPlace may put an object (the released placement annulus).
+/// Where PickPlace may put an object (the released placement annulus): radii about the vertical
+/// through the robot's base ([`TaskSpec::base_xy`]), heights above the world's z = 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reach {
-    /// Radius range [min, max) in metres.
+    /// Radius range [min, max) in metres from the base's vertical.
     pub radius: [f32; 2],
     /// Height range [min, max) in metres.
     pub height: [f32; 2],
@@ -104,12 +105,14 @@ impl TaskSpec {
             }
             best
         };
+        // The annulus is about the base's vertical; `0.0 + v` is `v` for a base at the origin.
+        let [cx, cy] = self.base_xy();
         let pose_at = |o: usize, object: usize| {
             let th = reparameterize(raw[o], -std::f32::consts::PI, std::f32::consts::PI);
             let r = reparameterize(raw[o + 1], self.reach.radius[0], self.reach.radius[1]);
             let h = reparameterize(raw[o + 2], self.reach.height[0], self.reach.height[1]);
             let yaw = reparameterize(raw[o + 3], -std::f32::consts::PI, std::f32::consts::PI);
-            MacroAction::PickPlace { object, position: [r * th.cos(), r * th.sin(), h.min(self.reach.z_clip)], yaw }
+            MacroAction::PickPlace { object, position: [cx + r * th.cos(), cy + r * th.sin(), h.min(self.reach.z_clip)], yaw }
         };
         let pair = |p: usize| MacroAction::Link { a: p / k, b: p % k };
         match self.codec {

@@ -27,7 +27,8 @@ pub enum Goal {
         /// Hold time, s.
         hold: f32,
     },
-    /// Object `slot`'s horizontal distance from the robot base is at least `radius`.
+    /// Object `slot`'s horizontal distance from the robot base's vertical
+    /// ([`super::TaskSpec::base_xy`]) is at least `radius`.
     Outside {
         /// Object slot.
         slot: usize,
@@ -245,7 +246,10 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
             Goal::Tower { height, .. } => {
                 state.evidence.held && !state.evidence.touches_robot && (0..self.task.k()).any(|i| z(i) > *height)
             }
-            Goal::Outside { slot, radius } => o[w * slot].hypot(o[w * slot + 1]) >= *radius,
+            Goal::Outside { slot, radius } => {
+                let [cx, cy] = self.task.base_xy();
+                (o[w * slot] - cx).hypot(o[w * slot + 1] - cy) >= *radius
+            }
             Goal::Below { slot, z: h } => z(*slot) < *h,
             Goal::AllNear { slots, point, radius } => {
                 slots.iter().all(|&s| Vec3::new(o[w * s], o[w * s + 1], o[w * s + 2]).distance(*point) <= *radius)
@@ -283,7 +287,11 @@ impl<P: Physics, E: Expander> ManipSim<P, E> {
                 let counts = state.evidence.held && !state.evidence.touches_robot;
                 out[0] = if counts { top } else { top.min(*height) };
             }
-            Goal::Outside { slot, .. } => out[0] = o[w * slot].hypot(o[w * slot + 1]),
+            Goal::Outside { slot, .. } => {
+                // `x - 0.0` is `x`: a base at the origin measures as before, bit for bit.
+                let [cx, cy] = self.task.base_xy();
+                out[0] = (o[w * slot] - cx).hypot(o[w * slot + 1] - cy);
+            }
             Goal::Below { slot, .. } => out[0] = -z(*slot),
             Goal::AllNear { slots, .. } => {
                 for (k, &s) in slots.iter().enumerate() {

@@ -22,6 +22,7 @@ pub use goal::{Evidence, Goal, GoalError, MAX_GOAL_DEPTH};
 pub use settle::{Settle, SettleRule};
 pub use sim::{MAX_SPEED, MAX_SPIN, MAX_TELEPORT_OVERLAP, ManipSim, WORLD_LIMIT};
 pub use spec::{
-    Carry, HingeObs, MAX_KNOTS, MAX_LINKED_OBJECTS, ObjectStart, Orientation, RobotMount, StartRegion, TaskSpec, URDF_LINK_RADIUS, UrdfArm,
+    Carry, HingeObs, MAX_KNOTS, MAX_LINKED_OBJECTS, ObjectStart, Orientation, RobotBase, RobotMount, StartRegion, TaskSpec,
+    URDF_LINK_RADIUS, UrdfArm,
 };
 pub use state::ManipState;

@@ -9,12 +9,15 @@ use glam::{EulerRot, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// The robot that decides feasibility when the arm is used, and how it is set up: the built-in
-/// iiwa 14 (the released code scales it per task) or a serial arm from a URDF document, and the
-/// configuration it waits in between macro-actions (a scene with furniture beside the base needs
-/// the arm to wait facing away from it). The base is the world origin: the placement annulus and
-/// the action codec measure from it, so a scene that wants the arm elsewhere moves its bodies.
+/// iiwa 14 (the released code scales it per task) or a serial arm from a URDF document, where its
+/// base stands, and the configuration it waits in between macro-actions (a scene with furniture
+/// beside the base needs the arm to wait facing away from it). The placement annulus, the
+/// action codec, the start sampler's annuli and the `beyond` goal measure from the base's
+/// vertical ([`TaskSpec::base_xy`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotMount {
+    /// Where the arm's base stands (the world origin, facing +x, in every built-in task).
+    pub base: RobotBase,
     /// Scale of the arm (1.0 = the arm as built or described).
     pub scale: f64,
     /// Bearing of the home pose about the base's vertical axis (rad; 0 faces +x), added to the
@@ -26,6 +29,34 @@ pub struct RobotMount {
     /// `None` for the arm's own (the iiwa's [`crate::arm::IIWA_HOME`], a URDF arm's zero
     /// configuration clamped into its limits).
     pub home: Option<Vec<f64>>,
+}
+
+/// Where a robot's base stands: a position and a turn about the vertical. Only a yaw: the tasks'
+/// placement annulus, heights and grasps are all about the vertical through the base (the
+/// arm stands on the floor or a table), so a tilted or wall-mounted base would need a different
+/// placement region and reach test, not just another rotation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotBase {
+    /// Position of the base link's origin in the world, m.
+    pub at: [f64; 3],
+    /// Turn of the base about the vertical, rad (0: the arm's own x axis along the world's +x).
+    pub yaw: f64,
+}
+
+impl RobotBase {
+    /// At the world origin, unturned: every built-in task's base.
+    pub const ORIGIN: RobotBase = RobotBase { at: [0.0; 3], yaw: 0.0 };
+
+    /// The base link's pose in the world, as the arm's chain is mounted
+    /// ([`crate::arm::Chain::with_mount`]); the identity for [`RobotBase::ORIGIN`].
+    pub fn frame(&self) -> crate::arm::Frame {
+        crate::arm::Frame::new(glam::DVec3::from_array(self.at), glam::DQuat::from_rotation_z(self.yaw))
+    }
+
+    /// Whether every value is finite.
+    pub fn is_finite(&self) -> bool {
+        self.at.iter().all(|v| v.is_finite()) && self.yaw.is_finite()
+    }
 }
 
 /// A serial arm described by a URDF document, as a task names it.
@@ -44,9 +75,9 @@ pub const URDF_LINK_RADIUS: f32 = 0.05;
 
 impl RobotMount {
     /// The released stacking tasks' arm: scale 1.2, waiting towards +x.
-    pub const STACKING: RobotMount = RobotMount { scale: 1.2, home_bearing: 0.0, urdf: None, home: None };
+    pub const STACKING: RobotMount = RobotMount { base: RobotBase::ORIGIN, scale: 1.2, home_bearing: 0.0, urdf: None, home: None };
     /// The released Push-Away and Bookshelf arm: scale 1.0, waiting towards +x.
-    pub const UNSCALED: RobotMount = RobotMount { scale: 1.0, home_bearing: 0.0, urdf: None, home: None };
+    pub const UNSCALED: RobotMount = RobotMount { base: RobotBase::ORIGIN, scale: 1.0, home_bearing: 0.0, urdf: None, home: None };
 
     /// The arm of the URDF document `xml` read from `path`, unscaled, at its own home.
     pub fn from_urdf(path: impl Into<std::path::PathBuf>, xml: &str) -> RobotMount {
@@ -56,8 +87,17 @@ impl RobotMount {
     /// The arm this mount describes: the iiwa 14 ([`crate::arm::Arm::iiwa14_mounted`]), or the
     /// URDF's serial chain (base and tip found by [`crate::arm::Chain::urdf_endpoints`]) with its
     /// link offsets and prismatic travel scaled, capsules of [`URDF_LINK_RADIUS`] and the default
-    /// gripper (both scaled too); then the home configuration.
+    /// gripper (both scaled too); then the home configuration; then the base stood where
+    /// [`RobotMount::base`] says (an unmoved base mounts the identity, which changes nothing).
     pub fn build_arm(&self) -> Result<crate::arm::Arm, crate::arm::ArmError> {
+        if !self.base.is_finite() {
+            return Err(crate::arm::ArmError::InvalidParameter(format!("base {:?}", self.base)));
+        }
+        self.build_unmounted()?.with_mount(self.base.frame())
+    }
+
+    /// The arm at the world origin, before [`RobotMount::base`] is applied.
+    fn build_unmounted(&self) -> Result<crate::arm::Arm, crate::arm::ArmError> {
         use crate::arm::{Arm, Chain, Gripper, JointKind};
         let turned = |mut home: Vec<f64>| {
             if let Some(first) = home.first_mut() {
@@ -101,16 +141,18 @@ impl RobotMount {
 /// Where the start sampler draws one object's x, y.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StartRegion {
-    /// The placement annulus ([`Reach::radius`]) at any bearing: the released sampler.
+    /// The placement annulus ([`Reach::radius`] about the base) at any bearing: the released
+    /// sampler.
     Placement,
-    /// Radius in `radius` from the base, bearing (rad, 0 = +x) in `bearing`.
+    /// Radius in `radius` from the base's vertical ([`TaskSpec::base_xy`]), world bearing (rad,
+    /// 0 = +x, whatever the base's yaw) in `bearing`.
     Annulus {
         /// `[min, max]`, m.
         radius: [f32; 2],
         /// `[lo, hi]`, rad.
         bearing: [f32; 2],
     },
-    /// x in `[min[0], max[0]]`, y in `[min[1], max[1]]`.
+    /// x in `[min[0], max[0]]`, y in `[min[1], max[1]]`: world coordinates.
     Rect {
         /// Lower corner, m.
         min: [f32; 2],
@@ -340,6 +382,13 @@ impl TaskSpec {
         self.objects.len()
     }
 
+    /// The horizontal position of the robot's base ([`RobotMount::base`]): the centre of the
+    /// placement annulus the codec decodes onto, of the start sampler's annuli and of the
+    /// `beyond` goal's distance. `[0, 0]` in every built-in task.
+    pub fn base_xy(&self) -> [f32; 2] {
+        [self.robot.base.at[0] as f32, self.robot.base.at[1] as f32]
+    }
+
     /// How object `i` starts.
     pub fn object_start(&self, i: usize) -> ObjectStart {
         self.start.get(i).copied().unwrap_or(ObjectStart::PLACEMENT)
@@ -350,10 +399,11 @@ impl TaskSpec {
     /// released sampler is [`ObjectStart::PLACEMENT`], and it draws the same four numbers per
     /// object, so every task's start states are those of the code before per-object starts.
     pub fn start_pose(&self, i: usize, u: &[f32; 4]) -> Pose {
+        let [cx, cy] = self.base_xy();
         let polar = |bearing: [f32; 2], radius: [f32; 2]| {
             let th = reparameterize(u[0], bearing[0], bearing[1]);
             let r = reparameterize(u[1], radius[0], radius[1]);
-            (r * th.cos(), r * th.sin())
+            (cx + r * th.cos(), cy + r * th.sin())
         };
         match self.object_start(i) {
             ObjectStart::Fixed(p) => p,

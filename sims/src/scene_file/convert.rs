@@ -5,7 +5,9 @@
 use super::error::{Locator, SceneFileError};
 use super::format::{BodyFile, ColourFile, GoalFile, JointFile, ObjectStartFile, OverrideFile, PoseFile, SceneFile, ShapeFile};
 use super::mesh;
-use crate::manip::{Codec, Goal, HingeObs, MAX_GOAL_DEPTH, ObjectStart, Profile, Reach, RobotMount, StartRegion, TaskSpec, UrdfArm};
+use crate::manip::{
+    Codec, Goal, HingeObs, MAX_GOAL_DEPTH, ObjectStart, Profile, Reach, RobotBase, RobotMount, StartRegion, TaskSpec, UrdfArm,
+};
 use crate::scene::{BodyDesc, BodyId, BodyKind, FrictionCombine, JointDesc, JointId, JointKind, Material, Part, Pose, Scene, Shape};
 use crate::tasks::{TaskOptions, apply_profile};
 use glam::{EulerRot, Quat, Vec3};
@@ -23,6 +25,8 @@ type R<T> = Result<T, SceneFileError>;
 struct Ctx<'a> {
     loc: Locator<'a>,
     dir: &'a Path,
+    /// Recorded mesh vertices by the path the file writes, used instead of reading the file.
+    meshes: Option<&'a std::collections::BTreeMap<String, Vec<Vec3>>>,
     bodies: HashMap<String, BodyId>,
     joints: HashMap<String, JointId>,
 }
@@ -102,8 +106,12 @@ impl Ctx<'_> {
             if !(scale.is_finite() && scale > 0.0) {
                 return Err(self.err(span, format!("{key}.scale"), "must be a positive finite number"));
             }
-            let points = mesh::read_points(&path)
-                .map_err(|e| self.err(span.clone(), format!("{key}.mesh"), format!("'{}': {e}", path.display())))?;
+            let points = match self.meshes.and_then(|m| m.get(rel)) {
+                Some(recorded) => mesh::check_points(recorded.clone())
+                    .map_err(|e| self.err(span.clone(), format!("{key}.mesh"), format!("the recorded copy of '{rel}': {e}")))?,
+                None => mesh::read_points(&path)
+                    .map_err(|e| self.err(span.clone(), format!("{key}.mesh"), format!("'{}': {e}", path.display())))?,
+            };
             Shape::ConvexHull { points: points.into_iter().map(|p| p * scale as f32).collect() }
         };
         let flat = matches!(shape, Shape::ConvexHull { .. }) && shape.volume().partial_cmp(&1e-9) != Some(std::cmp::Ordering::Greater);
@@ -261,9 +269,16 @@ impl Ctx<'_> {
 }
 
 /// Converts a parsed file into the task it describes under `options`.
-pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options: &TaskOptions, urdf: Option<&str>) -> R<TaskSpec> {
+pub(super) fn to_spec(
+    file: &SceneFile,
+    loc: Locator<'_>,
+    origin: &Path,
+    options: &TaskOptions,
+    attached: super::Attached<'_>,
+) -> R<TaskSpec> {
     let dir = origin.parent().unwrap_or(Path::new(""));
-    let mut cx = Ctx { loc, dir, bodies: HashMap::new(), joints: HashMap::new() };
+    let urdf = attached.urdf;
+    let mut cx = Ctx { loc, dir, meshes: attached.meshes, bodies: HashMap::new(), joints: HashMap::new() };
     if file.format.get_ref() != super::format::FORMAT_V1 {
         return Err(cx.err(
             file.format.span(),
@@ -421,6 +436,17 @@ pub(super) fn to_spec(file: &SceneFile, loc: Locator<'_>, origin: &Path, options
             "released" => Codec::Released,
             other => return Err(cx.err(c.span(), "profiles.codec", format!("unknown codec '{other}' (paper or released)"))),
         };
+    }
+    if let Some(c) = over.and_then(|o| o.settle.as_ref()) {
+        let rule = match c.get_ref().as_str() {
+            "fast" => crate::manip::Settle::FAST,
+            "reference" => crate::manip::Settle::REFERENCE,
+            other => return Err(cx.err(c.span(), "profiles.settle", format!("unknown settle rule '{other}' (fast or reference)"))),
+        };
+        // A settle rule the caller asks for (`TaskOptions::settle`) wins over the file's.
+        if options.settle.is_none() {
+            spec.settle = rule;
+        }
     }
     if let Some(s) = file.start.get_ref().settle {
         spec.settle_start = s;
@@ -658,7 +684,7 @@ fn penetration(a: &crate::scene::BodyParts, pa: &Pose, b: &crate::scene::BodyPar
 }
 
 /// `[robot]`: the built-in arm or a URDF file (read here, relative to the scene file, unless
-/// `urdf` gives its recorded text), its scale and home. An arm that names a URDF or a home is
+/// `urdf` gives its recorded text), its base, scale and home. An arm that names a URDF or a home is
 /// built once here, so a bad URDF or home is an error at its line rather than at planning.
 fn robot(cx: &Ctx<'_>, r: &Spanned<super::format::RobotFile>, urdf: Option<&str>) -> R<RobotMount> {
     let f = r.get_ref();
@@ -695,7 +721,23 @@ fn robot(cx: &Ctx<'_>, r: &Spanned<super::format::RobotFile>, urdf: Option<&str>
             Some(UrdfArm { path: rel.get_ref().into(), xml: xml.into() })
         }
     };
-    let mount = RobotMount { scale: f.scale, home_bearing: f.home_bearing, urdf, home };
+    let base = match &f.base {
+        None => RobotBase::ORIGIN,
+        Some(b) => {
+            let base = RobotBase { at: b.get_ref().at, yaw: b.get_ref().yaw };
+            // Within the world the simulator keeps bodies in: an arm beyond it reaches nothing.
+            let limit = f64::from(crate::manip::WORLD_LIMIT);
+            if !base.is_finite() || base.at.iter().any(|v| v.abs() > limit) {
+                return Err(cx.err(
+                    b.span(),
+                    "robot.base",
+                    format!("`at` must be finite and within {limit} m of the origin, `yaw` finite"),
+                ));
+            }
+            base
+        }
+    };
+    let mount = RobotMount { base, scale: f.scale, home_bearing: f.home_bearing, urdf, home };
     if mount.urdf.is_some() || mount.home.is_some() {
         mount.build_arm().map_err(|e| {
             let message = e.to_string();

@@ -122,14 +122,31 @@ fn overrides(base: &TaskSpec, spec: &TaskSpec) -> String {
     if spec.codec != default_codec(spec.profile) {
         writeln!(s, "codec = {:?}", codec_name(spec.codec)).ok();
     }
+    if let Some(name) = settle_name(spec).filter(|_| spec.settle != profile_settle(spec)) {
+        writeln!(s, "settle = {name:?}").ok();
+    }
     s
+}
+
+/// The profile's own settle rule for `spec`.
+fn profile_settle(spec: &TaskSpec) -> crate::manip::Settle {
+    apply_profile(spec.clone(), &TaskOptions::profile(spec.profile)).settle
+}
+
+/// The file's name for `spec`'s settle rule, when it has one.
+fn settle_name(spec: &TaskSpec) -> Option<&'static str> {
+    use crate::manip::Settle;
+    [("fast", Settle::FAST), ("reference", Settle::REFERENCE)].into_iter().find(|(_, s)| *s == spec.settle).map(|(n, _)| n)
 }
 
 fn expressible(spec: &TaskSpec) -> Result<(), NotExpressible> {
     let fail = |m: String| Err(NotExpressible(m));
     let d = apply_profile(spec.clone(), &TaskOptions::profile(spec.profile));
-    if d.settle != spec.settle || d.carry != spec.carry || d.orientation != spec.orientation {
-        return fail(format!("its settle rule, carrying or orientation encoding differs from the {} profile's", spec.profile.name()));
+    if d.carry != spec.carry || d.orientation != spec.orientation {
+        return fail(format!("its carrying or orientation encoding differs from the {} profile's", spec.profile.name()));
+    }
+    if d.settle != spec.settle && settle_name(spec).is_none() {
+        return fail("its settle rule is neither `fast` nor `reference`".into());
     }
     let mut seen = std::collections::HashSet::new();
     if let Some(b) = spec.scene.bodies.iter().find(|b| !seen.insert(b.name.as_str())) {
@@ -210,6 +227,10 @@ pub fn to_toml_profiles(base: &TaskSpec, other: Option<&TaskSpec>, summary: &str
             Some(u) => writeln!(w, "\n[robot]\nurdf = {:?}", u.path.display().to_string()),
         }
         .ok();
+        if r.base != crate::manip::RobotBase::ORIGIN {
+            let [x, y, z] = r.base.at;
+            writeln!(w, "base = {{ at = [{x:?}, {y:?}, {z:?}], yaw = {:?} }}", r.base.yaw).ok();
+        }
         writeln!(w, "scale = {}\nhome_bearing = {}", r.scale, r.home_bearing).ok();
         if let Some(home) = &r.home {
             writeln!(w, "home = [{}]", home.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(", ")).ok();

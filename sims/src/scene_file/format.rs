@@ -137,10 +137,13 @@ pub struct ActionsFile {
     pub untie: Vec<Spanned<String>>,
 }
 
-/// `[robot]`: the arm (built-in or a URDF file) and how it waits at the origin.
+/// `[robot]`: the arm (built-in or a URDF file), where its base stands and how it waits.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotFile {
+    /// Where the base stands (default: the world origin, unturned).
+    #[serde(default)]
+    pub base: Option<Spanned<BaseFile>>,
     /// The built-in arm: `iiwa14` (the default when `urdf` is absent).
     #[serde(default)]
     pub arm: Option<Spanned<String>>,
@@ -156,6 +159,19 @@ pub struct RobotFile {
     /// Home configuration, one value per moving joint (default: the arm's own).
     #[serde(default)]
     pub home: Option<Spanned<Vec<f64>>>,
+}
+
+/// `base = { at = [x, y, z], yaw = rad }`: the robot base's position and turn about the
+/// vertical (no roll or pitch: the placement region is about the base's vertical).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseFile {
+    /// Position of the base link's origin, m.
+    #[serde(default)]
+    pub at: [f64; 3],
+    /// Turn about the vertical, rad.
+    #[serde(default)]
+    pub yaw: f64,
 }
 
 fn one() -> f64 {
@@ -200,6 +216,10 @@ pub struct OverrideFile {
     /// The action codec whatever the profile's own (`paper` or `released`).
     #[serde(default)]
     pub codec: Option<Spanned<String>>,
+    /// The settle rule whatever the profile's own (`fast`: the paper profile's rest rule at
+    /// 60 Hz, or `reference`: the released state-change rule at 240 Hz).
+    #[serde(default)]
+    pub settle: Option<Spanned<String>>,
 }
 
 /// A goal: `type` is `above`, `tower`, `sorted-bands`, `beyond`, `below`, `near` or `launched`;

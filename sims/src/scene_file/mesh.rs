@@ -30,10 +30,29 @@ pub fn read_points(path: &Path) -> Result<Vec<Vec3>, MeshError> {
         Some("stl") => stl(&bytes)?,
         _ => return Err(MeshError::Format),
     };
+    check_points(points)
+}
+
+/// `points` if a hull can be made of them (at least four, all finite): what [`read_points`]
+/// requires of a file, and what a run's recorded copy of one must satisfy too.
+pub fn check_points(points: Vec<Vec3>) -> Result<Vec<Vec3>, MeshError> {
     if points.len() < 4 || points.iter().any(|p| !p.is_finite()) {
         return Err(MeshError::TooFew(points.iter().filter(|p| p.is_finite()).count()));
     }
     Ok(points)
+}
+
+/// A 64-bit FNV-1a hash of `points`' coordinates (their `f32` bits, little-endian, in order): how
+/// a run's record of a mesh's vertices is checked for edits. Not a security measure: it tells an
+/// accidental or careless edit, not a deliberate forgery.
+pub fn points_hash(points: &[Vec3]) -> u64 {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let mut h = OFFSET;
+    for byte in points.iter().flat_map(|p| p.to_array()).flat_map(|c| c.to_bits().to_le_bytes()) {
+        h = (h ^ u64::from(byte)).wrapping_mul(PRIME);
+    }
+    h
 }
 
 fn triple<'a>(mut words: impl Iterator<Item = &'a str>, what: &'static str) -> Result<Vec3, MeshError> {
@@ -80,6 +99,21 @@ pub fn stl(bytes: &[u8]) -> Result<Vec<Vec3>, MeshError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_points_hash_changes_with_any_coordinate_and_their_order() {
+        let pts = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        // FNV-1a of no bytes is its offset basis.
+        assert_eq!(points_hash(&[]), 0xcbf2_9ce4_8422_2325);
+        let h = points_hash(&pts);
+        assert_eq!(h, points_hash(&pts.clone()));
+        let mut moved = pts;
+        moved[3].z = f32::from_bits(1.0f32.to_bits() + 1);
+        assert_ne!(h, points_hash(&moved), "one ulp is a different mesh");
+        assert_ne!(h, points_hash(&[Vec3::X, Vec3::ZERO, Vec3::Y, Vec3::Z]));
+        assert_eq!(check_points(pts[..3].to_vec()), Err(MeshError::TooFew(3)));
+        assert_eq!(check_points(vec![Vec3::NAN; 5]), Err(MeshError::TooFew(0)));
+    }
 
     #[test]
     fn obj_and_both_stl_flavours_give_their_vertices() {

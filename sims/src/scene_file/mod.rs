@@ -18,11 +18,12 @@ pub use convert::{MAX_START_OVERLAP, tower_height};
 pub use emit::{NotExpressible, to_toml, to_toml_profiles};
 pub use error::SceneFileError;
 pub use format::{FORMAT_V1, SceneFile};
-pub use reach::{PlacementReach, check_reach, placement_reach};
+pub use reach::{PlacementReach, check_reach, placement_reach, start_reach};
 
 use crate::manip::TaskSpec;
 use crate::tasks::TaskOptions;
 use error::Locator;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The built-in tasks' files, by name, embedded in the binary.
@@ -90,9 +91,46 @@ pub fn load_scene(text: &str, origin: &Path, options: &TaskOptions) -> Result<Ta
 /// [`load_scene`] with the text of the URDF file `[robot] urdf` names given (a run's record of it)
 /// rather than read from its path.
 pub fn load_scene_with(text: &str, origin: &Path, options: &TaskOptions, urdf: Option<&str>) -> Result<TaskSpec, SceneFileError> {
+    load_scene_attached(text, origin, options, Attached { urdf, meshes: None })
+}
+
+/// The files a scene file names, as a run recorded them, to be used instead of reading the files
+/// again (which may since have moved or changed). A file the record lacks is read from its path.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Attached<'a> {
+    /// The text of the URDF file `[robot] urdf` names.
+    pub urdf: Option<&'a str>,
+    /// The vertices of mesh files (before the shape's `scale`), by the path as the scene file
+    /// writes it (`mesh = "wedge.obj"`).
+    pub meshes: Option<&'a BTreeMap<String, Vec<glam::Vec3>>>,
+}
+
+/// [`load_scene`] with the URDF text and mesh vertices of `attached` standing in for the files.
+/// Recorded vertices must still make a hull (at least four finite, not all in one plane), or the
+/// shape's line is named as for a bad file.
+pub fn load_scene_attached(text: &str, origin: &Path, options: &TaskOptions, attached: Attached<'_>) -> Result<TaskSpec, SceneFileError> {
     let file = parse_scene(text, origin)?;
     let name = origin.display().to_string();
-    convert::to_spec(&file, Locator::new(&name, text), origin, options, urdf)
+    convert::to_spec(&file, Locator::new(&name, text), origin, options, attached)
+}
+
+/// The mesh files the scene file `text` (read from `origin`) names, once each in file order: the
+/// path as written and resolved against the scene file. Empty when it names none or does not
+/// parse.
+pub fn mesh_paths(text: &str, origin: &Path) -> Vec<(String, std::path::PathBuf)> {
+    let Ok(file) = parse_scene(text, origin) else { return vec![] };
+    let dir = origin.parent().unwrap_or(Path::new(""));
+    let mut out: Vec<(String, std::path::PathBuf)> = vec![];
+    for b in &file.bodies {
+        let b = b.get_ref();
+        let shapes = b.shape.iter().chain(b.parts.iter().map(|p| &p.get_ref().shape));
+        for rel in shapes.filter_map(|s| s.get_ref().mesh.clone()) {
+            if !out.iter().any(|(r, _)| *r == rel) {
+                out.push((rel.clone(), dir.join(&rel)));
+            }
+        }
+    }
+    out
 }
 
 /// The path of the URDF file the scene file `text` (read from `origin`) names in `[robot] urdf`,

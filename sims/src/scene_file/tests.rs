@@ -174,6 +174,7 @@ prop_compose! {
         starts in prop::collection::vec((0..4usize, f32s(0.0, 1.0), f32s(-3.0, 3.0), f32s(0.0, 1.0), prop::option::of(f32s(-3.0, 3.0))), 5),
         colours in prop::collection::vec(prop::option::of((f32s(0.0, 1.0), f32s(0.0, 1.0), f32s(0.0, 1.0))), 8),
         home in prop::option::of(-0.15..0.15f64),
+        base in prop::option::of((-2.0..2.0f64, -2.0..2.0f64, 0.0..0.5f64, -3.0..3.0f64)),
         height in f32s(0.0, 1.0),
         profile in prop_oneof![Just(Profile::Paper), Just(Profile::Reference)],
         linking in any::<bool>(),
@@ -223,6 +224,7 @@ prop_compose! {
         let start = if start.iter().all(|s| *s == ObjectStart::PLACEMENT) { vec![] } else { start };
         let robot = crate::manip::RobotMount {
             home: home.map(|d| crate::arm::IIWA_HOME.iter().map(|v| v + d).collect()),
+            base: base.map_or(crate::manip::RobotBase::ORIGIN, |(x, y, z, yaw)| crate::manip::RobotBase { at: [x, y, z], yaw }),
             ..crate::manip::RobotMount::STACKING
         };
         let spec = TaskSpec {
@@ -498,9 +500,11 @@ fn a_placement_region_out_of_the_arms_reach_is_refused_and_a_partly_reachable_on
     let e = check(&placement("[2.0, 2.5]")).unwrap_err();
     assert_eq!((e.line, e.column, e.key.as_str()), (10, 10, "placement.radius"), "{e}");
     assert!(e.to_string().starts_with("my.toml:10:10: `placement.radius`: the arm reaches at most"), "{e}");
-    let w = check(&placement("[0.5, 1.6]")).unwrap().expect("a warning");
-    assert!(w.message.contains("extends to"), "{w}");
-    assert_eq!(check(&placement("[0.45, 0.65]")).unwrap(), None);
+    let w = check(&placement("[0.5, 1.6]")).unwrap();
+    assert!(w.len() == 1 && w[0].message.contains("extends to"), "{w:?}");
+    // The objects start on that annulus too: said in the same warning, not once more each.
+    assert!(w[0].message.contains("'a', 'b' start on it"), "{w:?}");
+    assert_eq!(check(&placement("[0.45, 0.65]")).unwrap(), vec![]);
     // The bound is the chain's (the iiwa 14 reaches about 0.8 m from its shoulder to the flange,
     // plus the tool), so it grows with the arm's scale.
     assert!((0.85..1.2).contains(&iiwa.reach()), "{}", iiwa.reach());
@@ -509,16 +513,179 @@ fn a_placement_region_out_of_the_arms_reach_is_refused_and_a_partly_reachable_on
     for &(name, text) in BUILTIN {
         let spec = load_builtin(name, &TaskOptions::default()).unwrap().unwrap();
         let arm = spec.robot.build_arm().unwrap();
-        assert_eq!(check_reach(text, Path::new(name), &spec, &arm), Ok(None), "{name}");
+        assert_eq!(check_reach(text, Path::new(name), &spec, &arm), Ok(vec![]), "{name}");
     }
 }
 
 #[test]
 fn the_reach_of_a_region_combines_its_horizontal_and_vertical_extent() {
     let reach = crate::manip::Reach { radius: [0.3, 0.4], height: [0.1, 0.9], z_clip: 0.5 };
-    let r = placement_reach(&reach, glam::DVec3::new(0.0, 0.0, 0.2), 1.0);
+    let r = placement_reach(&reach, [0.0, 0.0], glam::DVec3::new(0.0, 0.0, 0.2), 1.0);
     assert!((r.nearest - 0.3).abs() < 1e-6, "the shoulder's height is inside the clipped heights");
     assert!((r.farthest - 0.4f64.hypot(0.3)).abs() < 1e-6, "the clip caps the heights at 0.5");
-    let r = placement_reach(&reach, glam::DVec3::new(1.0, 0.0, 0.0), 0.5);
+    let r = placement_reach(&reach, [0.0, 0.0], glam::DVec3::new(1.0, 0.0, 0.0), 0.5);
     assert!((r.nearest - 0.6f64.hypot(0.1)).abs() < 1e-6 && r.none_reachable() && r.partly_unreachable());
+    // About another centre, the same shoulder is as far from the annulus as its offset says.
+    let r = placement_reach(&reach, [0.0, 1.0], glam::DVec3::new(0.0, 1.0, 0.2), 1.0);
+    assert!((r.nearest - 0.3).abs() < 1e-6 && (r.farthest - 0.4f64.hypot(0.3)).abs() < 1e-6, "{r:?}");
+}
+
+/// SMALL with a `[robot]` table holding `robot` (before the bodies' array of tables).
+fn with_robot(robot: &str) -> String {
+    SMALL.replacen("\n[[bodies]]", &format!("\n[robot]\n{robot}\n\n[[bodies]]"), 1)
+}
+
+#[test]
+fn a_moved_base_moves_the_arm_and_everything_measured_from_the_base() {
+    let text = with_robot("scale = 1.2\nbase = { at = [0.5, 1.5, 0.1], yaw = 0.7 }");
+    let spec = load(&text).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(spec.robot.base, crate::manip::RobotBase { at: [0.5, 1.5, 0.1], yaw: 0.7 });
+    assert_eq!(spec.base_xy(), [0.5, 1.5]);
+    // The arm is the unmoved one, carried by the base's transform: every link frame of every
+    // configuration, and the shoulder its reach is measured from.
+    let moved = spec.robot.build_arm().unwrap();
+    let unmoved = crate::manip::RobotMount { base: crate::manip::RobotBase::ORIGIN, ..spec.robot.clone() }.build_arm().unwrap();
+    assert_eq!(moved.reach(), unmoved.reach());
+    let mount = spec.robot.base.frame();
+    let (mut fa, mut fb) = (crate::arm::Fk::new(moved.chain()), crate::arm::Fk::new(unmoved.chain()));
+    for q in [moved.home().to_vec(), vec![0.3, -0.5, 0.2, -1.2, 0.4, 0.9, -0.6]] {
+        moved.chain().forward(&q, &mut fa);
+        unmoved.chain().forward(&q, &mut fb);
+        for (a, b) in fa.frames.iter().zip(&fb.frames) {
+            let want = mount.mul(b);
+            assert!((a.translation - want.translation).length() < 1e-12 && a.rotation.dot(want.rotation).abs() > 1.0 - 1e-12);
+        }
+    }
+    assert!((moved.base_anchor() - mount.transform_point(unmoved.base_anchor())).length() < 1e-12);
+    // The codec decodes onto the annulus about the base, and starts on the placement annulus
+    // are drawn about it too.
+    let mut raw = vec![0.0f32; spec.action_dim()];
+    for (i, th) in [-0.9f32, -0.2, 0.4, 0.95].into_iter().enumerate() {
+        raw[spec.action_dim() - 4] = th;
+        raw[spec.action_dim() - 3] = 0.3 * i as f32 - 0.5;
+        let Some(crate::manip::MacroAction::PickPlace { position, .. }) = spec.decode(&raw) else { panic!("a PickPlace") };
+        let r = (position[0] - 0.5).hypot(position[1] - 1.5);
+        assert!((spec.reach.radius[0] - 1e-5..spec.reach.radius[1] + 1e-5).contains(&r), "{position:?}");
+        let p = spec.start_pose(0, &[th, 0.3 * i as f32 - 0.5, 0.0, 0.0]).translation;
+        assert!((spec.reach.radius[0] - 1e-5..spec.reach.radius[1] + 1e-5).contains(&(p.x - 0.5).hypot(p.y - 1.5)), "{p:?}");
+    }
+    // Written back, the base is kept.
+    let back = load(&to_toml(&spec, "moved").unwrap()).unwrap();
+    assert_eq!(back, spec);
+    // A base that is not a finite pose inside the world, or that tilts, is refused at its line.
+    let e = err(&with_robot("base = { at = [0.0, inf, 0.0] }"));
+    assert_eq!((e.line, e.key.as_str()), (10, "robot.base"), "{e}");
+    let e = err(&with_robot("base = { at = [60.0, 0.0, 0.0] }"));
+    assert_eq!(e.key, "robot.base", "{e}");
+    let e = err(&with_robot("base = { at = [0.0, 0.0, 0.0], rpy = [0.1, 0.0, 0.0] }"));
+    assert!(e.line == 10 && e.message.contains("unknown field `rpy`"), "{e}");
+    // The default base is the identity mount: the arm is exactly the one built before bases.
+    let plain = load(&with_robot("scale = 1.2")).unwrap();
+    assert_eq!(plain.robot.base, crate::manip::RobotBase::ORIGIN);
+    assert_eq!(*plain.robot.build_arm().unwrap().chain().mount(), crate::arm::Frame::IDENTITY);
+    assert_eq!(plain.robot.build_arm().unwrap(), crate::arm::Arm::iiwa14(1.2).unwrap());
+}
+
+#[test]
+fn start_regions_out_of_the_arms_reach_are_refused_and_partly_reachable_ones_warned() {
+    let check = |text: &str| {
+        let spec = load(text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        check_reach(text, Path::new("my.toml"), &spec, &spec.robot.build_arm().unwrap())
+    };
+    assert_eq!(check(SMALL), Ok(vec![]), "the default start, the placement annulus at 5 cm, is within reach");
+    // A box far out: no start state lets the arm pick 'a'.
+    let far_box = with_start("\n[start.objects.a]\nregion = { min = [2.0, 2.0], max = [2.2, 2.2] }\n");
+    let e = check(&far_box).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (10, "start.objects.a.region"), "{e}");
+    assert!(e.message.contains("'a' starts in its region") && e.message.contains("never be picked"), "{e}");
+    // A fixed pose out of reach, and a start height the arm cannot get down or up to.
+    let e = check(&with_start("\n[start.objects.b]\npose = { at = [0.0, -2.5, 0.05] }\n")).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (10, "start.objects.b.pose"), "{e}");
+    let e = check(&SMALL.replace("z = [0.05, 0.05]", "z = [3.0, 0.05]")).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (7, "start.z"), "{e}");
+    assert!(e.message.contains("'a' starts on the placement annulus at z = 3 m"), "{e}");
+    // Part of an annulus out of reach is a warning naming the object, as is part of a box.
+    let w = check(&with_start("\n[start.objects.a]\nregion = { radius = [0.5, 1.8], bearing = [0.0, 0.5] }\n")).unwrap();
+    assert!(w.len() == 1 && w[0].key == "start.objects.a.region" && w[0].message.contains("up to"), "{w:?}");
+    let w = check(&with_start("\n[start.objects.b]\nregion = { min = [0.5, -0.1], max = [1.5, 0.1] }\n")).unwrap();
+    assert!(w.len() == 1 && w[0].key == "start.objects.b.region", "{w:?}");
+    // The far box is reachable once the base stands beside it.
+    let beside = far_box.replacen("\n[[bodies]]", "\n[robot]\nbase = { at = [1.6, 2.1, 0.0] }\n\n[[bodies]]", 1);
+    assert_eq!(check(&beside), Ok(vec![]));
+}
+
+#[test]
+fn the_reach_of_a_start_region_is_exact_for_sectors_and_boxes() {
+    let spec = |start: ObjectStart| {
+        let mut s = load(SMALL).unwrap();
+        s.start = vec![start, ObjectStart::PLACEMENT];
+        s
+    };
+    let sampled = |region| ObjectStart::Sampled { region, yaw: None };
+    let z = 0.05;
+    // A quarter annulus towards +x, seen from a shoulder on the far side (bearing π): the nearest
+    // point is an inner corner's radius... along the straight edges, the farthest the outer arc.
+    let sector =
+        spec(sampled(StartRegion::Annulus { radius: [0.5, 1.0], bearing: [-0.25 * std::f32::consts::PI, 0.25 * std::f32::consts::PI] }));
+    let anchor = glam::DVec3::new(-1.0, 0.0, z);
+    let r = start_reach(&sector, 0, anchor, 10.0);
+    let inner = (0.5 * std::f64::consts::FRAC_PI_4.cos() + 1.0).hypot(0.5 * std::f64::consts::FRAC_PI_4.sin());
+    assert!((r.nearest - inner).abs() < 1e-6, "{r:?} vs {inner}");
+    assert!((r.farthest - 2.0).abs() < 1e-6, "{r:?}");
+    // From inside the sector's bearings the nearest point is straight out.
+    let r = start_reach(&sector, 0, glam::DVec3::new(0.2, 0.0, z + 0.3), 10.0);
+    assert!((r.nearest - 0.3f64.hypot(0.3)).abs() < 1e-6, "{r:?}");
+    // A box: the nearest and farthest corners or faces.
+    let rect = spec(sampled(StartRegion::Rect { min: [1.0, -0.5], max: [2.0, 0.5] }));
+    let r = start_reach(&rect, 0, glam::DVec3::new(0.0, 0.0, z), 10.0);
+    assert!((r.nearest - 1.0).abs() < 1e-6 && (r.farthest - 2.0f64.hypot(0.5)).abs() < 1e-6, "{r:?}");
+    // A fixed pose is one point.
+    let fixed = spec(ObjectStart::Fixed(Pose::from_translation(Vec3::new(0.0, 0.6, 0.45))));
+    let r = start_reach(&fixed, 0, glam::DVec3::new(0.0, 0.0, 0.05), 0.5);
+    assert!((r.nearest - 0.6f64.hypot(0.4)).abs() < 1e-6 && r.nearest == r.farthest && r.none_reachable(), "{r:?}");
+}
+
+#[test]
+fn recorded_mesh_vertices_stand_in_for_a_mesh_file_that_is_gone() {
+    let dir = urdf_dir("mesh-record");
+    let obj = "v 0 0 0\nv 0.2 0 0\nv 0 0.2 0\nv 0 0 0.1\nv 0.2 0.2 0\n";
+    std::fs::write(dir.join("wedge.obj"), obj).unwrap();
+    let text = SMALL.replace("shape = { sphere = 0.05 }", "shape = { mesh = \"wedge.obj\", scale = 0.5 }");
+    let scene = dir.join("scene.toml");
+    assert_eq!(mesh_paths(&text, &scene), vec![("wedge.obj".to_string(), dir.join("wedge.obj"))]);
+    assert_eq!(mesh_paths(SMALL, &scene), vec![]);
+    let from_file = load_scene(&text, &scene, &TaskOptions::default()).unwrap();
+    let points = mesh::read_points(&dir.join("wedge.obj")).unwrap();
+    std::fs::remove_file(dir.join("wedge.obj")).unwrap();
+    let meshes = BTreeMap::from([("wedge.obj".to_string(), points.clone())]);
+    let attached = Attached { urdf: None, meshes: Some(&meshes) };
+    assert_eq!(load_scene_attached(&text, &scene, &TaskOptions::default(), attached).unwrap(), from_file);
+    // Without the record the missing file is named; a record too short for a hull is refused
+    // at the shape's line like a bad file.
+    assert_eq!(load_scene(&text, &scene, &TaskOptions::default()).unwrap_err().key, "bodies.b.shape.mesh");
+    let short = BTreeMap::from([("wedge.obj".to_string(), points[..3].to_vec())]);
+    let e = load_scene_attached(&text, &scene, &TaskOptions::default(), Attached { urdf: None, meshes: Some(&short) }).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (23, "bodies.b.shape.mesh"), "{e}");
+    assert!(e.message.contains("recorded copy of 'wedge.obj'"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_profile_section_may_name_the_settle_rule() {
+    use crate::manip::Settle;
+    let text = SMALL.replacen("\n[[bodies]]", "\n[profiles.paper]\nsettle = \"reference\"\n\n[[bodies]]", 1);
+    let at = |text: &str, p: Profile| load_scene(text, Path::new("my.toml"), &opts(p));
+    let paper = at(&text, Profile::Paper).unwrap();
+    assert_eq!(paper.settle, Settle::REFERENCE);
+    assert_eq!(at(SMALL, Profile::Paper).unwrap().settle, Settle::FAST, "without it, the profile's own");
+    assert_eq!(at(&text, Profile::Reference).unwrap().settle, Settle::REFERENCE);
+    // Written back, the rule is kept; a program's own rule still wins; a bad name is located.
+    assert_eq!(at(&to_toml(&paper, "s").unwrap(), Profile::Paper).unwrap(), paper);
+    let forced = load_scene(&text, Path::new("my.toml"), &TaskOptions { profile: Profile::Paper, settle: Some(Settle::FAST) }).unwrap();
+    assert_eq!(forced.settle, Settle::FAST);
+    let e = at(&text.replace("settle = \"reference\"", "settle = \"slow\""), Profile::Paper).unwrap_err();
+    assert_eq!((e.line, e.key.as_str()), (10, "profiles.settle"), "{e}");
+    let mut odd = paper.clone();
+    odd.settle.params.solver_iterations = 9;
+    assert!(to_toml(&odd, "s").is_err(), "a rule the format has no name for is not written as another");
 }

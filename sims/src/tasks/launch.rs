@@ -96,8 +96,13 @@ fn open_box(inner: f32, wall_h: f32, t: f32) -> Vec<Part> {
 
 /// The released scale; the arm waits facing +y, because at its +x home it would stand in the
 /// hanging bucket (or the released cup).
-pub const ROBOT: crate::manip::RobotMount =
-    crate::manip::RobotMount { scale: 1.2, home_bearing: std::f64::consts::FRAC_PI_2, urdf: None, home: None };
+pub const ROBOT: crate::manip::RobotMount = crate::manip::RobotMount {
+    base: crate::manip::RobotBase::ORIGIN,
+    scale: 1.2,
+    home_bearing: std::f64::consts::FRAC_PI_2,
+    urdf: None,
+    home: None,
+};
 
 /// Gap between the bucket's far wall and the gallows post (m).
 const GALLOWS_CLEARANCE: f32 = 0.04;
