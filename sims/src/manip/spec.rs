@@ -20,8 +20,8 @@ pub struct RobotMount {
     pub base: RobotBase,
     /// Scale of the arm (1.0 = the arm as built or described).
     pub scale: f64,
-    /// Bearing of the home pose about the base's vertical axis (rad; 0 faces +x), added to the
-    /// home configuration's first joint.
+    /// Bearing of the home pose about the base's vertical axis (rad; 0 faces the base's own +x,
+    /// which its yaw turns), added to the home configuration's first joint.
     pub home_bearing: f64,
     /// The arm's URDF document; `None` for the built-in iiwa 14.
     pub urdf: Option<UrdfArm>,
