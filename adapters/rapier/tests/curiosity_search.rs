@@ -1,7 +1,7 @@
 //! The mechanisms that make curiosity search efficient on a physical task, pinned on three- and
 //! five-stack (paper profile, teleporting, RND): the adaptive gate opens early on its threshold,
 //! the inserted children are the most novel of their buffer, a stack is novel to a module that
-//! has only seen scattered blocks and a tower taller than any seen so far is more novel still;
+//! has only seen scattered blocks, and how the input clip hides a tower taller than any seen;
 //! forward dynamics learns from the state before settling and so opens its gate too.
 //! Samples-to-goal itself is a distribution over seeds and is measured with `curio sweep`
 //! (docs/search-efficiency.md), not asserted here.
@@ -271,13 +271,15 @@ fn five_stack() -> RapierSim {
 }
 
 #[test]
-fn regression_a_clipped_input_normaliser_saw_a_four_block_tower_as_a_three_block_one() {
+fn a_clipped_input_normaliser_sees_a_four_block_tower_as_a_three_block_one_and_an_unclipped_one_does_not() {
     // What the search has seen halfway up five-stack: mostly scattered cubes, one state in eight
-    // a two-block tower, one in sixteen a three-block one. A four-block tower is the next step
-    // and must be the most novel thing on offer. Standardised inputs clipped at 5σ put its top
-    // cube (z = 0.35, ~6σ above the mean height) where a three-block tower's is, so RND scored
-    // the first four-block tower like the 150 three-block ones around it and selection did not
-    // come back to it (`curio plan five-stack --seed 10`: 17 expansions in 6,000 samples).
+    // a two-block tower, one in sixteen a three-block one. The paper profile's inputs are
+    // standardised and clipped at 5σ, which puts the top cube of a four-block tower (z = 0.35,
+    // ~6σ above the mean height) where a three-block tower's is, so RND scores the first
+    // four-block tower like the three-block ones around it; without the clip it stands out.
+    // The paper profile keeps the clip: over the eval seeds, taking it away sped up
+    // launch-block and slowed push-away by about 2× each and left three- and five-stack level
+    // (docs/search-efficiency.md, "Tower heights and the input clip").
     let mut sim = five_stack();
     let seen = five_stack_rows(&mut sim, 0..2048, |s| match s % 16 {
         0 => 3,
@@ -286,19 +288,20 @@ fn regression_a_clipped_input_normaliser_saw_a_four_block_tower_as_a_three_block
     });
     let three = five_stack_rows(&mut sim, 5000..5064, |_| 3);
     let four = five_stack_rows(&mut sim, 5000..5064, |_| 4);
-    let contrast = |config: WorldConfig| {
+    // Median four-block tower against the 95th percentile of the three-block ones.
+    let contrast = |clip: f32| {
+        let config = WorldConfig { inputs: curio::nn::Inputs::Standardized { clip }, ..WorldConfig::paper(RND_THRESHOLD) };
         let mut scored = three.clone();
         scored.extend_from_slice(&four);
         let novelty = rnd_novelty(config, &seen, &scored);
         let (mut t, mut f) = (novelty[..64].to_vec(), novelty[64..].to_vec());
         t.sort_by(f32::total_cmp);
         f.sort_by(f32::total_cmp);
-        // Median four-block tower against the 95th percentile of the three-block ones.
         f[32] / t[60]
     };
-    let paper = contrast(WorldConfig::paper(RND_THRESHOLD));
-    // Measured: 1.94× unclipped, 1.33× clipped at 5σ (and 1.34× at 7σ, 1.90× at 10σ).
-    assert!(paper > 1.6, "a four-block tower scored {paper}× the three-block towers' 95th percentile");
-    let clipped = contrast(WorldConfig { inputs: curio::nn::Inputs::Standardized { clip: 5.0 }, ..WorldConfig::paper(RND_THRESHOLD) });
-    assert!(clipped < 1.5, "clipped at 5σ: {clipped}×, unclipped {paper}×");
+    // Measured: 1.33× at 5σ (the paper profile's, and 1.34× at 7σ), 1.90× at 10σ, 1.94× unclipped.
+    assert_eq!(WorldConfig::paper(RND_THRESHOLD).inputs, curio::nn::Inputs::Standardized { clip: 5.0 });
+    let (clipped, unclipped) = (contrast(5.0), contrast(f32::INFINITY));
+    assert!(clipped < 1.5, "clipped at 5σ, a four-block tower scored {clipped}× the three-block towers' 95th percentile");
+    assert!(unclipped > 1.6, "unclipped, a four-block tower scored {unclipped}×, clipped {clipped}×");
 }

@@ -93,12 +93,10 @@ impl WorldConfig {
     /// 1,440 samples at lr 5e-5 × 30 passes, 659 at 3e-4 × 30 (20 seeds), 1,385 and 1,726 at
     /// 3e-4 × 15 and × 50.
     ///
-    /// Inputs are standardised and not clipped. A clip at 5σ saturated the height of a tower:
-    /// while the search has seen few towers, a fourth cube at z = 0.35 m is ~6σ above the mean
-    /// height, so a four-block tower looked like a three-block one to RND and selection lost it
-    /// among them. Five-stack (dev seeds 100–109, 60,000 samples) went from 10/10, median
-    /// 22,536 at 5σ to 9/10, 12,749 unclipped; three-stack was level (paired geometric mean of
-    /// the ratio 1.06 over 20 seeds); push-away from 9/10 to 10/10.
+    /// Inputs are standardised and clipped at 5σ. The clip saturates a tower's height while the
+    /// search has seen few towers (a fourth cube at z = 0.35 m is ~6σ above the mean height, so
+    /// RND scores a four-block tower like a three-block one); taking it away did not pay over
+    /// the eval seeds (docs/search-efficiency.md, "Tower heights and the input clip").
     pub fn paper(loss_threshold: f32) -> Self {
         Self {
             arch: MlpConfig::new(&[64, 64], Activation::Tanh),
@@ -107,7 +105,7 @@ impl WorldConfig {
             epochs: PAPER_EPOCHS,
             window: Some(1024),
             loss_threshold,
-            inputs: Inputs::Standardized { clip: f32::INFINITY },
+            inputs: Inputs::Standardized { clip: 5.0 },
             train_infeasible: false,
             dynamics_input: DynamicsInput::Parent,
         }
