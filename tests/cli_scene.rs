@@ -18,19 +18,9 @@ fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/scenes").join(name)
 }
 
-/// The one error line of a refused command, which exits 2.
-fn one_error_line(o: &Output) -> String {
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-    common::one_error_line(o)
-}
-
-#[test]
-fn a_scene_file_with_mixed_blocks_plans_and_replays_without_the_file() {
-    let dir = tmp("mixed");
-    let scene = dir.join("mixed-tower.toml");
-    std::fs::copy(data("mixed-tower.toml"), &scene).unwrap();
-    let out = dir.join("run");
-    // Measured (teleporting, one thread): seeds 0, 1, 2 solve after 2,427, 889 and 1,027 samples.
+/// `curio plan --scene SCENE` teleporting on one thread with seed 2 and 3,000 samples (the
+/// mixed tower's measured run) into `out`, which must succeed.
+fn plan_mixed_tower(scene: &Path, out: &Path) {
     let o = curio(&[
         "plan",
         "--scene",
@@ -46,6 +36,22 @@ fn a_scene_file_with_mixed_blocks_plans_and_replays_without_the_file() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+}
+
+/// The one error line of a refused command, which exits 2.
+fn one_error_line(o: &Output) -> String {
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    common::one_error_line(o)
+}
+
+#[test]
+fn a_scene_file_with_mixed_blocks_plans_and_replays_without_the_file() {
+    let dir = tmp("mixed");
+    let scene = dir.join("mixed-tower.toml");
+    std::fs::copy(data("mixed-tower.toml"), &scene).unwrap();
+    let out = dir.join("run");
+    // Measured (teleporting, one thread): seeds 0, 1, 2 solve after 2,427, 889 and 1,027 samples.
+    plan_mixed_tower(&scene, &out);
     let run = common::run_json(&out);
     assert_eq!(run["task"], "mixed-tower");
     assert_eq!(run["samples"], 1027, "the measured run");
@@ -271,21 +277,7 @@ fn a_mesh_is_recorded_in_the_run_and_replays_after_the_file_is_gone_or_changed()
     let scene = dir.join("ramp.toml");
     std::fs::write(&scene, &text).unwrap();
     let out = dir.join("run");
-    let o = curio(&[
-        "plan",
-        "--scene",
-        scene.to_str().unwrap(),
-        "--seed",
-        "2",
-        "--no-arm",
-        "--threads",
-        "1",
-        "--max-samples",
-        "3000",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    plan_mixed_tower(&scene, &out);
     let run = common::run_json(&out);
     // A fixed body 2.8 m from the tower changes nothing about it: the 1,027 samples of the
     // mixed-tower run without it.

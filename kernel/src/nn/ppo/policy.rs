@@ -3,6 +3,7 @@
 
 use super::{ActorCritic, Algo, PolicyConfig, UpdateStats};
 use crate::error::Error;
+use crate::nn::Mlp;
 use crate::nn::gaussian;
 use crate::nn::io::{TensorReader, TensorWriter};
 use crate::policy::{Feedback, Policy};
@@ -55,6 +56,9 @@ pub struct ActorCriticPolicy {
 }
 
 const STREAM_POLICY_INIT: u64 = 0x4e4e_0010;
+
+/// Actor, critic and log-std, the networks a weights file holds.
+type Weights = (Mlp<f32>, Mlp<f32>, Vec<f32>);
 
 impl ActorCriticPolicy {
     /// A fresh policy for `spec`, initial weights drawn from `seed`.
@@ -247,6 +251,16 @@ impl ActorCriticPolicy {
         w
     }
 
+    /// The networks of [`Self::weights`] read from `r` into copies, so that a file that fails
+    /// half-way leaves the policy as it was.
+    fn read_weights(&self, r: &TensorReader<'_>) -> Result<Weights, Error> {
+        let (mut actor, mut critic, mut log_std) = (self.ac.actor.clone(), self.ac.critic.clone(), self.ac.log_std.clone());
+        r.mlp("actor.", &mut actor)?;
+        r.mlp("critic.", &mut critic)?;
+        r.real("log_std", &[self.spec.action_dim], &mut log_std)?;
+        Ok((actor, critic, log_std))
+    }
+
     /// The checkpoint of [`Policy::save_state`]: the weights, Adam, the rollout rows gathered
     /// since the last update and its shuffling order (which every update permutes further), and
     /// the update counters.
@@ -271,12 +285,7 @@ impl ActorCriticPolicy {
 
     fn load_state_bytes(&mut self, bytes: &[u8]) -> Result<(), Error> {
         let r = TensorReader::new(bytes, self.config.algo.name())?;
-        let mut actor = self.ac.actor.clone();
-        let mut critic = self.ac.critic.clone();
-        let mut log_std = self.ac.log_std.clone();
-        r.mlp("actor.", &mut actor)?;
-        r.mlp("critic.", &mut critic)?;
-        r.real("log_std", &[self.spec.action_dim], &mut log_std)?;
+        let (actor, critic, log_std) = self.read_weights(&r)?;
         let mut adam = self.ac.adam.clone();
         r.adam("adam.", &mut adam)?;
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
@@ -322,12 +331,7 @@ impl ActorCriticPolicy {
     fn load_impl(&mut self, path: &Path) -> Result<(), Error> {
         let bytes = crate::nn::io::read_weights_file(path)?;
         let r = TensorReader::new(&bytes, self.config.algo.name())?;
-        let mut actor = self.ac.actor.clone();
-        let mut critic = self.ac.critic.clone();
-        let mut log_std = self.ac.log_std.clone();
-        r.mlp("actor.", &mut actor)?;
-        r.mlp("critic.", &mut critic)?;
-        r.real("log_std", &[self.spec.action_dim], &mut log_std)?;
+        let (actor, critic, log_std) = self.read_weights(&r)?;
         self.ac.actor = actor;
         self.ac.critic = critic;
         self.ac.log_std = log_std;
