@@ -1,10 +1,10 @@
-//! The MLP engine, the curiosity loss and the PPO/A2C losses against dfdx 0.13 (f64, `Cpu`) on
-//! the same weights and batch: loss, gradients and the weights after one Adam step agree to 1e-5
-//! relative (in practice to ~1e-12, both being f64).
+//! The MLP engine, the curiosity loss, the PPO/A2C losses and DDPG's critic and actor losses (HER's
+//! networks) against dfdx 0.13 (f64, `Cpu`) on the same weights and batch: loss, gradients and the
+//! weights after one Adam step agree to 1e-5 relative (in practice to ~1e-12, both being f64).
 
 use curio::nn::gaussian::{self, LN_2PI};
 use curio::nn::loss::{LossMask, masked_mse};
-use curio::nn::{Activation, ActorCritic, Algo, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
+use curio::nn::{Activation, ActorCritic, Algo, Ddpg, Init, Mlp, MlpConfig, MlpWork, PolicyConfig};
 use curio::rng::{normal_f32, stream};
 use dfdx::prelude::*;
 
@@ -230,4 +230,142 @@ fn ppo_loss_gradients_and_adam_match_dfdx() {
 #[test]
 fn a2c_loss_gradients_and_adam_match_dfdx() {
     check_actor_critic(Algo::A2c);
+}
+
+/// DDPG's critic as dfdx tensors, its first layer split into the rows that multiply the state and
+/// the rows that multiply the action: `[x, a] · W0 = x · Wx + a · Wa`, so the actor's loss
+/// reaches μ(x) through the critic without a concatenation in the graph.
+/// (dfdx's collections are tuples of at most six, hence the pair.)
+type Critic = (
+    (Tensor<Rank2<I, H1>, f64, Cpu>, Tensor<Rank2<A, H1>, f64, Cpu>),
+    Tensor<Rank1<H1>, f64, Cpu>,
+    Tensor<Rank2<H1, H2>, f64, Cpu>,
+    Tensor<Rank1<H2>, f64, Cpu>,
+    Tensor<Rank2<H2, 1>, f64, Cpu>,
+    Tensor<Rank1<1>, f64, Cpu>,
+);
+
+fn critic_to_dfdx(dev: &Cpu, net: &Mlp<f64>) -> Critic {
+    let (w0, b0) = net.layer(0);
+    let (w1, b1) = net.layer(1);
+    let (w2, b2) = net.layer(2);
+    (
+        (
+            dev.tensor_from_vec(w0[..I * H1].to_vec(), (Const::<I>, Const::<H1>)),
+            dev.tensor_from_vec(w0[I * H1..].to_vec(), (Const::<A>, Const::<H1>)),
+        ),
+        dev.tensor_from_vec(b0.to_vec(), (Const::<H1>,)),
+        dev.tensor_from_vec(w1.to_vec(), (Const::<H1>, Const::<H2>)),
+        dev.tensor_from_vec(b1.to_vec(), (Const::<H2>,)),
+        dev.tensor_from_vec(w2.to_vec(), (Const::<H2>, Const::<1>)),
+        dev.tensor_from_vec(b2.to_vec(), (Const::<1>,)),
+    )
+}
+
+fn q_dfdx(
+    x: Tensor<Rank2<B, I>, f64, Cpu, Tr>,
+    a: Tensor<Rank2<B, A>, f64, Cpu, Tr>,
+    c: &Critic,
+    act_fn: Activation,
+) -> Tensor<Rank1<B>, f64, Cpu, Tr> {
+    let h = x.matmul(c.0.0.retaped::<Tr>()) + a.matmul(c.0.1.retaped::<Tr>()) + c.1.retaped::<Tr>().broadcast::<Rank2<B, H1>, _>();
+    let h = act(h, act_fn);
+    let h = act(h.matmul(c.2.retaped::<Tr>()) + c.3.retaped::<Tr>().broadcast::<Rank2<B, H2>, _>(), act_fn);
+    (h.matmul(c.4.retaped::<Tr>()) + c.5.retaped::<Tr>().broadcast::<Rank2<B, 1>, _>()).reshape::<Rank1<B>>()
+}
+
+fn critic_flat(v: [Vec<f64>; 7]) -> Vec<f64> {
+    v.into_iter().flatten().collect()
+}
+
+fn critic_params(c: &Critic) -> Vec<f64> {
+    critic_flat([c.0.0.as_vec(), c.0.1.as_vec(), c.1.as_vec(), c.2.as_vec(), c.3.as_vec(), c.4.as_vec(), c.5.as_vec()])
+}
+
+fn critic_grads(g: &Gradients<f64, Cpu>, c: &Critic) -> Vec<f64> {
+    critic_flat([
+        g.get(&c.0.0).as_vec(),
+        g.get(&c.0.1).as_vec(),
+        g.get(&c.1).as_vec(),
+        g.get(&c.2).as_vec(),
+        g.get(&c.3).as_vec(),
+        g.get(&c.4).as_vec(),
+        g.get(&c.5).as_vec(),
+    ])
+}
+
+fn ddpg(hidden: Activation, seed: u64) -> Ddpg<f64> {
+    let mut rng = stream(seed, 0);
+    let actor_cfg = MlpConfig { hidden: vec![H1, H2], hidden_act: hidden, out_act: Activation::Tanh };
+    let actor: Mlp<f64> = Mlp::new(I, &actor_cfg, A, Init::Default, &mut rng).unwrap();
+    let critic: Mlp<f64> = Mlp::new(I + A, &MlpConfig::new(&[H1, H2], hidden), 1, Init::Default, &mut rng).unwrap();
+    let adam = curio::nn::AdamConfig::with_lr(1e-2);
+    Ddpg::from_parts(actor, critic, adam, adam, B)
+}
+
+/// The critic's regression on fixed targets, for ReLU (what HER uses) and tanh hidden layers.
+#[test]
+fn ddpg_critic_loss_gradients_and_adam_match_dfdx() {
+    let dev = Cpu::default();
+    for (k, hidden) in [Activation::Relu, Activation::Tanh].into_iter().enumerate() {
+        let mut d = ddpg(hidden, 600 + k as u64);
+        let x = randn(B * I, 601 + k as u64);
+        let a: Vec<f64> = randn(B * A, 602 + k as u64).iter().map(|v| v.tanh()).collect();
+        let y = randn(B, 603 + k as u64);
+        let mut model = critic_to_dfdx(&dev, &d.critic);
+
+        let loss = d.critic_loss(&x, &a, &y, B);
+        let ours = d.g_critic.clone();
+        d.step_critic();
+
+        let g0 = model.alloc_grads();
+        let xt = dev.tensor_from_vec(x.clone(), (Const::<B>, Const::<I>)).traced(g0);
+        let at = dev.tensor_from_vec(a.clone(), (Const::<B>, Const::<A>)).retaped::<Tr>();
+        let yt = dev.tensor_from_vec(y.clone(), (Const::<B>,));
+        let l = (q_dfdx(xt, at, &model, hidden) - yt).square().mean::<Rank0, _>();
+        let l_val = l.array();
+        let g = l.backward();
+        let theirs = critic_grads(&g, &model);
+        let mut opt = dfdx::optim::Adam::new(&model, dfdx_adam(1e-2, 1e-8));
+        opt.update(&mut model, &g).unwrap();
+
+        close(&format!("{hidden:?} critic loss"), &[loss], &[l_val]);
+        close(&format!("{hidden:?} critic gradients"), &ours, &theirs);
+        close(&format!("{hidden:?} critic after Adam"), d.critic.params(), &critic_params(&model));
+    }
+}
+
+/// The actor's loss −mean Q(x, μ(x)) + l2 · mean μ², differentiated through the critic into the
+/// actor only.
+#[test]
+fn ddpg_actor_loss_gradients_and_adam_match_dfdx() {
+    let dev = Cpu::default();
+    for (k, (hidden, l2)) in [(Activation::Relu, 1.0), (Activation::Tanh, 0.0), (Activation::Tanh, 0.5)].into_iter().enumerate() {
+        let mut d = ddpg(hidden, 700 + k as u64);
+        let x = randn(B * I, 701 + k as u64);
+        let mut actor: Layers<I, A> = to_dfdx(&dev, &d.actor);
+        let critic = critic_to_dfdx(&dev, &d.critic);
+        let critic_before = d.critic.params().to_vec();
+
+        let loss = d.actor_loss(&x, B, l2);
+        let ours = d.g_actor.clone();
+        d.step_actor();
+
+        let xt = dev.tensor_from_vec(x.clone(), (Const::<B>, Const::<I>)).traced(actor.alloc_grads());
+        let xc = xt.with_empty_tape();
+        let mu = forward(xt, &actor, hidden).tanh();
+        let penalty = mu.with_empty_tape().square().mean::<Rank0, _>() * l2;
+        let q = q_dfdx(xc, mu, &critic, hidden);
+        let l = q.mean::<Rank0, _>().negate() + penalty;
+        let l_val = l.array();
+        let g = l.backward();
+        let theirs = flat_grads(&g, &actor);
+        let mut opt = dfdx::optim::Adam::new(&actor, dfdx_adam(1e-2, 1e-8));
+        opt.update(&mut actor, &g).unwrap();
+
+        close(&format!("{hidden:?} l2 {l2} actor loss"), &[loss], &[l_val]);
+        close(&format!("{hidden:?} l2 {l2} actor gradients"), &ours, &theirs);
+        close(&format!("{hidden:?} l2 {l2} actor after Adam"), d.actor.params(), &flat(&actor));
+        assert_eq!(d.critic.params(), &critic_before[..], "the actor's step leaves the critic alone");
+    }
 }
