@@ -1,6 +1,7 @@
-//! Arm benchmarks: one IK solve, RRT-Connect for a PickPlace that must carry over a wall, and
-//! the cost of one PickPlace feasibility call as the planner makes it (feasible on the
-//! annulus, from one node of a three-cube scene, infeasible beyond reach), plus one link check.
+//! Arm benchmarks: one IK solve, RRT-Connect for a PickPlace that must carry over a wall (the
+//! full plan), and the cost of one PickPlace feasibility call as the planner makes it
+//! (`check_pick_place`: feasible on the annulus, from one node of a three-cube scene,
+//! infeasible beyond reach), plus one link check.
 //!
 //! Run: `cargo bench -p curio-bench --bench arm`
 
@@ -88,7 +89,7 @@ fn pick_place(c: &mut Criterion) {
     c.bench_function("arm/feasibility_annulus", |b| {
         b.iter(|| {
             k = (k + 1) % poses.len();
-            black_box(p.plan_pick_place(&open, &CUBE, poses[k].0, poses[k].1, k as u64).is_ok())
+            black_box(p.check_pick_place(&open, &CUBE, poses[k].0, poses[k].1, k as u64).is_ok())
         })
     });
     // As the planner asks from one node of a three-stack: one of three cubes on the floor (the
@@ -111,11 +112,11 @@ fn pick_place(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) % poses.len();
             let i = k % 3;
-            black_box(p.plan_pick_place(&scenes[i], &CUBE, cubes[i], poses[k].1, k as u64).is_ok())
+            black_box(p.check_pick_place(&scenes[i], &CUBE, cubes[i], poses[k].1, k as u64).is_ok())
         })
     });
     c.bench_function("arm/feasibility_beyond_reach", |b| {
-        b.iter(|| black_box(p.plan_pick_place(&open, &CUBE, on_floor(1.5, 0.3, 0.0), on_floor(0.55, 0.0, 0.0), 1).is_ok()))
+        b.iter(|| black_box(p.check_pick_place(&open, &CUBE, on_floor(1.5, 0.3, 0.0), on_floor(0.55, 0.0, 0.0), 1).is_ok()))
     });
     let cube = CUBE.to_shared();
     let a = Placed { shape: &*cube, pose: Pose::from_translation(Vec3::new(0.55, -0.05, 0.05)) };

@@ -204,3 +204,40 @@ fn shortcutting_keeps_validity_and_never_lengthens() {
     assert_eq!(path.waypoint(0), &[0.05, 0.05]);
     assert_eq!(path.waypoint(path.len() - 1), &[0.95, 0.05]);
 }
+
+#[test]
+fn raw_plan_has_the_verdict_of_the_shortcut_one_and_is_its_prefix() {
+    // `plan` is `plan_raw` then shortcutting on the same stream: the same verdict on every
+    // query, and the shortcut of the raw path is `plan`'s path.
+    let world = maze();
+    let bounds = Bounds::new(vec![0.0, 0.0], vec![1.0, 1.0]).unwrap();
+    let cfg = RrtConfig { max_iterations: 60, max_nodes: 200, ..config_2d() };
+    let mut rrt = RrtConnect::new(2, cfg).unwrap();
+    let (mut full, mut raw) = (Path::new(2), Path::new(2));
+    let mut valid = |q: &[f32]| world.valid_padded(q, PAD);
+    let (mut found, mut failed) = (0, 0);
+    for seed in 0..40 {
+        let mut r = stream(seed, 3);
+        let start = [curio::rng::uniform_f32(&mut r, 0.0, 1.0), curio::rng::uniform_f32(&mut r, 0.0, 1.0)];
+        let goal = [curio::rng::uniform_f32(&mut r, 0.0, 1.0), curio::rng::uniform_f32(&mut r, 0.0, 1.0)];
+        let (mut a, mut b) = (stream(seed, 4), stream(seed, 4));
+        let planned = rrt.plan(&bounds, &start, &goal, &mut valid, &mut a, &mut full);
+        let raw_planned = rrt.plan_raw(&bounds, &start, &goal, &mut valid, &mut b, &mut raw);
+        assert_eq!(planned.is_ok(), raw_planned.is_ok(), "seed {seed}");
+        match (planned, raw_planned) {
+            (Ok(p), Ok(q)) => {
+                found += 1;
+                assert_eq!((p.iterations, p.nodes), (q.iterations, q.nodes));
+                rrt.shortcut(&mut raw, &mut valid, cfg.shortcut_iterations, &mut b).unwrap();
+                assert_eq!(raw, full, "seed {seed}");
+                assert_eq!(a, b, "seed {seed}: the streams end in the same state");
+            }
+            (Err(e), Err(f)) => {
+                failed += 1;
+                assert_eq!(e, f);
+            }
+            _ => unreachable!(),
+        }
+    }
+    assert!(found > 0 && failed > 0, "both verdicts occur ({found} found, {failed} failed)");
+}

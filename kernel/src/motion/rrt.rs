@@ -136,6 +136,27 @@ impl RrtConnect {
         rng: &mut PlanRng,
         out: &mut Path,
     ) -> Result<PlanStats, MotionError> {
+        let mut stats = self.plan_raw(bounds, start, goal, valid, rng, out)?;
+        if stats.iterations > 0 {
+            self.shortcut_in_place(out, valid, self.config.shortcut_iterations, rng);
+            stats.checks = self.checks;
+        }
+        Ok(stats)
+    }
+
+    /// [`RrtConnect::plan`] without the shortcutting: the raw path of the two trees. Whether a
+    /// path exists is the same answer either way, so a caller that only needs that answer,
+    /// and no longer needs `rng`, skips the shortcutting's validity checks; with the same RNG
+    /// state, `plan` leaves `rng` further on than this does.
+    pub fn plan_raw<V: Validity + ?Sized>(
+        &mut self,
+        bounds: &Bounds,
+        start: &[f32],
+        goal: &[f32],
+        valid: &mut V,
+        rng: &mut PlanRng,
+        out: &mut Path,
+    ) -> Result<PlanStats, MotionError> {
         let dim = self.dim;
         for len in [bounds.dim(), start.len(), goal.len()] {
             if len != dim {
@@ -193,7 +214,6 @@ impl RrtConnect {
                 let (node_start, node_goal) = if a == 0 { (new_a, new_b) } else { (new_b, new_a) };
                 self.write_path(node_start, node_goal, out);
                 let nodes = self.trees[0].len() + self.trees[1].len();
-                self.shortcut_in_place(out, valid, self.config.shortcut_iterations, rng);
                 return Ok(PlanStats { iterations, nodes, checks: self.checks });
             }
             if self.trees[0].len() >= self.config.max_nodes || self.trees[1].len() >= self.config.max_nodes {

@@ -169,15 +169,15 @@ impl Expander for ArmExpander {
                 self.fill_world(query.shapes, query.poses, query.moved);
                 let world = std::mem::take(&mut self.world);
                 let record = self.record;
-                let r = match self.planner.plan_pick_place(&world, &g.shape, from * g.local, goal * g.local, seed) {
-                    Ok(plan) => {
-                        if record {
-                            self.last = Some(StepMotion::from_pick_place(plan));
-                        }
-                        Ok(())
-                    }
-                    Err(e) => Err(Infeasible::from(e)),
-                };
+                let (from, goal) = (from * g.local, goal * g.local);
+                let r = if record {
+                    self.planner.plan_pick_place(&world, &g.shape, from, goal, seed).map(|plan| {
+                        self.last = Some(StepMotion::from_pick_place(plan));
+                    })
+                } else {
+                    self.planner.check_pick_place(&world, &g.shape, from, goal, seed)
+                }
+                .map_err(Infeasible::from);
                 self.world = world;
                 r
             }

@@ -223,38 +223,86 @@ impl IkSolver {
     /// random configuration from `rng`. On success returns the joint values (valid until the
     /// next call).
     pub fn solve(&mut self, chain: &Chain, target: &IkTarget, seed: &[f64], rng: &mut PlanRng, cfg: &IkConfig) -> Result<&[f64], IkError> {
-        let IkTarget { pose: ref target, frame: tip_frame, mode } = *target;
+        match self.solve_seeded(chain, target, seed, cfg) {
+            Ok(_) => Ok(&self.best),
+            Err(IkError::NoSolution { position_error, rotation_error }) => {
+                self.solve_restarts(chain, target, rng, cfg, (position_error, rotation_error))
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The first attempt of [`IkSolver::solve`] alone: the descent from `seed`. It draws no
+    /// random numbers, so its outcome is a function of the chain, target, seed and budgets.
+    pub fn solve_seeded(&mut self, chain: &Chain, target: &IkTarget, seed: &[f64], cfg: &IkConfig) -> Result<&[f64], IkError> {
         let n = chain.dof();
         if seed.len() != n {
             return Err(IkError::InvalidInput("seed length differs from the chain's dof"));
         }
-        if !(target.translation.is_finite() && target.rotation.is_finite()) || seed.iter().any(|v| !v.is_finite()) {
+        let (target, tip_frame, mode) = self.checked(target)?;
+        if seed.iter().any(|v| !v.is_finite()) {
             return Err(IkError::InvalidInput("non-finite target or seed"));
         }
-        let tip_frame = tip_frame.min(self.fk.frames.len() - 1);
-        let target = Frame { rotation: target.rotation.normalize(), translation: target.translation };
-        let mut best_err = (f64::INFINITY, f64::INFINITY);
-        for attempt in 0..=cfg.restarts {
-            if attempt == 0 {
-                for ((q, s), (l, u)) in self.q.iter_mut().zip(seed).zip(self.lower.iter().zip(&self.upper)) {
-                    *q = s.clamp(*l, *u);
-                }
-            } else {
-                for (q, (l, u)) in self.q.iter_mut().zip(self.lower.iter().zip(&self.upper)) {
-                    *q = l + (u - l) * unit_f64(rng);
-                }
+        for ((q, s), (l, u)) in self.q.iter_mut().zip(seed).zip(self.lower.iter().zip(&self.upper)) {
+            *q = s.clamp(*l, *u);
+        }
+        self.attempt(chain, &target, tip_frame, mode, cfg, (f64::INFINITY, f64::INFINITY))
+    }
+
+    /// The restarts of [`IkSolver::solve`] after a failed seeded attempt whose (position,
+    /// rotation) error was `seeded_error`: each from a uniformly random configuration from
+    /// `rng`, `cfg.restarts` of them at most.
+    pub fn solve_restarts(
+        &mut self,
+        chain: &Chain,
+        target: &IkTarget,
+        rng: &mut PlanRng,
+        cfg: &IkConfig,
+        seeded_error: (f64, f64),
+    ) -> Result<&[f64], IkError> {
+        let (target, tip_frame, mode) = self.checked(target)?;
+        let mut best_err = seeded_error;
+        for _ in 0..cfg.restarts {
+            for (q, (l, u)) in self.q.iter_mut().zip(self.lower.iter().zip(&self.upper)) {
+                *q = l + (u - l) * unit_f64(rng);
             }
-            let (pe, re) = self.descend(chain, &target, tip_frame, mode, cfg);
-            let ok = pe <= cfg.position_tolerance && (mode == IkMode::Position || re <= cfg.rotation_tolerance);
-            if ok {
-                self.best.copy_from_slice(&self.q);
-                return Ok(&self.best);
-            }
-            if pe < best_err.0 {
-                best_err = (pe, re);
+            match self.attempt(chain, &target, tip_frame, mode, cfg, best_err) {
+                Ok(_) => return Ok(&self.best),
+                Err(IkError::NoSolution { position_error, rotation_error }) => best_err = (position_error, rotation_error),
+                Err(e) => return Err(e),
             }
         }
         Err(IkError::NoSolution { position_error: best_err.0, rotation_error: best_err.1 })
+    }
+
+    /// The target with its rotation normalised and its frame clamped to the chain, or an error
+    /// for a non-finite one.
+    fn checked(&self, target: &IkTarget) -> Result<(Frame, usize, IkMode), IkError> {
+        let IkTarget { pose: ref t, frame, mode } = *target;
+        if !(t.translation.is_finite() && t.rotation.is_finite()) {
+            return Err(IkError::InvalidInput("non-finite target or seed"));
+        }
+        Ok((Frame { rotation: t.rotation.normalize(), translation: t.translation }, frame.min(self.fk.frames.len() - 1), mode))
+    }
+
+    /// One descent from `self.q`; on failure the error is the better of the descent's and
+    /// `best` (by position error), as [`IkSolver::solve`] reports it.
+    fn attempt(
+        &mut self,
+        chain: &Chain,
+        target: &Frame,
+        tip_frame: usize,
+        mode: IkMode,
+        cfg: &IkConfig,
+        best: (f64, f64),
+    ) -> Result<&[f64], IkError> {
+        let (pe, re) = self.descend(chain, target, tip_frame, mode, cfg);
+        if pe <= cfg.position_tolerance && (mode == IkMode::Position || re <= cfg.rotation_tolerance) {
+            self.best.copy_from_slice(&self.q);
+            return Ok(&self.best);
+        }
+        let (position_error, rotation_error) = if pe < best.0 { (pe, re) } else { best };
+        Err(IkError::NoSolution { position_error, rotation_error })
     }
 
     /// One damped-least-squares descent from `self.q`; returns the final (position, rotation) error.
@@ -288,12 +336,8 @@ impl IkSolver {
             let e = [dp.x, dp.y, dp.z, dr.x, dr.y, dr.z];
             chain.jacobian(&self.fk, tip.translation, &mut self.jac);
             // A = J Jᵀ + λ² I (rows × rows), then solve A y = e by Cholesky.
-            let mut a = [[0.0f64; 6]; 6];
-            // Cholesky reads the lower triangle only.
+            let mut a = gram(&self.jac);
             for (r, row) in a.iter_mut().enumerate().take(rows) {
-                for (c, v) in row.iter_mut().enumerate().take(r + 1) {
-                    *v = self.jac.iter().map(|col| col[r] * col[c]).sum::<f64>();
-                }
                 row[r] += lambda2;
             }
             let Some(y) = cholesky_solve(&mut a, &e, rows) else { break };
@@ -309,6 +353,23 @@ impl IkSolver {
         }
         last
     }
+}
+
+/// `J Jᵀ` for the Jacobian's columns, all 6 × 6 entries (Cholesky reads the lower triangle of
+/// the block it needs). Each entry is the sum over the columns in column order from −0, as
+/// `Iterator::sum` adds, so it is the per-entry sum bit for bit; running the columns in the
+/// outer loop lets the 36 independent sums share vector lanes.
+#[inline]
+fn gram(jac: &[[f64; 6]]) -> [[f64; 6]; 6] {
+    let mut a = [[-0.0f64; 6]; 6];
+    for col in jac {
+        for (row, &x) in a.iter_mut().zip(col) {
+            for (v, &y) in row.iter_mut().zip(col) {
+                *v += x * y;
+            }
+        }
+    }
+    a
 }
 
 /// Solves `A y = b` for symmetric positive definite `A` (top-left `m × m` block) in place.

@@ -9,8 +9,8 @@
 //! - [`grasp`]: top and side grasps for boxes, cylinders (rods) and balls.
 //! - [`collision`]: a capsule per link, the fingers, a held object, parry3d checks against an
 //!   [`ArmWorld`].
-//! - [`ArmPlanner`]: `plan_pick_place`, `plan_link`, `can_reach`, with RRT-Connect from
-//!   [`curio::motion`] between the IK solutions.
+//! - [`ArmPlanner`]: `plan_pick_place` (and its verdict alone, `check_pick_place`), `plan_link`,
+//!   `can_reach`, with RRT-Connect from [`curio::motion`] between the IK solutions.
 //! - [`ArmExpander`]: the planner behind [`crate::Expander`], for [`crate::ManipSim`].
 
 pub mod chain;

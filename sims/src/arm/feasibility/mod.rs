@@ -17,6 +17,7 @@
 //! The fingers are open to the grasp's width plus its clearance in every phase and are checked
 //! against the scene like the links ([`crate::arm::collision::Fingers`]).
 
+mod memo;
 mod planner;
 
 pub use planner::ArmPlanner;

@@ -1,11 +1,12 @@
 //! [`ArmPlanner`]: the checks themselves — grasps, IK for the key poses, straight moves and
 //! RRT-Connect between them — over workspace sized once.
 
+use super::memo::{Seeded, SeededMemo};
 use super::{ArmInfeasible, FeasibilityConfig, LinkPlan, PickPlacePlan, Stage};
 use crate::arm::chain::Frame;
 use crate::arm::collision::{ArmWorld, CheckSpec, Fingers, Placed, WorldCapsule, config_free};
 use crate::arm::grasp::{self, Grasp, GraspParams, HeldShape};
-use crate::arm::kinematics::{Fk, IkConfig, IkMode, IkSolver, IkTarget};
+use crate::arm::kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver, IkTarget};
 use crate::arm::{Arm, ArmError};
 use curio::PlanRng;
 use curio::motion::{Bounds, MotionError, Path, RrtConnect, Validity};
@@ -22,6 +23,8 @@ pub struct ArmPlanner {
     bounds: Bounds,
     rrt: RrtConnect,
     ik: IkSolver,
+    /// Outcomes of IK's seeded attempts (the same pick pose recurs from one node).
+    seeded: SeededMemo,
     fk: Fk,
     /// Joint anchors and axes in the zero configuration (for seeding the first joint).
     ik_axes_at_zero: Vec<(DVec3, DVec3)>,
@@ -103,6 +106,7 @@ impl ArmPlanner {
             bounds,
             rrt,
             ik,
+            seeded: SeededMemo::new(n),
             fk,
             placed,
             grasps: Vec::with_capacity(256),
@@ -171,7 +175,6 @@ impl ArmPlanner {
 
     /// IK for the TCP at `target` seeded from `seed`; writes f32 joint values into `keys[slot]`.
     fn solve_into(&mut self, target: &Frame, mode: IkMode, seed: Key, cfg: IkConfig, rng: &mut PlanRng, slot: usize) -> bool {
-        let n = self.arm.dof();
         let mut seed64 = std::mem::take(&mut self.q64);
         match seed {
             Key::Home => seed64.copy_from_slice(&self.arm.home),
@@ -183,15 +186,36 @@ impl ArmPlanner {
         }
         self.aim_first_joint(&mut seed64, target.translation);
         let goal = IkTarget { pose: *target, frame: self.arm.tcp_frame, mode };
-        let r = self.ik.solve(&self.arm.chain, &goal, &seed64, rng, &cfg);
-        let ok = match r {
-            Ok(q) => {
-                for (d, v) in self.keys[slot].iter_mut().zip(q).take(n) {
-                    *d = *v as f32;
+        let at = self.seeded.key(target, goal.frame, mode, &seed64, &cfg);
+        let mut failed = None;
+        match self.seeded.get(at) {
+            Some(Seeded::Solved(q)) => store(&mut self.keys[slot], q),
+            Some(Seeded::Failed(p, r)) => failed = Some((p, r)),
+            None => match self.ik.solve_seeded(&self.arm.chain, &goal, &seed64, &cfg) {
+                Ok(q) => {
+                    self.seeded.put(at, Seeded::Solved(q));
+                    store(&mut self.keys[slot], q);
                 }
-                true
-            }
-            Err(_) => false,
+                Err(IkError::NoSolution { position_error, rotation_error }) => {
+                    self.seeded.put(at, Seeded::Failed(position_error, rotation_error));
+                    failed = Some((position_error, rotation_error));
+                }
+                Err(_) => {
+                    // Bad input draws no random numbers and is not worth remembering.
+                    self.q64 = seed64;
+                    return false;
+                }
+            },
+        }
+        let ok = match failed {
+            None => true,
+            Some(e) => match self.ik.solve_restarts(&self.arm.chain, &goal, rng, &cfg, e) {
+                Ok(q) => {
+                    store(&mut self.keys[slot], q);
+                    true
+                }
+                Err(_) => false,
+            },
         };
         self.q64 = seed64;
         ok
@@ -225,8 +249,9 @@ impl ArmPlanner {
         matches!(self.rrt.check_motion(&mut checker, ka, kb), Ok(true))
     }
 
-    /// RRT-Connect `keys[a] → keys[b]` (or from/to home) into `self.seg`.
-    fn connect(&mut self, from: Key, to: Key, spec: CheckSpec<'_>, rng: &mut PlanRng) -> Result<(), MotionError> {
+    /// RRT-Connect `keys[a] → keys[b]` (or from/to home) into `self.seg`, shortcut unless
+    /// `shortcut` is false (a raw path: the same verdict, fewer checks).
+    fn connect(&mut self, from: Key, to: Key, spec: CheckSpec<'_>, rng: &mut PlanRng, shortcut: bool) -> Result<(), MotionError> {
         let mut checker = Checker { arm: &self.arm, fk: &mut self.fk, q64: &mut self.q64, placed: &mut self.placed, spec };
         let pick = |k: Key| -> &[f32] {
             match k {
@@ -235,7 +260,11 @@ impl ArmPlanner {
             }
         };
         let (s, g) = (pick(from), pick(to));
-        self.rrt.plan(&self.bounds, s, g, &mut checker, rng, &mut self.seg).map(|_| ())
+        if shortcut {
+            self.rrt.plan(&self.bounds, s, g, &mut checker, rng, &mut self.seg).map(|_| ())
+        } else {
+            self.rrt.plan_raw(&self.bounds, s, g, &mut checker, rng, &mut self.seg).map(|_| ())
+        }
     }
 
     /// Plans a PickPlace of an object of shape `object` from pose `from` to pose `to` among the
@@ -250,6 +279,27 @@ impl ArmPlanner {
         to: Pose,
         seed: u64,
     ) -> Result<&PickPlacePlan, ArmInfeasible> {
+        self.pick_place(world, object, from, to, seed, true)?;
+        Ok(&self.plan)
+    }
+
+    /// The verdict of [`ArmPlanner::plan_pick_place`] with the same arguments, what the search
+    /// asks of every sample, without the plan: the retreat, the last motion searched, is not
+    /// shortcut (shortcutting never changes whether a path exists, and the random stream is
+    /// not used after it), so a feasible PickPlace costs fewer checks.
+    pub fn check_pick_place(&mut self, world: &ArmWorld, object: &HeldShape, from: Pose, to: Pose, seed: u64) -> Result<(), ArmInfeasible> {
+        self.pick_place(world, object, from, to, seed, false)
+    }
+
+    fn pick_place(
+        &mut self,
+        world: &ArmWorld,
+        object: &HeldShape,
+        from: Pose,
+        to: Pose,
+        seed: u64,
+        plan: bool,
+    ) -> Result<(), ArmInfeasible> {
         if !finite_pose(&from) || !finite_pose(&to) {
             return Err(ArmInfeasible::InvalidInput("non-finite object pose"));
         }
@@ -289,7 +339,7 @@ impl ArmPlanner {
         let mut worst = ArmInfeasible::NoGrasp;
         let mut found = None;
         for g in grasps.iter().take(self.cfg.max_grasps) {
-            match self.try_grasp(world, shape, from_placed, to_placed, &from_f, &to_f, g, &mut rng) {
+            match self.try_grasp(world, shape, from_placed, to_placed, &from_f, &to_f, g, &mut rng, plan) {
                 Ok(()) => {
                     found = Some(*g);
                     break;
@@ -305,7 +355,7 @@ impl ArmPlanner {
         match found {
             Some(g) => {
                 self.plan.grasp = g;
-                Ok(&self.plan)
+                Ok(())
             }
             None => Err(worst),
         }
@@ -322,6 +372,7 @@ impl ArmPlanner {
         to_f: &Frame,
         g: &Grasp,
         rng: &mut PlanRng,
+        plan: bool,
     ) -> Result<(), ArmInfeasible> {
         const PICK: usize = 0;
         const PRE_PICK: usize = 1;
@@ -389,16 +440,16 @@ impl ArmPlanner {
         let mut retreat = std::mem::replace(&mut self.plan.retreat, Path::new(0));
         let n = self.arm.dof();
         let result = (|| {
-            self.connect(Key::Home, Key::Slot(PRE_PICK), approach_spec, rng).map_err(|e| motion_failure(e, Stage::Approach))?;
+            self.connect(Key::Home, Key::Slot(PRE_PICK), approach_spec, rng, true).map_err(|e| motion_failure(e, Stage::Approach))?;
             approach.reset(n);
             approach.append(&self.seg).map_err(|_| ArmInfeasible::InvalidInput("dimension"))?;
             push_key(&mut approach, &self.keys[PICK]);
-            self.connect(Key::Slot(PRE_PICK), Key::Slot(PRE_PLACE), carry_spec, rng).map_err(|e| motion_failure(e, Stage::Carry))?;
+            self.connect(Key::Slot(PRE_PICK), Key::Slot(PRE_PLACE), carry_spec, rng, true).map_err(|e| motion_failure(e, Stage::Carry))?;
             carry.reset(n);
             push_key(&mut carry, &self.keys[PICK]);
             carry.append(&self.seg).map_err(|_| ArmInfeasible::InvalidInput("dimension"))?;
             push_key(&mut carry, &self.keys[PLACE]);
-            self.connect(Key::Slot(PRE_PLACE), Key::Home, retreat_spec, rng).map_err(|e| motion_failure(e, Stage::Retreat))?;
+            self.connect(Key::Slot(PRE_PLACE), Key::Home, retreat_spec, rng, plan).map_err(|e| motion_failure(e, Stage::Retreat))?;
             retreat.reset(n);
             push_key(&mut retreat, &self.keys[PLACE]);
             retreat.append(&self.seg).map_err(|_| ArmInfeasible::InvalidInput("dimension"))?;
@@ -498,6 +549,13 @@ impl ArmPlanner {
 enum Key {
     Home,
     Slot(usize),
+}
+
+/// Writes IK's joint values into a key slot.
+fn store(slot: &mut [f32], q: &[f64]) {
+    for (d, v) in slot.iter_mut().zip(q) {
+        *d = *v as f32;
+    }
 }
 
 fn push_key(p: &mut Path, q: &[f32]) {
