@@ -7,8 +7,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// System libraries a Rust static library needs on Linux (`rustc --print native-static-libs`).
-const NATIVE_LIBS: &[&str] = &["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc"];
+/// System libraries a Rust static library needs on Linux (`rustc --print native-static-libs`),
+/// and, for the tests' statically linked binaries only, dropping unused sections and debug
+/// information (the debug library's would make each one 200 MB).
+const NATIVE_LIBS: &[&str] = &["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc", "-Wl,--gc-sections", "-s"];
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -89,7 +91,7 @@ fn the_c_example_solves_against_the_static_and_the_shared_library() {
     // Determinism across the boundary: the same seed prints the same plan, whichever library.
     assert_eq!(a, run(&mut Command::new(&stat)), "same seed, same plan");
     assert_eq!(a, run(&mut Command::new(&shared)), "the shared library plans as the static one");
-    let other = run(&mut Command::new(&stat).arg("8"));
+    let other = run(Command::new(&stat).arg("8"));
     assert_solved(&other);
 }
 
