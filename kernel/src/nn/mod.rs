@@ -12,15 +12,17 @@
 //! | `rnd` | [`WorldModel::rnd`] | predictor vs a fixed permutation of the masked state (released code) |
 //! | `rnd-mlp` | [`WorldModel::rnd_mlp`] | predictor vs a fixed random MLP (Burda et al.'s RND) |
 //! | `fd` | [`WorldModel::fd`] | parent (paper) or prestate (reference) ⊕ raw action → child (masked dims) |
+//! | (`se`) | [`StateEstimation`] | rendered child frame → child state (masked dims), conv 8/4-4/2-3/1, FC 128-128 |
 //! | `none` | [`crate::NoCuriosity`] | uniform random scores (kernel) |
 //! | `ppo`, `a2c` | [`ActorCriticPolicy`] | Gaussian actor + critic, 64-64 tanh |
 //! | `random` | [`crate::RandomPolicy`] | uniform raw actions (kernel) |
 //! | (`her`) | [`Ddpg`] | deterministic tanh actor + Q critic with targets, for [`crate::baselines::Her`] |
 //!
-//! The paper's third curiosity variant, SE (state estimation from an 84×84 image through a CNN),
-//! needs rendered observations, which the kernel's `Samples` do not carry yet. When the rendering
-//! issue adds images, SE belongs here as a `Target`-like variant of [`WorldModel`] whose input is
-//! the image (im2col + faer matmul for the convolutions) and whose target is the masked state.
+//! The paper's third curiosity variant, SE (state estimation from an 84×84 frame through a CNN),
+//! is [`StateEstimation`]: the conv stack of [`conv`] (im2col + the GEMM kernels below) and an
+//! [`ImageSource`] the module owns, which draws each sample's frame from its observation (the
+//! manipulation worlds' is `curio_sims::render::SeFrames`). It needs that source, so it is not
+//! in [`curiosity_by_name`]; see [`se`] for why frames do not travel in `Samples`.
 //!
 //! Paper-profile curiosity schedule: the appendix's lr 5e-5 with one pass (or even 8) over the
 //! 1024 most recent samples almost never brings the RND loss under the gate, so every insertion
@@ -59,6 +61,7 @@
 
 pub mod act;
 pub mod adam;
+pub mod conv;
 pub mod ddpg;
 pub mod gaussian;
 pub mod gemm;
@@ -69,18 +72,21 @@ pub mod mlp;
 pub mod norm;
 pub mod ppo;
 pub mod real;
+pub mod se;
 pub mod simd;
 mod tanh;
 pub mod world;
 
 pub use act::Activation;
 pub use adam::{Adam, AdamConfig};
+pub use conv::{ConvNet, ConvNetConfig, ConvShape, ConvSpec, ConvWork, Layout};
 pub use ddpg::Ddpg;
 pub use gemm::Backend;
 pub use mlp::{Init, Mlp, MlpConfig, MlpWork};
 pub use norm::RunningNorm;
 pub use ppo::{ActorCritic, ActorCriticPolicy, Algo, LossConfig, PolicyConfig, UpdateStats};
 pub use real::Real;
+pub use se::{ImageSource, SE_THRESHOLD, SeConfig, StateEstimation};
 pub use tanh::fast_tanh;
 pub use world::{DynamicsInput, FD_THRESHOLD, Inputs, PAPER_EPOCHS, RND_THRESHOLD, Target, WorldConfig, WorldModel};
 
@@ -143,7 +149,7 @@ impl Nets for RandomPolicy {
 }
 
 /// Valid `--curiosity` names.
-pub const CURIOSITY_NAMES: [&str; 4] = ["rnd", "rnd-mlp", "fd", "none"];
+pub const CURIOSITY_NAMES: [&str; 5] = ["rnd", "rnd-mlp", "fd", "se", "none"];
 /// Valid `--policy` names.
 pub const POLICY_NAMES: [&str; 3] = ["ppo", "a2c", "random"];
 
@@ -159,10 +165,22 @@ pub fn curiosity_by_name(name: &str, spec: &SimSpec, profile: Profile, seed: u64
         "rnd-mlp" => Box::new(WorldModel::rnd_mlp(spec, cfg(RND_THRESHOLD), seed)?),
         "fd" => Box::new(WorldModel::fd(spec, cfg(FD_THRESHOLD), seed)?),
         "none" => Box::new(NoCuriosity),
+        "se" => {
+            return Err(Error::InvalidConfig(
+                "the se curiosity reads rendered frames: build it with nn::state_estimation and an image source".into(),
+            ));
+        }
         other => {
             return Err(Error::InvalidConfig(format!("unknown curiosity {other:?}; valid: {}", CURIOSITY_NAMES.join(", "))));
         }
     })
+}
+
+/// The SE curiosity module for `spec` reading frames from `frames`, with initial weights drawn
+/// from `seed`: [`SeConfig::paper`] in both profiles (the released code's SE schedule is not
+/// one this port follows).
+pub fn state_estimation(spec: &SimSpec, frames: Box<dyn ImageSource>, seed: u64) -> Result<Box<dyn CuriosityNets>, Error> {
+    Ok(Box::new(StateEstimation::new(spec, SeConfig::paper(SE_THRESHOLD), frames, seed)?))
 }
 
 /// The policy called `name` for `spec` (see [`curiosity_by_name`] for the arguments).
