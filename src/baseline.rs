@@ -71,7 +71,7 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned>(
     if let Some(dir) = &args.save_nets {
         ensure_writable(dir)?;
     }
-    let (curiosity, policy) = nets_for(args, &sim.spec())?;
+    let (curiosity, policy) = nets_for(args, &sim.spec(), None)?;
     let mut config = DrlConfig::with_novelty(if args.algo == "ppo-rnd" { args.alpha } else { 1.0 });
     if let Some(b) = args.batch_size {
         config.batch_size = b;

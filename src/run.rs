@@ -48,7 +48,7 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 0.5, value_parser = unit_interval)]
     pub alpha: f32,
     /// Curiosity module of `--algo csp` (the kernel's `curio::nn::CURIOSITY_NAMES`; default
-    /// rnd). The baselines fix their own.
+    /// rnd; `se` renders the scene, so physical tasks only). The baselines fix their own.
     #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(curio::nn::CURIOSITY_NAMES))]
     pub curiosity: Option<String>,
     /// Action-selection policy of `--algo csp` (the kernel's `curio::nn::POLICY_NAMES`; default
@@ -424,11 +424,11 @@ fn execute_resumed(args: &PlanArgs, out: Option<&Path>, progress: bool, resume: 
         Task::Simple2d => {
             let sim = curio_sims::analytic::Simple2d;
             let root = sim.start_state();
-            plan_with(args, out, progress, sim, root, &no_motions, resume)
+            plan_with(args, out, progress, sim, root, &no_motions, resume, None)
         }
         Task::Blocks(sim) => {
             let root = sim.start_state(start_seed);
-            plan_with(args, out, progress, sim, root, &no_motions, resume)
+            plan_with(args, out, progress, sim, root, &no_motions, resume, None)
         }
         Task::Physical(name) => {
             let spec = curio_sims::task_spec(name, &options).map_err(|e| CliError::Input(e.to_string()))?;
@@ -446,14 +446,15 @@ fn plan_physical(
     resume: Option<&Resume>,
 ) -> Result<RunFile, CliError> {
     let start_seed = start_seed(args.seed);
+    let frames = frames_for(args, &spec)?;
     if args.arm() {
         let mut sim = build_spec_with_arm(spec, args.robot.as_deref()).map_err(CliError::Input)?;
         let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-        plan_with(args, out, progress, sim, root, &arm_motions, resume)
+        plan_with(args, out, progress, sim, root, &arm_motions, resume, frames)
     } else {
         let mut sim = curio_rapier::RapierSim::new(spec).map_err(|e| CliError::Input(e.to_string()))?;
         let root = sim.start_state(start_seed).map_err(|e| CliError::Input(e.to_string()))?;
-        plan_with(args, out, progress, sim, root, &no_motions, resume)
+        plan_with(args, out, progress, sim, root, &no_motions, resume, frames)
     }
 }
 
@@ -466,12 +467,30 @@ fn config_for(args: &PlanArgs) -> PlannerConfig {
     c
 }
 
+/// What draws a task's states for SE curiosity.
+pub(crate) type Frames = Box<dyn curio::nn::ImageSource>;
+
+/// SE's frames of `spec`'s states when the run's curiosity is `se`.
+fn frames_for(args: &PlanArgs, spec: &curio_sims::TaskSpec) -> Result<Option<Frames>, CliError> {
+    if args.algo != "csp" || args.parts()?.0 != "se" {
+        return Ok(None);
+    }
+    let frames = curio_sims::render::SeFrames::new(spec).map_err(|e| CliError::Input(format!("SE frames: {e}")))?;
+    Ok(Some(Box::new(frames)))
+}
+
 /// The run's curiosity module and policy, by name.
 pub(crate) type RunNets = (Box<dyn CuriosityNets>, Box<dyn PolicyNets>);
 
-pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec) -> Result<RunNets, CliError> {
+/// `frames` draws the task's states for `--curiosity se` (physical tasks only).
+pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec, frames: Option<Frames>) -> Result<RunNets, CliError> {
     let (curiosity, policy) = args.parts()?;
-    let mut curiosity = curio::nn::curiosity_by_name(curiosity, spec, args.profile, curio::derive_seed(args.seed, CURIOSITY_STREAM))?;
+    let curiosity_seed = curio::derive_seed(args.seed, CURIOSITY_STREAM);
+    let mut curiosity = match (curiosity, frames) {
+        ("se", Some(frames)) => curio::nn::state_estimation(spec, frames, curiosity_seed)?,
+        ("se", None) => return Err(CliError::Input("--curiosity se renders the scene: it needs a physical task".into())),
+        (name, _) => curio::nn::curiosity_by_name(name, spec, args.profile, curiosity_seed)?,
+    };
     let mut policy = curio::nn::policy_by_name(policy, spec, args.profile, curio::derive_seed(args.seed, POLICY_STREAM))?;
     // A resumed run's networks come from its checkpoint.
     if let Some(dir) = args.load_nets.as_ref().filter(|_| args.resume.is_none()) {
@@ -647,6 +666,7 @@ fn plan_with<S>(
     root: S::State,
     motions: Motions<'_, S>,
     resume: Option<&Resume>,
+    frames: Option<Frames>,
 ) -> Result<RunFile, CliError>
 where
     S: SampleConfiguration + curio::GoalConditioned + StateCodec,
@@ -658,7 +678,7 @@ where
     if let Some(dir) = &args.save_nets {
         ensure_writable(dir)?;
     }
-    let (curiosity, policy) = nets_for(args, &sim.spec())?;
+    let (curiosity, policy) = nets_for(args, &sim.spec(), frames)?;
     let mut planner = match resume {
         Some(r) => Planner::resume(sim, curiosity, policy, root, config.clone(), args.seed, &r.bytes)
             .map_err(|e| CliError::Input(format!("cannot resume from '{}': {e}", out.unwrap_or(Path::new(".")).display())))?,

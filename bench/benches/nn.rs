@@ -6,7 +6,9 @@
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use curio::nn::gemm::{self, Backend};
 use curio::nn::simd::Level;
-use curio::nn::{ActorCriticPolicy, Algo, PolicyConfig, RND_THRESHOLD, WorldConfig, WorldModel};
+use curio::nn::{
+    ActorCriticPolicy, Algo, ImageSource, PolicyConfig, RND_THRESHOLD, SE_THRESHOLD, SeConfig, StateEstimation, WorldConfig, WorldModel,
+};
 use curio::rng::{stream, uniform_f32};
 use curio::{Curiosity, Feedback, Policy, Samples, SimSpec};
 use std::hint::black_box;
@@ -150,5 +152,55 @@ fn bench_ppo(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_gemm, bench_rnd, bench_ppo);
+/// Frames without a renderer: a fixed pseudo-random 3×84×84 frame per observation's first value
+/// bucket, so the SE figures are the network's alone (the renderer has its own bench).
+struct Frames(Vec<u8>);
+
+impl ImageSource for Frames {
+    fn shape(&self) -> [usize; 3] {
+        [3, 84, 84]
+    }
+    fn render(&mut self, obs: &[f32], frame: &mut [u8]) {
+        let shift = ((obs[0] + 1.0) * 97.0) as usize % 1024;
+        let n = frame.len();
+        frame.copy_from_slice(&self.0[shift..shift + n]);
+    }
+}
+
+/// SE with the paper's network: one pass over 1024 images in minibatches of 128 (8 Adam steps),
+/// and scoring 128 images (torch's figure on this machine: ~20 ms for the 128-image forward).
+fn bench_se(c: &mut Criterion) {
+    let spec = rnd_spec();
+    let n = 1024;
+    let parent = data(n * D, 4);
+    let actions = data(n * 9, 5);
+    let child = data(n * D, 6);
+    let feasible = vec![true; n];
+    let samples = Samples {
+        obs_dim: D,
+        action_dim: 9,
+        parent_obs: &parent,
+        actions: &actions,
+        child_obs: &child,
+        before_obs: &parent,
+        feasible: &feasible,
+    };
+    let noise: Vec<u8> = data(3 * 84 * 84 + 1024, 8).iter().map(|v| ((v + 1.0) * 127.5) as u8).collect();
+    let mut cfg = SeConfig::paper(SE_THRESHOLD);
+    cfg.epochs = 1;
+    let mut se = StateEstimation::new(&spec, cfg, Box::new(Frames(noise)), 1).unwrap();
+    se.reserve(&spec, n);
+    let mut rng = stream(7, 0);
+    let mut g = c.benchmark_group("se");
+    g.sample_size(10);
+    g.bench_function("update_1024", |b| b.iter(|| se.train(black_box(samples), &mut rng)));
+    let mut nov = vec![0.0f32; n];
+    for batch in [1usize, 128] {
+        let s = samples.slice(0..batch);
+        g.bench_function(format!("score_b{batch}"), |b| b.iter(|| se.score(black_box(s), &mut nov[..batch], &mut rng)));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_gemm, bench_rnd, bench_ppo, bench_se);
 criterion_main!(benches);

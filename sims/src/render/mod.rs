@@ -18,10 +18,12 @@ mod arm;
 mod mesh;
 mod raster;
 pub mod ray;
+mod se;
 
 pub use arm::{ARM, ArmModel, FINGER};
 pub use mesh::Mesh;
 pub use raster::Rasterizer;
+pub use se::{SE_SIDE, SeFrames};
 
 use crate::scene::{BodyKind, Scene};
 use glam::Vec3;
