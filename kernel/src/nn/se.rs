@@ -21,10 +21,10 @@ use super::adam::{Adam, AdamConfig};
 use super::conv::{ConvNet, ConvNetConfig, ConvWork};
 use super::io::{TensorReader, TensorWriter};
 use super::loss::{LossMask, masked_mse};
-use super::world::PAPER_EPOCHS;
+use super::world::{PAPER_EPOCHS, minibatch_epochs, training_window};
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
-use crate::rng::{PlanRng, below, stream};
+use crate::rng::{PlanRng, stream};
 use crate::sim::SimSpec;
 use std::path::Path;
 
@@ -250,41 +250,27 @@ impl Curiosity for StateEstimation {
     }
 
     fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32 {
-        let n = samples.len();
-        let window = self.config.window.map_or(n, |w| w.min(n));
+        let window = self.config.window.map_or(samples.len(), |w| w.min(samples.len()));
         if self.scratch.is_none() {
             self.ensure_scratch(window);
         }
         let mut s = self.scratch.take().expect("scratch reserved above");
-        let from = n - window.min(s.order.capacity());
-        s.order.clear();
-        let all = self.config.train_infeasible;
-        s.order.extend((from..n).filter(|&i| all || samples.feasible[i]).map(|i| i as u32));
-        let (mb, d, input) = (self.config.minibatch, self.spec.obs_dim, self.net.input_len());
-        let total = s.order.len();
-        let mut loss_sum = 0.0f64;
-        for _ in 0..self.config.epochs {
-            for i in (1..total).rev() {
-                s.order.swap(i, below(rng, i + 1));
-            }
-            loss_sum = 0.0;
-            let mut start = 0;
-            while start < total {
-                let rows = mb.min(total - start);
-                let order = std::mem::take(&mut s.order);
-                self.prepare(&mut s, &samples, rows, |r| order[start + r] as usize);
-                s.order = order;
-                let (out, d_out) = s.work.output_and_grad(rows);
-                let loss = masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, None, Some(d_out));
-                loss_sum += loss as f64 * rows as f64;
-                self.net.backward(&s.x[..rows * input], rows, &mut s.work, &mut s.conv_grads, &mut s.head_grads, false);
-                let (conv, head) = self.net.params_mut();
-                self.adam.step(&mut [(conv, &mut s.conv_grads[..]), (head, &mut s.head_grads[..])]);
-                start += rows;
-            }
-        }
+        training_window(&mut s.order, &samples, window, self.config.train_infeasible);
+        let (epochs, mb, d, input) = (self.config.epochs, self.config.minibatch, self.spec.obs_dim, self.net.input_len());
+        let mut order = std::mem::take(&mut s.order);
+        let loss = minibatch_epochs(&mut order, epochs, mb, rng, |idx| {
+            let rows = idx.len();
+            self.prepare(&mut s, &samples, rows, |r| idx[r] as usize);
+            let (out, d_out) = s.work.output_and_grad(rows);
+            let loss = masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, None, Some(d_out));
+            self.net.backward(&s.x[..rows * input], rows, &mut s.work, &mut s.conv_grads, &mut s.head_grads, false);
+            let (conv, head) = self.net.params_mut();
+            self.adam.step(&mut [(conv, &mut s.conv_grads[..]), (head, &mut s.head_grads[..])]);
+            loss
+        });
+        s.order = order;
         self.scratch = Some(s);
-        self.last_loss = if total == 0 { 0.0 } else { (loss_sum / total as f64) as f32 };
+        self.last_loss = loss;
         self.last_loss
     }
 

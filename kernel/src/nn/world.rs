@@ -168,6 +168,41 @@ pub struct WorldModel {
 const STREAM_PREDICTOR: u64 = 0x4e4e_0001;
 const STREAM_TARGET: u64 = 0x4e4e_0002;
 
+/// The samples a training pass learns from, as indices into `samples` written into `order`: the
+/// last `window` of them (fewer if `order`'s reservation is smaller, so the scratch is never
+/// regrown), feasible ones only unless `all`. Shared by every curiosity module that trains on
+/// the buffer (RND, FD, SE).
+pub(crate) fn training_window(order: &mut Vec<u32>, samples: &Samples<'_>, window: usize, all: bool) {
+    let n = samples.len();
+    let from = n - window.min(order.capacity()).min(n);
+    order.clear();
+    order.extend((from..n).filter(|&i| all || samples.feasible[i]).map(|i| i as u32));
+}
+
+/// `epochs` passes over `order`, each reshuffled on `rng` (Fisher–Yates) and cut into minibatches
+/// of at most `minibatch`; `step` trains on one minibatch's sample indices and returns its mean
+/// loss. Returns the last pass's mean loss over its samples (0 with none).
+pub(crate) fn minibatch_epochs(
+    order: &mut [u32],
+    epochs: usize,
+    minibatch: usize,
+    rng: &mut PlanRng,
+    mut step: impl FnMut(&[u32]) -> f32,
+) -> f32 {
+    let total = order.len();
+    let mut loss_sum = 0.0f64;
+    for _ in 0..epochs {
+        for i in (1..total).rev() {
+            order.swap(i, below(rng, i + 1));
+        }
+        loss_sum = 0.0;
+        for idx in order.chunks(minibatch.max(1)) {
+            loss_sum += step(idx) as f64 * idx.len() as f64;
+        }
+    }
+    if total == 0 { 0.0 } else { (loss_sum / total as f64) as f32 }
+}
+
 fn check_spec(spec: &SimSpec) -> Result<(), Error> {
     if spec.obs_dim == 0 {
         return Err(Error::InvalidConfig("curiosity needs a non-empty observation".into()));
@@ -485,43 +520,27 @@ impl Curiosity for WorldModel {
     }
 
     fn train(&mut self, samples: Samples<'_>, rng: &mut PlanRng) -> f32 {
-        let n = samples.len();
-        let window = self.config.window.map_or(n, |w| w.min(n));
+        let window = self.config.window.map_or(samples.len(), |w| w.min(samples.len()));
         if self.scratch.is_none() {
             self.ensure_scratch(window);
         }
         let mut s = self.scratch.take().expect("scratch reserved above");
-        // Past the reservation the window shrinks to it rather than regrowing the scratch.
-        let from = n - window.min(s.order.capacity());
-        s.order.clear();
-        let all = self.config.train_infeasible;
-        s.order.extend((from..n).filter(|&i| all || samples.feasible[i]).map(|i| i as u32));
+        training_window(&mut s.order, &samples, window, self.config.train_infeasible);
         self.update_norm(&mut s, &samples);
-        let mb = self.config.minibatch;
-        let d = self.spec.obs_dim;
-        let total = s.order.len();
-        let mut loss_sum = 0.0f64;
-        for _ in 0..self.config.epochs {
-            for i in (1..total).rev() {
-                s.order.swap(i, below(rng, i + 1));
-            }
-            loss_sum = 0.0;
-            let mut start = 0;
-            while start < total {
-                let rows = mb.min(total - start);
-                let order = std::mem::take(&mut s.order);
-                self.prepare(&mut s, &samples, rows, |r| order[start + r] as usize);
-                s.order = order;
-                let (out, d_out) = s.work.output_and_grad(rows);
-                let loss = masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, None, Some(d_out));
-                loss_sum += loss as f64 * rows as f64;
-                self.net.backward(&s.xn[..rows * self.net.input_dim()], rows, &mut s.work, &mut s.grads, false);
-                self.adam.step(&mut [(self.net.params_mut(), &mut s.grads[..])]);
-                start += rows;
-            }
-        }
+        let (epochs, mb, d) = (self.config.epochs, self.config.minibatch, self.spec.obs_dim);
+        let mut order = std::mem::take(&mut s.order);
+        let loss = minibatch_epochs(&mut order, epochs, mb, rng, |idx| {
+            let rows = idx.len();
+            self.prepare(&mut s, &samples, rows, |r| idx[r] as usize);
+            let (out, d_out) = s.work.output_and_grad(rows);
+            let loss = masked_mse(out, &s.target[..rows * d], &self.loss_mask, rows, None, Some(d_out));
+            self.net.backward(&s.xn[..rows * self.net.input_dim()], rows, &mut s.work, &mut s.grads, false);
+            self.adam.step(&mut [(self.net.params_mut(), &mut s.grads[..])]);
+            loss
+        });
+        s.order = order;
         self.scratch = Some(s);
-        self.last_loss = if total == 0 { 0.0 } else { (loss_sum / total as f64) as f32 };
+        self.last_loss = loss;
         self.last_loss
     }
 
