@@ -159,9 +159,14 @@ fn factory_names() {
     for n in ["ppo", "a2c", "random"] {
         assert_eq!(policy_by_name(n, &s, curio::Profile::Reference, 0).unwrap().name(), n);
     }
-    match curiosity_by_name("se", &s, curio::Profile::Paper, 0) {
-        Err(Error::InvalidConfig(m)) => assert!(m.contains("rnd, rnd-mlp, fd, none"), "{m}"),
+    match curiosity_by_name("icm", &s, curio::Profile::Paper, 0) {
+        Err(Error::InvalidConfig(m)) => assert!(m.contains("rnd, rnd-mlp, fd, se, none"), "{m}"),
         _ => panic!("unknown curiosity accepted"),
+    }
+    // SE needs a frame source, which a name alone does not give.
+    match curiosity_by_name("se", &s, curio::Profile::Paper, 0) {
+        Err(Error::InvalidConfig(m)) => assert!(m.contains("state_estimation"), "{m}"),
+        _ => panic!("se built without frames"),
     }
     match policy_by_name("ddpg", &s, curio::Profile::Paper, 0) {
         Err(Error::InvalidConfig(m)) => assert!(m.contains("ppo, a2c, random"), "{m}"),
