@@ -61,26 +61,44 @@ fn bench_gemm(c: &mut Criterion) {
     g.finish();
 }
 
+/// The 1024 random feasible samples (obs D, action 9) that the curiosity benches train and score on.
+struct Batch {
+    parent: Vec<f32>,
+    actions: Vec<f32>,
+    child: Vec<f32>,
+    feasible: Vec<bool>,
+}
+
+impl Batch {
+    fn new(n: usize) -> Self {
+        Batch { parent: data(n * D, 4), actions: data(n * 9, 5), child: data(n * D, 6), feasible: vec![true; n] }
+    }
+
+    fn len(&self) -> usize {
+        self.feasible.len()
+    }
+
+    fn samples(&self) -> Samples<'_> {
+        Samples {
+            obs_dim: D,
+            action_dim: 9,
+            parent_obs: &self.parent,
+            actions: &self.actions,
+            child_obs: &self.child,
+            before_obs: &self.parent,
+            feasible: &self.feasible,
+        }
+    }
+}
+
 fn rnd_spec() -> SimSpec {
     SimSpec::new(D, 9).with_predict_mask((0..D).collect())
 }
 
 fn bench_rnd(c: &mut Criterion) {
     let spec = rnd_spec();
-    let n = 1024;
-    let parent = data(n * D, 4);
-    let actions = data(n * 9, 5);
-    let child = data(n * D, 6);
-    let feasible = vec![true; n];
-    let samples = Samples {
-        obs_dim: D,
-        action_dim: 9,
-        parent_obs: &parent,
-        actions: &actions,
-        child_obs: &child,
-        before_obs: &parent,
-        feasible: &feasible,
-    };
+    let batch = Batch::new(1024);
+    let (n, samples) = (batch.len(), batch.samples());
     // One pass over 1024 samples in minibatches of 128 = torch's "RND 1024-sample update (8x128)".
     let mut cfg = WorldConfig::paper(RND_THRESHOLD);
     cfg.epochs = 1;
@@ -171,20 +189,8 @@ impl ImageSource for Frames {
 /// and scoring 128 images (torch's figure on this machine: ~20 ms for the 128-image forward).
 fn bench_se(c: &mut Criterion) {
     let spec = rnd_spec();
-    let n = 1024;
-    let parent = data(n * D, 4);
-    let actions = data(n * 9, 5);
-    let child = data(n * D, 6);
-    let feasible = vec![true; n];
-    let samples = Samples {
-        obs_dim: D,
-        action_dim: 9,
-        parent_obs: &parent,
-        actions: &actions,
-        child_obs: &child,
-        before_obs: &parent,
-        feasible: &feasible,
-    };
+    let batch = Batch::new(1024);
+    let (n, samples) = (batch.len(), batch.samples());
     let noise: Vec<u8> = data(3 * 84 * 84 + 1024, 8).iter().map(|v| ((v + 1.0) * 127.5) as u8).collect();
     let mut cfg = SeConfig::paper(SE_THRESHOLD);
     cfg.epochs = 1;
