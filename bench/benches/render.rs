@@ -3,7 +3,8 @@
 //! core) and at 640×480 from an oblique camera with the arm drawn — the measurements that chose
 //! the rasteriser.
 //!
-//! Run: `cargo bench -p curio-bench --bench render`
+//! Run: `cargo bench --workspace --bench render` (add `-- --noplot` where no system font is
+//! installed: criterion's plots need one)
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use curio_sims::arm::{Arm, Fingers, Vec3};

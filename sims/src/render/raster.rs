@@ -23,13 +23,38 @@ pub struct Rasterizer {
     flags: Vec<u8>,
     /// Scratch: the current part's vertices in camera coordinates.
     cam: Vec<CamVertex>,
+    /// What the ground shows at each pixel from `ground_camera`: it depends on the camera and
+    /// the image size alone, not on the scene, so it is worked out once per camera (the SE
+    /// frames and a rendered solution keep one camera) and copied per frame.
+    ground: Vec<GroundTexel>,
+    ground_camera: Option<Camera>,
+}
+
+/// The ground plane z = 0 as one pixel's ray meets it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum GroundTexel {
+    /// The ray does not go down to z = 0.
+    Miss,
+    /// The ray meets z = 0 further than [`GROUND_EXTENT`] out along x or y: shown only where
+    /// a ground face was drawn there.
+    Beyond(Rgb),
+    /// The ray meets z = 0 within [`GROUND_EXTENT`].
+    Within(Rgb),
 }
 
 impl Rasterizer {
     /// A rasteriser for `width × height` images.
     pub fn new(width: usize, height: usize) -> Result<Rasterizer, RenderError> {
         let n = image_bytes(width, height)? / CHANNELS;
-        Ok(Rasterizer { width, height, inv_depth: vec![0.0; n], flags: vec![0; n], cam: Vec::new() })
+        Ok(Rasterizer {
+            width,
+            height,
+            inv_depth: vec![0.0; n],
+            flags: vec![0; n],
+            cam: Vec::new(),
+            ground: vec![GroundTexel::Miss; n],
+            ground_camera: None,
+        })
     }
 
     /// Image width in pixels.
@@ -48,7 +73,8 @@ impl Rasterizer {
     }
 
     /// Draws `model` with group `g` at `poses[g]` as `camera` sees it into `out` (HWC RGB,
-    /// [`Rasterizer::image_len`] bytes). Every byte of `out` is written.
+    /// [`Rasterizer::image_len`] bytes). Every byte of `out` is written: by a body, or by the
+    /// ground-and-sky pass over the pixels none covers.
     pub fn render(&mut self, model: &Model, poses: &[Pose], camera: &Camera, out: &mut [u8]) -> Result<(), RenderError> {
         if out.len() != self.image_len() {
             return Err(RenderError::BufferSize { expected: self.image_len(), got: out.len() });
@@ -58,9 +84,6 @@ impl Rasterizer {
         }
         self.inv_depth.fill(0.0);
         self.flags.fill(GROUND_PIXEL);
-        for px in out.chunks_exact_mut(CHANNELS) {
-            px.copy_from_slice(&SKY);
-        }
         let (w, h) = (self.width as f32, self.height as f32);
         let f = h * 0.5 / camera.tan_half_fov;
         let view = View { camera: *camera, f, cx: w * 0.5, cy: h * 0.5, half_w: w * 0.5 / f, half_h: camera.tan_half_fov };
@@ -148,66 +171,148 @@ impl Rasterizer {
             return;
         }
         let inv_area = 1.0 / area;
-        // Barycentric weights are affine in the pixel position: start values and steps.
+        // Barycentric weights are affine in the pixel position: values at (x0, y) and steps.
+        // Each is evaluated directly at a pixel's offset from x0 (not accumulated step by step),
+        // so a row can be entered anywhere.
         let p0 = Vec2::new(x0 + 0.5, y0 + 0.5);
         let e = [edge(s[1], s[2], p0) * inv_area, edge(s[2], s[0], p0) * inv_area, edge(s[0], s[1], p0) * inv_area];
         let dx = [(s[1].y - s[2].y) * inv_area, (s[2].y - s[0].y) * inv_area, (s[0].y - s[1].y) * inv_area];
         let dy = [(s[2].x - s[1].x) * inv_area, (s[0].x - s[2].x) * inv_area, (s[1].x - s[0].x) * inv_area];
         let (x0, x1, y0, y1) = (x0 as usize, x1 as usize, y0 as usize, y1 as usize);
         let flag = if ground { GROUND_PIXEL } else { 0 };
-        let mut row = e;
+        // Inverse depth is affine in the pixel position too.
+        let dz = dx[0] * iz[0] + dx[1] * iz[1] + dx[2] * iz[2];
         for y in y0..=y1 {
-            let mut b = row;
-            let base = y * self.width;
-            for x in x0..=x1 {
-                if b[0] >= 0.0 && b[1] >= 0.0 && b[2] >= 0.0 {
-                    let z = b[0] * iz[0] + b[1] * iz[1] + b[2] * iz[2];
-                    let i = base + x;
-                    if z > self.inv_depth[i] {
-                        self.inv_depth[i] = z;
-                        self.flags[i] = flag;
-                        out[i * CHANNELS..i * CHANNELS + CHANNELS].copy_from_slice(&colour);
-                    }
-                }
-                for (bk, d) in b.iter_mut().zip(&dx) {
-                    *bk += d;
-                }
+            let o = (y - y0) as f32;
+            let row = [e[0] + o * dy[0], e[1] + o * dy[1], e[2] + o * dy[2]];
+            let at = |o: f32| [row[0] + o * dx[0], row[1] + o * dx[1], row[2] + o * dx[2]];
+            let inside = |o: f32| {
+                let b = at(o);
+                b[0] >= 0.0 && b[1] >= 0.0 && b[2] >= 0.0
+            };
+            // Offsets from x0 are counted exactly (integers below 2^24), not converted per pixel.
+            // Each weight is monotone along the row, so the pixels inside form one run: find
+            // where it starts and ends, then fill it.
+            let mut start = Self::row_entry(x0, x1, &row, &dx, at) - x0;
+            let mut o = start as f32;
+            let width = x1 - x0 + 1;
+            while start < width && !inside(o) {
+                start += 1;
+                o += 1.0;
             }
-            for (rk, d) in row.iter_mut().zip(&dy) {
-                *rk += d;
+            if start == width {
+                continue;
+            }
+            let mut end = Self::run_end(start, width, &row, &dx, inside);
+            while end < width && inside(end as f32) {
+                end += 1;
+            }
+            let zr = row[0] * iz[0] + row[1] * iz[1] + row[2] * iz[2];
+            let (lo, hi) = (y * self.width + x0 + start, y * self.width + x0 + end);
+            let depth = &mut self.inv_depth[lo..hi];
+            let flags = &mut self.flags[lo..hi];
+            let pixels = out[lo * CHANNELS..hi * CHANNELS].chunks_exact_mut(CHANNELS);
+            for ((d, f), px) in depth.iter_mut().zip(flags.iter_mut()).zip(pixels) {
+                let z = zr + o * dz;
+                o += 1.0;
+                if z > *d {
+                    *d = z;
+                    *f = flag;
+                    px.copy_from_slice(&colour);
+                }
             }
         }
     }
 
-    /// Colours the ground: pixels showing a ground face, and pixels showing nothing whose ray
-    /// meets z = 0 within [`GROUND_EXTENT`] of the origin.
+    /// Where to start scanning a row of a triangle's bounding box: a column before which no pixel
+    /// is inside, so the scan skips the row's empty lead (half the box for a triangle that
+    /// halves it). A guess from the rising edges' zero crossings, one column early, is taken
+    /// only if `at` proves it: a rising weight (`dx > 0`) negative just before the guess is
+    /// negative at every column before it too. Otherwise the row is scanned from `x0`.
+    #[inline]
+    fn row_entry(x0: usize, x1: usize, row: &[f32; 3], dx: &[f32; 3], at: impl Fn(f32) -> [f32; 3]) -> usize {
+        let mut lead = 0.0f32;
+        for k in 0..3 {
+            if dx[k] > 0.0 && row[k] < 0.0 {
+                lead = lead.max(-row[k] / dx[k]);
+            }
+        }
+        // `lead` is finite and non-negative here; `as` saturates anything absurd to the box.
+        let guess = x0.saturating_add((lead as usize).saturating_sub(1)).min(x1);
+        if guess == x0 {
+            return x0;
+        }
+        let b = at((guess - 1 - x0) as f32);
+        if (0..3).any(|k| dx[k] > 0.0 && b[k] < 0.0) { guess } else { x0 }
+    }
+
+    /// Where the run of inside pixels that starts at offset `start` (inside) of a `width`-pixel
+    /// row ends, or a column before its end from which to scan on: a guess from the falling
+    /// edges' zero crossings is taken when `inside` holds just before it, since the run is one
+    /// interval; otherwise `start + 1`.
+    #[inline]
+    fn run_end(start: usize, width: usize, row: &[f32; 3], dx: &[f32; 3], inside: impl Fn(f32) -> bool) -> usize {
+        let mut run = f32::INFINITY;
+        for k in 0..3 {
+            if dx[k] < 0.0 {
+                run = run.min(row[k] / -dx[k]);
+            }
+        }
+        // `run` is the last inside offset up to rounding; `as` saturates ∞ and the absurd.
+        let guess = ((run.max(0.0) as usize).saturating_add(1)).clamp(start + 1, width);
+        if inside((guess - 1) as f32) { guess } else { start + 1 }
+    }
+
+    /// Colours what no body covers: the ground, on pixels showing a ground face and on pixels
+    /// showing nothing whose ray meets z = 0 within [`GROUND_EXTENT`] of the origin, and the
+    /// sky on the other empty pixels. (A ground face whose pixel ray misses z = 0, at grazing
+    /// angles, keeps the colour it was drawn in.)
     fn ground_pass(&mut self, view: &View, out: &mut [u8]) {
+        if self.ground_camera != Some(view.camera) {
+            self.ground_layer(view);
+        }
+        let pixels = self.ground.iter().zip(&self.flags).zip(&self.inv_depth).zip(out.chunks_exact_mut(CHANNELS));
+        for (((&texel, &flag), &inv_depth), px) in pixels {
+            if flag != GROUND_PIXEL {
+                continue;
+            }
+            let empty = inv_depth == 0.0;
+            let colour = match texel {
+                GroundTexel::Within(c) => c,
+                GroundTexel::Beyond(c) if !empty => c,
+                _ if empty => SKY,
+                GroundTexel::Miss | GroundTexel::Beyond(_) => continue,
+            };
+            px.copy_from_slice(&colour);
+        }
+    }
+
+    /// Works out [`Rasterizer::ground`] for `view`'s camera.
+    fn ground_layer(&mut self, view: &View) {
         let cam = &view.camera;
         let eye = cam.eye;
         let pixel_angle = 1.0 / view.f;
         for y in 0..self.height {
             let row_dir = cam.forward + cam.up * ((view.cy - (y as f32 + 0.5)) / view.f);
             for x in 0..self.width {
-                let i = y * self.width + x;
-                if self.flags[i] != GROUND_PIXEL {
-                    continue;
-                }
                 let dir = row_dir + cam.right * ((x as f32 + 0.5 - view.cx) / view.f);
-                if dir.z >= 0.0 || eye.z <= 0.0 {
-                    continue;
-                }
-                let t = -eye.z / dir.z;
-                let p = eye + dir * t;
-                let empty = self.inv_depth[i] == 0.0;
-                if empty && (p.x.abs() > GROUND_EXTENT || p.y.abs() > GROUND_EXTENT) {
-                    continue;
-                }
-                // `t` is in units of the forward component of `dir`; the distance along the ray
-                // sets how wide one pixel is on the ground.
-                let colour = ground_colour(p, t * dir.length(), pixel_angle);
-                out[i * CHANNELS..i * CHANNELS + CHANNELS].copy_from_slice(&colour);
+                self.ground[y * self.width + x] = if dir.z >= 0.0 || eye.z <= 0.0 {
+                    GroundTexel::Miss
+                } else {
+                    let t = -eye.z / dir.z;
+                    let p = eye + dir * t;
+                    // `t` is in units of the forward component of `dir`; the distance along
+                    // the ray sets how wide one pixel is on the ground.
+                    let colour = ground_colour(p, t * dir.length(), pixel_angle);
+                    if p.x.abs() > GROUND_EXTENT || p.y.abs() > GROUND_EXTENT {
+                        GroundTexel::Beyond(colour)
+                    } else {
+                        GroundTexel::Within(colour)
+                    }
+                };
             }
         }
+        self.ground_camera = Some(view.camera);
     }
 }
 
