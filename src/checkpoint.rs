@@ -61,10 +61,17 @@ pub struct Identity {
     pub save_nets: Option<PathBuf>,
     /// `--tree`.
     pub tree: String,
+    /// The interval this run checkpoints at (`--checkpoint-every`, or its default when the flag
+    /// was not given): a resumed run keeps it unless `--checkpoint-every` is given again.
+    pub checkpoint_every: u64,
     /// Wall time of the run before this checkpoint, in seconds.
     pub wall_s: f64,
-    /// The run's batches.jsonl up to the checkpoint.
-    pub batches: String,
+    /// Bytes of the run folder's batches.jsonl the checkpoint covers (the file is appended to:
+    /// [`crate::progress::BatchLog`]).
+    pub batches_bytes: u64,
+    /// [`curio::checkpoint::fnv1a64`] of those bytes.
+    #[serde(with = "curio::json_u64")]
+    pub batches_checksum: u64,
 }
 
 fn value_name<V: ValueEnum>(v: V) -> String {
@@ -72,10 +79,12 @@ fn value_name<V: ValueEnum>(v: V) -> String {
 }
 
 impl Identity {
-    /// The identity of the run `args` describes, `wall_s` seconds and `batches` into it.
-    pub fn of(args: &PlanArgs, wall_s: f64, batches: String) -> Self {
+    /// The identity of the run `args` describes, `wall_s` seconds into it, whose batches.jsonl
+    /// holds `batches` (length, checksum: [`crate::progress::BatchLog::flush`]).
+    pub fn of(args: &PlanArgs, wall_s: f64, (batches_bytes, batches_checksum): (u64, u64)) -> Self {
         Self {
             curio: env!("CARGO_PKG_VERSION").into(),
+            checkpoint_every: crate::run::checkpoint_every(args),
             task: args.task.clone(),
             scene: args.scene_source.clone(),
             seed: args.seed,
@@ -92,7 +101,8 @@ impl Identity {
             save_nets: args.save_nets.clone(),
             tree: value_name(args.tree),
             wall_s,
-            batches,
+            batches_bytes,
+            batches_checksum,
         }
     }
 }
@@ -106,8 +116,8 @@ pub struct Resume {
     pub bytes: Vec<u8>,
     /// Wall time before the checkpoint.
     pub wall_s: f64,
-    /// batches.jsonl before the checkpoint.
-    pub batches: String,
+    /// Bytes of batches.jsonl before the checkpoint, and their checksum.
+    pub batches: (u64, u64),
 }
 
 /// Reads `dir`'s checkpoint and rebuilds the run's arguments from it, taking the budget,
@@ -134,6 +144,23 @@ pub fn load(given: &PlanArgs, dir: &Path) -> Result<Resume, CliError> {
     if id.curio != env!("CARGO_PKG_VERSION") {
         return Err(fail(format!("it was written by curio {}, this is curio {}", id.curio, env!("CARGO_PKG_VERSION"))));
     }
+    let log = dir.join(crate::progress::BATCHES_FILE);
+    // The lines the checkpoint covers must be the ones it was written after: a file cut short or
+    // changed since (another run into this folder) would give the resumed run another history.
+    let mut lines = Vec::new();
+    let file = fs::File::open(&log).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+    file.take(id.batches_bytes).read_to_end(&mut lines).map_err(|e| fail(format!("{}: {e}", log.display())))?;
+    if (lines.len() as u64) < id.batches_bytes {
+        return Err(fail(format!(
+            "{} holds {} bytes, fewer than the {} the checkpoint covers",
+            log.display(),
+            lines.len(),
+            id.batches_bytes
+        )));
+    }
+    if curio::checkpoint::fnv1a64(&lines) != id.batches_checksum {
+        return Err(fail(format!("{} has changed since the checkpoint was written", log.display())));
+    }
     let transfer = Transfer::from_str(&id.transfer, false).map_err(|_| fail(format!("unknown transfer '{}'", id.transfer)))?;
     let tree = TreeFiles::from_str(&id.tree, false).map_err(|_| fail(format!("unknown tree files '{}'", id.tree)))?;
     let args = PlanArgs {
@@ -159,10 +186,10 @@ pub fn load(given: &PlanArgs, dir: &Path) -> Result<Resume, CliError> {
         max_nodes: id.max_nodes,
         robot: id.robot,
         tree,
-        checkpoint_every: given.checkpoint_every,
+        checkpoint_every: given.checkpoint_every.or(Some(id.checkpoint_every)),
         resume: Some(dir.to_path_buf()),
     };
-    Ok(Resume { args, bytes, wall_s: id.wall_s, batches: id.batches })
+    Ok(Resume { args, bytes, wall_s: id.wall_s, batches: (id.batches_bytes, id.batches_checksum) })
 }
 
 /// Writes `bytes` as `dir`'s checkpoint: temporary file, fsync, rename, fsync of the folder, so
@@ -171,8 +198,16 @@ pub fn write(dir: &Path, bytes: &[u8]) -> Result<(), CliError> {
     write_atomic(&dir.join(CHECKPOINT_FILE), bytes)
 }
 
+/// Removes a solved run's checkpoint (and stale temporary files), only once run.json holds the
+/// plan: a kill before that leaves the checkpoint.
+pub fn remove_if_solved(out: Option<&Path>, run: &curio_rapier::run::RunFile) {
+    if let Some(dir) = out.filter(|_| run.solved) {
+        remove(dir);
+    }
+}
+
 /// Removes a finished run's checkpoint and any temporary file a killed write left behind.
-pub fn remove(dir: &Path) {
+fn remove(dir: &Path) {
     let _ = fs::remove_file(dir.join(CHECKPOINT_FILE));
     remove_stale(dir);
 }

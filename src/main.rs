@@ -10,6 +10,7 @@ mod checkpoint;
 #[cfg(test)]
 mod fuzz_props;
 mod interrupt;
+mod lock;
 // The input mangler the hostile-input tests of every crate share.
 #[cfg(test)]
 #[path = "../kernel/tests/mangle/mod.rs"]

@@ -2,9 +2,12 @@
 //! feasible fraction, samples/s), drawn on a terminal and silent otherwise; the warning that a run
 //! has found nothing feasible yet; and the per-batch log a run folder keeps (`batches.jsonl`).
 
+use crate::CliError;
 use curio::{BatchReport, Observer, Plan, Simulator};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::fs::OpenOptions;
 use std::io::IsTerminal;
+use std::path::Path;
 use std::time::Instant;
 
 /// Batches without a single feasible sample after which `curio plan` warns: at the paper's
@@ -94,50 +97,85 @@ impl<S: Simulator> Observer<S> for Bar {
     }
 }
 
-/// Every batch step's [`BatchReport`], kept for the run folder's `batches.jsonl`: the released
-/// code's per-batch "Sampled / Graph Size / WM Loss / Feasibility" print-out as data, so a user
-/// can see when the adaptive gate opened and what the curiosity loss did. One report is ~100
-/// bytes; a 10^7-sample run at B = 128 keeps ~8 MB.
-#[derive(Debug, Default)]
+/// The run folder's `batches.jsonl`: every batch step's [`BatchReport`], the released code's
+/// per-batch "Sampled / Graph Size / WM Loss / Feasibility" print-out as data, so a user can see
+/// when the adaptive gate opened and what the curiosity loss did. One report is ~100 bytes (a
+/// 10^7-sample run at B = 128 writes ~8 MB), so the file is appended to, never rewritten: a
+/// checkpoint records how many of its bytes it covers ([`BatchLog::flush`]) instead of holding
+/// them (and their checksum, so a file changed since is noticed), and a resumed run cuts the
+/// file back to that length and appends from there.
+#[derive(Debug)]
 pub struct BatchLog {
-    /// The lines of the batches before a resumed run's checkpoint.
-    prior: String,
-    reports: Vec<BatchReport>,
+    /// Reports not yet in the file.
+    pending: Vec<BatchReport>,
+    /// Bytes of the file this run stands on: what it (or the run it resumes) has written.
+    written: u64,
+    /// [`curio::checkpoint::fnv1a64`] of those bytes.
+    checksum: u64,
 }
 
+impl Default for BatchLog {
+    fn default() -> Self {
+        Self::resumed(0, curio::checkpoint::FNV1A64_START)
+    }
+}
+
+/// The log's file name inside a run folder.
+pub const BATCHES_FILE: &str = "batches.jsonl";
+
 impl BatchLog {
-    /// A log that continues `prior` (JSON lines of [`BatchLog::to_jsonl`], from a checkpoint).
-    pub fn with_prior(prior: String) -> Self {
-        Self { prior, reports: Vec::new() }
+    /// A log that continues the first `bytes` bytes (of checksum `checksum`) of a run folder's
+    /// file, a resumed run's, from its checkpoint; whatever the file holds past them is cut at
+    /// the next flush.
+    pub fn resumed(bytes: u64, checksum: u64) -> Self {
+        Self { pending: Vec::new(), written: bytes, checksum }
     }
 
-    /// The log as JSON lines, one object per batch in order, every infeasibility reason named.
-    pub fn to_jsonl(&self) -> String {
-        let mut out = self.prior.clone();
-        for r in &self.reports {
-            let infeasible: serde_json::Map<String, serde_json::Value> =
-                r.infeasible.iter().map(|(why, n)| (why.name().to_string(), n.into())).collect();
-            let line = serde_json::json!({
-                "batch": r.batch,
-                "samples": r.samples,
-                "nodes": r.nodes,
-                "buffered": r.buffered,
-                "train_loss": r.train_loss,
-                "mean_novelty": r.mean_novelty,
-                "feasible_fraction": r.feasible_fraction,
-                "inserted": r.inserted,
-                "infeasible": infeasible,
-            });
-            out.push_str(&line.to_string());
-            out.push('\n');
+    /// Appends the reports since the last flush to `dir`'s [`BATCHES_FILE`], first cutting the
+    /// file to what this run stands on (nothing, for a fresh run into a used folder), and syncs
+    /// it; returns the file's length and checksum, what a checkpoint taken now covers.
+    pub fn flush(&mut self, dir: &Path) -> Result<(u64, u64), CliError> {
+        use std::io::{Seek, SeekFrom, Write};
+        let path = dir.join(BATCHES_FILE);
+        let fail = |e: std::io::Error| CliError::Input(format!("cannot write '{}': {e}", path.display()));
+        let mut text = String::new();
+        for r in &self.pending {
+            text.push_str(&line(r));
+            text.push('\n');
         }
-        out
+        let mut f = OpenOptions::new().create(true).write(true).truncate(false).open(&path).map_err(fail)?;
+        f.set_len(self.written).map_err(fail)?;
+        f.seek(SeekFrom::End(0)).map_err(fail)?;
+        f.write_all(text.as_bytes()).map_err(fail)?;
+        f.sync_data().map_err(fail)?;
+        self.written += text.len() as u64;
+        self.checksum = curio::checkpoint::fnv1a64_continue(self.checksum, text.as_bytes());
+        self.pending.clear();
+        Ok((self.written, self.checksum))
     }
+}
+
+/// One report as its JSON line (without the line break), every infeasibility reason named.
+fn line(r: &BatchReport) -> String {
+    let infeasible: serde_json::Map<String, serde_json::Value> =
+        r.infeasible.iter().map(|(why, n)| (why.name().to_string(), n.into())).collect();
+    serde_json::json!({
+        "batch": r.batch,
+        "samples": r.samples,
+        "nodes": r.nodes,
+        "buffered": r.buffered,
+        "train_loss": r.train_loss,
+        "mean_novelty": r.mean_novelty,
+        "feasible_fraction": r.feasible_fraction,
+        "inserted": r.inserted,
+        "infeasible": infeasible,
+    })
+    .to_string()
 }
 
 impl<S: Simulator> Observer<S> for BatchLog {
     fn batch_trained(&mut self, r: &BatchReport) {
-        self.reports.push(*r);
+        self.pending.push(*r);
     }
 }
 

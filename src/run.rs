@@ -111,7 +111,8 @@ pub struct PlanArgs {
     /// Write the whole search state into the run folder's checkpoint.bin every N samples (at
     /// the first batch boundary past each N), and when the run stops unsolved (Ctrl-C, a
     /// budget); `--resume` continues from it. 0 disables checkpoints. Default: 10000 on
-    /// physical tasks, 0 on analytic ones (a run of seconds). Only for `--algo csp`.
+    /// physical tasks, 0 on analytic ones (a run of seconds). Not for `--algo her`; the other
+    /// baselines, which have no batches, write it every N samples exactly.
     #[arg(long)]
     pub checkpoint_every: Option<u64>,
     /// Continue the run in this folder from its checkpoint: task, seed and every setting come
@@ -255,8 +256,8 @@ impl PlanArgs {
             return fail(format!("task '{name}' with the arm: {why}; pass --no-arm or --profile reference"));
         }
         let (curiosity, policy) = self.parts()?;
-        if self.algo != "csp" && self.checkpoint_every.is_some_and(|n| n > 0) {
-            return fail(format!("--checkpoint-every: checkpoints are for --algo csp, not {}", self.algo));
+        if self.algo == "her" && self.checkpoint_every.is_some_and(|n| n > 0) {
+            return fail("--checkpoint-every: --algo her cannot be checkpointed (every other --algo can)".into());
         }
         if self.algo == "her" {
             for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
@@ -358,6 +359,11 @@ pub(crate) fn count(n: impl Into<u64>, noun: &str) -> String {
 /// folder with status `aborted` and exits with [`crate::interrupt::INTERRUPTED`].
 pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
     crate::interrupt::install()?;
+    // A folder that exists is locked before anything in it is read: a resume must not read a
+    // checkpoint another process is about to replace. One that does not is locked as it is
+    // created (`execute_resumed`), so a refused command leaves no folder behind.
+    let folder = args.resume.as_ref().or(args.out.as_ref()).filter(|d| d.is_dir());
+    let lock = folder.map(|d| crate::lock::run_folder(d)).transpose()?;
     let resume = match &args.resume {
         Some(dir) => Some(crate::checkpoint::load(args, dir)?),
         None => None,
@@ -365,7 +371,7 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
     let args = resume.as_ref().map_or(args, |r| &r.args);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.task, args.seed)));
     let existed = out.exists();
-    let run = execute_resumed(args, Some(&out), true, resume.as_ref()).inspect_err(|_| {
+    let run = execute_resumed(args, Some(&out), true, resume.as_ref(), lock).inspect_err(|_| {
         if !existed {
             // remove_dir removes only an empty folder: whatever was written stays.
             let _ = fs::remove_dir(&out);
@@ -393,12 +399,29 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
 /// Plans `args` and returns the run record; writes the run folder into `out` when given (checked
 /// for writability before any planning time is spent) and draws a progress bar when `progress`.
 pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
-    execute_resumed(args, out, progress, None)
+    execute_resumed(args, out, progress, None, None)
 }
 
-/// [`execute`], continuing from `resume`'s checkpoint when given.
-fn execute_resumed(args: &PlanArgs, out: Option<&Path>, progress: bool, resume: Option<&Resume>) -> Result<RunFile, CliError> {
+/// [`execute`], continuing from `resume`'s checkpoint when given; `lock` is `out`'s lock when the
+/// caller took it already, else it is taken here as `out` is created.
+fn execute_resumed(
+    args: &PlanArgs,
+    out: Option<&Path>,
+    progress: bool,
+    resume: Option<&Resume>,
+    lock: Option<crate::lock::Held>,
+) -> Result<RunFile, CliError> {
     args.validate()?;
+    // Held until the run folder is written.
+    let claim = |out: &Path| -> Result<crate::lock::Held, CliError> {
+        fs::create_dir_all(out).map_err(|e| CliError::Input(format!("cannot write to output folder '{}': {e}", out.display())))?;
+        let held = match lock {
+            Some(held) => held,
+            None => crate::lock::run_folder(out)?,
+        };
+        ensure_writable(out)?;
+        Ok(held)
+    };
     let options = curio_sims::TaskOptions::profile(args.profile);
     if let Some(scene) = &args.scene_source {
         let spec = scene.load(&options).map_err(CliError::Input)?;
@@ -410,15 +433,11 @@ fn execute_resumed(args: &PlanArgs, out: Option<&Path>, progress: bool, resume: 
                 eprintln!("warning: {warning}");
             }
         }
-        if let Some(out) = out {
-            ensure_writable(out)?;
-        }
+        let _lock = out.map(claim).transpose()?;
         return plan_physical(args, out, progress, spec, resume);
     }
     let task = Task::by_name(&args.task).map_err(CliError::Input)?;
-    if let Some(out) = out {
-        ensure_writable(out)?;
-    }
+    let _lock = out.map(claim).transpose()?;
     let start_seed = start_seed(args.seed);
     match task {
         Task::Simple2d => {
@@ -672,7 +691,7 @@ where
     S: SampleConfiguration + curio::GoalConditioned + StateCodec,
 {
     if args.algo != "csp" {
-        return crate::baseline::plan_baseline(args, out, progress, sim, root, motions);
+        return crate::baseline::plan_baseline(args, out, progress, sim, root, motions, resume);
     }
     let config = config_for(args);
     if let Some(dir) = &args.save_nets {
@@ -690,12 +709,14 @@ where
     let every = checkpoint_every(args);
     let ck_dir = out.filter(|_| every > 0);
     let prior_wall = resume.map_or(0.0, |r| r.wall_s);
-    let log = RefCell::new(BatchLog::with_prior(resume.map(|r| r.batches.clone()).unwrap_or_default()));
+    let log = RefCell::new(resume.map_or_else(BatchLog::default, |r| BatchLog::resumed(r.batches.0, r.batches.1)));
     let mut watch = (Bar::new(args.max_samples, progress), SharedLog(&log));
     let started = Instant::now();
     let write_checkpoint = |p: &Planner<S, _, _>, dir: &Path| -> Result<(), CliError> {
         let wall = prior_wall + started.elapsed().as_secs_f64();
-        let meta = serde_json::to_vec(&Identity::of(args, wall, log.borrow().to_jsonl())).expect("a run description serialises");
+        // The lines go to disk before the checkpoint that counts them.
+        let batches = log.borrow_mut().flush(dir)?;
+        let meta = serde_json::to_vec(&Identity::of(args, wall, batches)).expect("a run description serialises");
         let bytes = p.checkpoint(&meta)?;
         crate::checkpoint::write(dir, &bytes)
     };
@@ -725,7 +746,7 @@ where
         save_nets(args, &planner.simulator().spec(), dir, planner.curiosity(), planner.policy())?;
     }
     let searched = Searched {
-        batches: &log.borrow(),
+        batches: &mut log.borrow_mut(),
         status: &status,
         progress: planner.progress(),
         nodes: planner.tree().len(),
@@ -735,16 +756,16 @@ where
         best: best_node(planner.tree(), planner.simulator()),
     };
     let run = finish_run(args, out, planner.simulator(), planner.tree().root_state(), searched, motions)?;
-    if let Some(dir) = out.filter(|_| run.solved) {
-        // Removed only once run.json holds the plan: a kill before that leaves the checkpoint.
-        crate::checkpoint::remove(dir);
-    }
+    crate::checkpoint::remove_if_solved(out, &run);
     Ok(run)
 }
 
 /// `--checkpoint-every`, or its default: [`crate::checkpoint::DEFAULT_EVERY_PHYSICAL`] on
-/// physical tasks, 0 (off) on analytic ones.
-fn checkpoint_every(args: &PlanArgs) -> u64 {
+/// physical tasks, 0 (off) on analytic ones and for `--algo her`, which has no checkpoints.
+pub(crate) fn checkpoint_every(args: &PlanArgs) -> u64 {
+    if args.algo == "her" {
+        return 0;
+    }
     args.checkpoint_every.unwrap_or_else(|| {
         let physical = args.scene_source.is_some() || matches!(Task::by_name(&args.task), Ok(Task::Physical(_)));
         if physical { crate::checkpoint::DEFAULT_EVERY_PHYSICAL } else { 0 }
@@ -803,7 +824,7 @@ pub(crate) fn budget(args: &PlanArgs) -> impl curio::Termination {
 /// What a search (the planner or a baseline) hands to [`finish_run`].
 pub(crate) struct Searched<'a, S: Simulator> {
     /// Every batch step's report, for the run folder's `batches.jsonl`.
-    pub(crate) batches: &'a BatchLog,
+    pub(crate) batches: &'a mut BatchLog,
     pub(crate) status: &'a Status<S>,
     pub(crate) progress: curio::Progress,
     pub(crate) nodes: usize,
@@ -881,7 +902,7 @@ pub(crate) fn finish_run<S: Simulator>(
                 write_atomic(&out.join("tree.json"), tree.to_json().as_bytes())?;
             }
         }
-        write_atomic(&out.join("batches.jsonl"), searched.batches.to_jsonl().as_bytes())?;
+        searched.batches.flush(out)?;
         write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&run).expect("run file serialises").as_bytes())?;
     }
     Ok(run)

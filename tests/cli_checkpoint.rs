@@ -18,10 +18,15 @@ fn out_of(o: &std::process::Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
-/// The run.json fields a resumed run must reproduce.
-fn outcome(dir: &Path) -> (serde_json::Value, serde_json::Value, serde_json::Value, serde_json::Value, serde_json::Value) {
+/// What a resumed run must reproduce: run.json's status, plan, samples, nodes, batches and best
+/// node, and the bytes of batches.jsonl and tree.json (no file holds a wall time but run.json).
+fn outcome(dir: &Path) -> Vec<serde_json::Value> {
     let r = run_json(dir);
-    (r["status"].clone(), r["plan"].clone(), r["samples"].clone(), r["nodes"].clone(), r["batches"].clone())
+    let mut v: Vec<serde_json::Value> = ["status", "plan", "samples", "nodes", "batches", "best"].iter().map(|k| r[*k].clone()).collect();
+    for file in ["batches.jsonl", "tree.json"] {
+        v.push(std::fs::read_to_string(dir.join(file)).unwrap_or_default().into());
+    }
+    v
 }
 
 /// Every file of `dir` with its bytes.
@@ -44,7 +49,7 @@ fn a_blocks_run_stopped_by_its_budget_resumes_to_the_uninterrupted_plan() {
     assert!(o.status.success(), "{}", out_of(&o));
     assert!(!full.join("checkpoint.bin").exists(), "a solved run keeps no checkpoint");
     let want = outcome(&full);
-    let samples = want.2.as_u64().unwrap();
+    let samples = want[2].as_u64().unwrap();
     assert!(samples > 384, "seed 5 needs more than three batches ({samples})");
     // Stops on a batch boundary, inside the second batch (a budget that shortens the last batch)
     // and half-way; resumed on 1 and 2 threads.
@@ -58,8 +63,36 @@ fn a_blocks_run_stopped_by_its_budget_resumes_to_the_uninterrupted_plan() {
         assert!(o.status.success(), "stopped at {stop}: {}", out_of(&o));
         assert_eq!(outcome(&dir), want, "stopped at {stop}, resumed on {threads} threads");
         let lines = std::fs::read_to_string(dir.join("batches.jsonl")).unwrap().lines().count() as u64;
-        assert_eq!(Some(lines), want.4.as_u64(), "batches.jsonl describes the whole run");
+        assert_eq!(Some(lines), want[4].as_u64(), "batches.jsonl describes the whole run");
     }
+}
+
+/// The checkpoint interval a run was started with, read from its checkpoint.
+fn checkpoint_interval(dir: &Path) -> u64 {
+    let bytes = std::fs::read(dir.join("checkpoint.bin")).unwrap();
+    let mut r = curio::checkpoint::Reader::new(curio::checkpoint::open(&bytes).unwrap());
+    let meta: serde_json::Value = serde_json::from_slice(r.bytes("meta").unwrap()).unwrap();
+    meta["checkpoint_every"].as_u64().unwrap()
+}
+
+#[test]
+fn regression_a_resume_without_the_flag_kept_checkpointing_at_the_tasks_default_not_the_runs_interval() {
+    // blocks-3 is analytic, where the default is no checkpoints: a resume that forgot the run's
+    // `--checkpoint-every 128` wrote none, so a second stop lost everything since the first.
+    let dir = tmp("interval");
+    let o = curio(&[BLOCKS, &["--max-samples", "128", "--out", dir.to_str().unwrap()]].concat());
+    assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+    assert_eq!(checkpoint_interval(&dir), 128);
+    let first = std::fs::read(dir.join("checkpoint.bin")).unwrap();
+    // Seed 5 needs more than 384 samples (the test above), so each stop is a budget stop.
+    let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--max-samples", "256"]);
+    assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+    assert_ne!(std::fs::read(dir.join("checkpoint.bin")).unwrap(), first, "the resumed run checkpointed again");
+    assert_eq!(checkpoint_interval(&dir), 128);
+    // Given again, the flag wins.
+    let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--max-samples", "384", "--checkpoint-every", "256"]);
+    assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+    assert_eq!(checkpoint_interval(&dir), 256);
 }
 
 #[test]
@@ -100,6 +133,13 @@ fn a_damaged_or_foreign_checkpoint_is_one_error_line_and_changes_nothing() {
     refused(&edit(&|m| m["batch_size"] = 64.into()), "config");
     refused(&edit(&|m| m["task"] = "blocks-4".into()), "another search");
     std::fs::write(&path, &good).unwrap();
+    // The checkpoint covers the first bytes of batches.jsonl, which the run appends to: a file
+    // cut shorter than that is refused too.
+    let log = dir.join("batches.jsonl");
+    let lines = std::fs::read(&log).unwrap();
+    std::fs::write(&log, &lines[..lines.len() / 2]).unwrap();
+    refused(&good, "fewer than");
+    std::fs::write(&log, &lines).unwrap();
     let none = tmp("empty");
     std::fs::create_dir_all(&*none).unwrap();
     let o = curio(&["plan", "--resume", none.to_str().unwrap()]);
@@ -276,4 +316,177 @@ fn full_trees_and_memory_limits_stop_as_exhausted_with_a_checkpoint() {
             assert_eq!(run_json(&dir)["status"], status);
         }
     }
+}
+
+/// A fresh folder on the build's own disk (the target directory), not the system's temporary
+/// one, which may be a RAM file system: there a checkpoint's fsync takes real time, the window a
+/// kill inside the write needs.
+fn disk_tmp(name: &str) -> common::Tmp {
+    common::tmp_under(env!("CARGO_TARGET_TMPDIR"), "curio-ckpt-disk-", name)
+}
+
+/// A blocks-4 run checkpointing at every batch, long enough for dozens of checkpoint writes
+/// (seed 2 is solved after 4,895 samples, 38 batches).
+const BLOCKS4: &[&str] = &["plan", "blocks-4", "--seed", "2", "--threads", "1", "--checkpoint-every", "1", "--max-samples", "12800"];
+
+#[test]
+fn a_kill_inside_a_checkpoint_write_leaves_the_previous_checkpoint_and_resumes_to_the_uninterrupted_run() {
+    let full = disk_tmp("full");
+    let o = curio(&[BLOCKS4, &["--out", full.to_str().unwrap()]].concat());
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", out_of(&o));
+    let code = o.status.code();
+    let want = outcome(&full);
+    let dir = disk_tmp("killed");
+    // Each attempt kills the run the moment a checkpoint's temporary file appears; the kill
+    // landed inside the write when the file is still there afterwards (the rename never came).
+    let (mut landed, mut attempts) = (0, 0);
+    while landed < 2 {
+        attempts += 1;
+        assert!(attempts <= 40, "no kill landed inside a checkpoint write in 40 attempts ({landed} did)");
+        let resume = dir.join("checkpoint.bin").exists();
+        let args: Vec<&str> = if resume {
+            // --checkpoint-every is a flag a resume takes anew (analytic tasks default to none).
+            vec!["plan", "--resume", dir.to_str().unwrap(), "--max-samples", "12800", "--checkpoint-every", "1"]
+        } else {
+            [BLOCKS4, &["--out", dir.to_str().unwrap()]].concat()
+        };
+        let before = std::fs::read(dir.join("checkpoint.bin")).ok();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_curio")).args(&args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+        let tmp_file = dir.join(format!(".checkpoint.tmp-{}.bin", child.id()));
+        // Some attempts let one write through first, so that the kills fall at different sample
+        // counts; each attempt moves the run on by at most two batches.
+        let skip = attempts % 2;
+        let (mut seen, mut killed) = (0, false);
+        while child.try_wait().unwrap().is_none() {
+            if tmp_file.exists() {
+                if seen == skip {
+                    child.kill().unwrap(); // SIGKILL
+                    killed = true;
+                    break;
+                }
+                seen += 1;
+                while tmp_file.exists() {}
+            }
+        }
+        child.wait().unwrap();
+        assert!(killed, "attempt {attempts}: the run finished before the kill ({landed} kills landed inside a write)");
+        assert!(checkpoint_is_whole(&dir), "attempt {attempts}: a kill leaves no torn checkpoint");
+        if tmp_file.exists() {
+            landed += 1;
+            if skip == 0 {
+                // Killed inside its first write: the checkpoint it started from (or none) is
+                // still there, unchanged.
+                assert_eq!(std::fs::read(dir.join("checkpoint.bin")).ok(), before, "attempt {attempts}");
+            }
+        }
+    }
+    let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--max-samples", "12800"]);
+    assert_eq!(o.status.code(), code, "{}", out_of(&o));
+    eprintln!("{landed} kills landed inside a checkpoint write in {attempts} attempts");
+    assert_eq!(outcome(&dir), want, "after {attempts} kills, {landed} of them inside a checkpoint write");
+    let stray: Vec<_> = snapshot(&dir).into_iter().map(|(n, _)| n).filter(|n| n.starts_with('.')).collect();
+    assert!(stray.is_empty(), "the resumed run removed the killed writes' temporary files: {stray:?}");
+}
+
+/// Two processes on one run folder or one trial log: the second is refused with one line and
+/// exit 2 before it touches anything, and the first goes on to the run it would have had alone.
+#[test]
+fn regression_a_second_process_on_a_live_run_folder_or_trial_log_is_refused() {
+    let full = tmp("full");
+    let o = curio(&[THREE, &["--max-samples", "5000", "--out", full.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", out_of(&o));
+    let dir = tmp("live");
+    let mut live = spawn(&[THREE, &["--max-samples", "5000", "--out", dir.to_str().unwrap()]].concat());
+    while !dir.join("checkpoint.bin").exists() {
+        assert!(live.try_wait().unwrap().is_none(), "the run ended before its first checkpoint");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    for second in [vec!["plan", "--resume", dir.to_str().unwrap()], vec!["plan", "blocks-3", "--out", dir.to_str().unwrap()]] {
+        let o = curio(&second);
+        assert_eq!(o.status.code(), Some(2), "{second:?}: {}", out_of(&o));
+        assert!(one_error_line(&o).contains("in use by another curio process"), "{second:?}");
+    }
+    assert!(live.try_wait().unwrap().is_none(), "the refusals came while the first run was live");
+    let o = live.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(outcome(&dir), outcome(&full), "the live run was not disturbed");
+
+    // A folder another process holds stays byte for byte as it was. The test process holds the
+    // lock here, through its own open file, as a live run would.
+    let held = std::fs::File::open(&*dir).unwrap();
+    held.try_lock().unwrap();
+    let before = snapshot(&dir);
+    for second in [vec!["plan", "--resume", dir.to_str().unwrap()], vec!["plan", "blocks-3", "--out", dir.to_str().unwrap()]] {
+        let o = curio(&second);
+        assert_eq!(o.status.code(), Some(2), "{second:?}: {}", out_of(&o));
+        assert!(one_error_line(&o).contains("in use by another curio process"), "{second:?}");
+        assert_eq!(snapshot(&dir), before, "{second:?} changed nothing");
+    }
+    drop(held);
+    assert!(curio(&["plan", "blocks-3", "--out", dir.to_str().unwrap()]).status.success(), "free again once released");
+
+    // Two sweeps appending to one trial log.
+    let log = tmp("sweep.jsonl");
+    let args = [
+        "sweep",
+        "--tasks",
+        "three-stack",
+        "--algos",
+        "csp-noarm",
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        "--max-samples",
+        "3000",
+        "--out",
+        log.to_str().unwrap(),
+    ];
+    let mut first = Command::new(env!("CARGO_BIN_EXE_curio")).args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let started = Instant::now();
+    while !log.exists() {
+        assert!(started.elapsed() < Duration::from_secs(60) && first.try_wait().unwrap().is_none(), "the first sweep never opened its log");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let o = curio(&args);
+    let still_live = first.try_wait().unwrap().is_none();
+    assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
+    assert!(one_error_line(&o).contains("in use by another curio process"));
+    assert!(still_live, "the refusal came while the first sweep was live");
+    assert!(first.wait().unwrap().success());
+    assert_eq!(std::fs::read_to_string(&*log).unwrap().lines().count(), 1, "one trial, logged once");
+}
+
+/// `--algo rrt`, `ppo`, `a2c` and `ppo-rnd` checkpoint every N samples and resume, stopped at
+/// several sample counts, to the run, run folder and plan of the uninterrupted one; `her` refuses
+/// `--checkpoint-every` with one line.
+#[test]
+fn the_baselines_stopped_at_any_sample_count_resume_to_the_uninterrupted_run() {
+    for algo in ["rrt", "ppo", "a2c", "ppo-rnd"] {
+        let base = ["plan", "blocks-3", "--seed", "3", "--algo", algo, "--checkpoint-every", "100"];
+        let full = tmp("full");
+        let o = curio(&[&base[..], &["--max-samples", "1500", "--out", full.to_str().unwrap()]].concat());
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{algo}: {}", out_of(&o));
+        let want = outcome(&full);
+        let samples = want[2].as_u64().unwrap();
+        // On a checkpoint (100), where a report interval ends (128), between two checkpoints
+        // (250) and half-way.
+        let stops: Vec<u64> = [100, 128, 250, samples / 2].into_iter().filter(|&s| s > 0 && s < samples).collect();
+        assert!(stops.len() >= 3, "{algo} needs more than {samples} samples for this test");
+        for stop in stops {
+            let dir = tmp("part");
+            let o = curio(&[&base[..], &["--max-samples", &stop.to_string(), "--out", dir.to_str().unwrap()]].concat());
+            assert_eq!(o.status.code(), Some(1), "{algo} stopped at {stop}: {}", out_of(&o));
+            assert!(checkpoint_is_whole(&dir) && dir.join("checkpoint.bin").exists(), "{algo} stopped at {stop}");
+            let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--max-samples", "1500"]);
+            assert_eq!(o.status.code(), Some(if want[0] == "solved" { 0 } else { 1 }), "{algo} stopped at {stop}: {}", out_of(&o));
+            assert_eq!(outcome(&dir), want, "{algo} stopped at {stop}");
+            assert_eq!(run_json(&dir)["config"], run_json(&full)["config"], "{algo} stopped at {stop}");
+        }
+    }
+    let dir = tmp("her");
+    let o = curio(&["plan", "blocks-3", "--algo", "her", "--checkpoint-every", "100", "--out", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
+    assert!(one_error_line(&o).contains("--algo her cannot be checkpointed"));
+    assert!(!dir.exists());
 }

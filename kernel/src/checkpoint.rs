@@ -115,7 +115,15 @@ pub trait StateCodec: Simulator {
 /// FNV-1a, 64 bits: a checksum against torn or altered files (not against an adversary), with
 /// no dependency and fixed output on every platform.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    fnv1a64_continue(FNV1A64_START, bytes)
+}
+
+/// [`fnv1a64`]'s value before any byte: `fnv1a64_continue(FNV1A64_START, b) == fnv1a64(b)`.
+pub const FNV1A64_START: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// [`fnv1a64`] of the bytes `h` was the checksum of followed by `bytes`, for a file that grows
+/// by appending (the CLI's batches.jsonl, whose checksummed length a checkpoint records).
+pub fn fnv1a64_continue(mut h: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
@@ -166,6 +174,146 @@ pub fn open(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
 /// checking the header and checksum, without building a planner.
 pub fn caller_meta(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
     Reader::new(open(bytes)?).bytes("caller metadata")
+}
+
+/// Appends a random stream's whole state.
+pub(crate) fn write_rng(w: &mut Writer, rng: &crate::rng::PlanRng) {
+    w.bytes(serde_json::to_string(rng).expect("a PCG state serialises").as_bytes());
+}
+
+/// Reads what [`write_rng`] wrote.
+pub(crate) fn read_rng(r: &mut Reader<'_>, what: &str) -> Result<crate::rng::PlanRng, CheckpointError> {
+    let b = r.bytes(what)?;
+    serde_json::from_slice(b).map_err(|_| CheckpointError::Corrupt(format!("{what} is not a generator state")))
+}
+
+/// Appends a search's counters (all but `nodes`, which the restored tree gives).
+pub(crate) fn write_progress(w: &mut Writer, p: &crate::progress::Progress) {
+    w.u64(p.samples);
+    w.u64(p.feasible);
+    w.u64s(&p.infeasible.to_array());
+    w.u64(p.batches);
+    w.u64(u64::try_from(p.elapsed.as_nanos()).unwrap_or(u64::MAX));
+    w.f32(p.train_loss);
+    w.f32(p.mean_novelty);
+    w.f32(p.feasible_fraction);
+}
+
+/// Reads an infeasibility count per reason.
+pub(crate) fn read_infeasible(r: &mut Reader<'_>, what: &str) -> Result<crate::sim::InfeasibleCounts, CheckpointError> {
+    let counts: [u64; 7] = r.u64s(what)?.try_into().map_err(|_| CheckpointError::Corrupt(format!("{what}: wrong number of reasons")))?;
+    Ok(crate::sim::InfeasibleCounts::from_array(counts))
+}
+
+/// Reads what [`write_progress`] wrote, checking that the sample counts add up.
+pub(crate) fn read_progress(r: &mut Reader<'_>) -> Result<crate::progress::Progress, CheckpointError> {
+    let samples = r.u64("samples")?;
+    let feasible = r.u64("feasible samples")?;
+    let infeasible = read_infeasible(r, "infeasible counts")?;
+    if feasible.checked_add(infeasible.iter().map(|(_, n)| n).fold(0u64, u64::saturating_add)) != Some(samples) {
+        return Err(CheckpointError::Corrupt("the sample counts do not add up".into()));
+    }
+    Ok(crate::progress::Progress {
+        samples,
+        feasible,
+        infeasible,
+        batches: r.u64("batches")?,
+        elapsed: std::time::Duration::from_nanos(r.u64("elapsed")?),
+        train_loss: r.f32("train loss")?,
+        mean_novelty: r.f32("mean novelty")?,
+        feasible_fraction: r.f32("feasible fraction")?,
+        nodes: 0,
+    })
+}
+
+/// Refuses a checkpoint whose saved identity (a search's description, JSON) is not `ours`,
+/// naming the first field that differs.
+pub(crate) fn check_identity(saved: &[u8], ours: &str) -> Result<(), CheckpointError> {
+    if saved == ours.as_bytes() {
+        return Ok(());
+    }
+    let saved: serde_json::Value = serde_json::from_slice(saved).unwrap_or(serde_json::Value::Null);
+    let ours: serde_json::Value = serde_json::from_str(ours).expect("our identity is JSON");
+    let differs = ours.as_object().into_iter().flatten().find(|(k, v)| saved.get(k.as_str()) != Some(v)).map_or_else(
+        || "its description".to_string(),
+        |(k, v)| format!("{k} is {} there, {v} here", saved.get(k.as_str()).unwrap_or(&serde_json::Value::Null)),
+    );
+    Err(CheckpointError::Mismatch(format!("it was written by another search ({differs})")))
+}
+
+/// The states `states` as the one byte string a checkpoint stores them in: each encoded by the
+/// simulator when it encodes states, nothing when they are rebuilt by replay ([`Restorer`]).
+pub(crate) fn encode_states<'s, S: StateCodec>(sim: &S, states: impl Iterator<Item = &'s S::State>) -> Result<Vec<u8>, CheckpointError>
+where
+    S::State: 's,
+{
+    let mut w = Writer::new();
+    if sim.state_storage() == StateStorage::Encoded {
+        let mut one = Vec::new();
+        for st in states {
+            one.clear();
+            sim.encode_state(st, &mut one)?;
+            w.bytes(&one);
+        }
+    }
+    Ok(w.buf)
+}
+
+/// Rebuilds, in the order [`encode_states`] wrote them, the states of a restored search: decoded
+/// from their encoding, or re-expanded from the parent's state with the saved action and seed
+/// (see the module docs); either way checked against the saved observation bit for bit.
+pub(crate) struct Restorer<'a> {
+    storage: StateStorage,
+    encoded: Reader<'a>,
+    obs: Vec<f32>,
+}
+
+impl<'a> Restorer<'a> {
+    /// A restorer of `obs_dim`-wide states from `encoded` (what [`encode_states`] wrote).
+    pub(crate) fn new(storage: StateStorage, encoded: &'a [u8], obs_dim: usize) -> Self {
+        Self { storage, encoded: Reader::new(encoded), obs: vec![0.0; obs_dim] }
+    }
+
+    /// The next state: `node`'s (a number for the error message), child of `parent` by `action`
+    /// and `seed`, whose observation must be `want`.
+    pub(crate) fn state<S: StateCodec>(
+        &mut self,
+        sim: &mut S,
+        parent: &S::State,
+        node: usize,
+        seed: u64,
+        action: &[f32],
+        want: &[f32],
+    ) -> Result<S::State, CheckpointError> {
+        let st = match self.storage {
+            StateStorage::Encoded => {
+                let st = sim.decode_state(self.encoded.bytes("an encoded state")?)?;
+                sim.observe(&st, &mut self.obs);
+                st
+            }
+            StateStorage::Replayed => {
+                let e = crate::planner::expand::expand_one(sim, parent, action, seed, &mut self.obs);
+                e.child.ok_or(CheckpointError::Diverged { node })?
+            }
+        };
+        if !same_bits(&self.obs, want) {
+            return Err(CheckpointError::Diverged { node });
+        }
+        Ok(st)
+    }
+
+    /// Fails unless every encoded state was used.
+    pub(crate) fn finish(&self) -> Result<(), CheckpointError> {
+        if self.encoded.remaining() != 0 {
+            return Err(CheckpointError::Corrupt("encoded states left over".into()));
+        }
+        Ok(())
+    }
+}
+
+/// The bit patterns of `a` and `b` agree (so -0.0 ≠ 0.0 and a NaN equals only itself).
+pub(crate) fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// Appends little-endian values and length-prefixed byte strings.

@@ -20,7 +20,7 @@ use crate::run::{PlanArgs, execute};
 use algos::{Algo, algo};
 use shard::{Shard, parse_shard};
 use std::collections::BTreeMap;
-use std::fs::{self, OpenOptions};
+use std::fs;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -174,6 +174,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
         }
     }
     let shard = shard::resolve(args.shard, args.shards, &|k| std::env::var(k).ok())?;
+    // Locked before it is read (and perhaps repaired), so a live sweep's log is never cut.
+    let mut lock = crate::lock::existing_log(out)?;
     let done = log::read_log(out)?;
 
     let conditions = if args.transfer_from.is_some() { args.transfer.clone() } else { vec![transfer::Condition::None] };
@@ -218,11 +220,10 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         fs::create_dir_all(dir).map_err(|e| CliError::Input(format!("cannot create '{}': {e}", dir.display())))?;
     }
-    let file = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(out)
-        .map_err(|e| CliError::Input(format!("cannot write '{}': {e}", out.display())))?;
+    let file = match lock.take() {
+        Some(held) => held,
+        None => crate::lock::create_log(out)?,
+    };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = args.jobs.unwrap_or(cores).min(todo.len().max(1));
     let threads = (cores / jobs).max(1);
@@ -259,7 +260,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
                             let mut line = serde_json::to_string(&trial).expect("trial serialises");
                             line.push('\n');
                             let mut guard = log.lock().expect("log lock");
-                            let (file, trials) = &mut *guard;
+                            let (held, trials) = &mut *guard;
+                            let file = held.file();
                             if let Err(e) = file.write_all(line.as_bytes()).and_then(|_| file.sync_data()) {
                                 *failure.lock().expect("failure lock") =
                                     Some(CliError::Input(format!("cannot write '{}': {e}", out.display())));
@@ -289,7 +291,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode, CliError> {
     if let Some(e) = failure.into_inner().expect("failure lock") {
         return Err(e);
     }
-    let (_, fresh) = log.into_inner().expect("log lock");
+    // The log stays locked until the summary over it is written.
+    let (_held, fresh) = log.into_inner().expect("log lock");
     let mut all: BTreeMap<(String, String, u64, u64), Trial> = BTreeMap::new();
     for t in done.into_iter().chain(fresh) {
         all.insert(t.key(), t);

@@ -55,3 +55,10 @@ pub fn tmp_in(prefix: &str, name: &str) -> Tmp {
     let path = dir.path().join(name);
     Tmp { _dir: dir, path }
 }
+
+/// [`tmp_in`], in a folder under `root` instead of the system's temporary directory.
+pub fn tmp_under(root: &str, prefix: &str, name: &str) -> Tmp {
+    let dir = tempfile::Builder::new().prefix(prefix).tempdir_in(root).expect("create a temporary folder");
+    let path = dir.path().join(name);
+    Tmp { _dir: dir, path }
+}

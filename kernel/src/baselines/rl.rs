@@ -3,6 +3,10 @@
 //! what this lacks, so it measures the planner's contribution.
 
 use super::Clock;
+use crate::checkpoint::{
+    CheckpointError, Reader, Restorer, StateCodec, StateStorage, Writer, check_identity, open, read_infeasible, read_progress, read_rng,
+    seal, write_progress, write_rng,
+};
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
 use crate::observer::{Observer, SampleOutcome};
@@ -126,6 +130,8 @@ pub struct DrlAgent<S: Simulator, C: Curiosity, P: Policy> {
     infeasible: InfeasibleCounts,
     resets: u64,
     train_loss: f32,
+    /// The master seed (checked when a checkpoint is restored).
+    seed: u64,
 }
 
 impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
@@ -173,6 +179,7 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
             infeasible: InfeasibleCounts::default(),
             resets: 0,
             train_loss: 0.0,
+            seed,
             spec,
         })
     }
@@ -365,5 +372,132 @@ impl<S: Simulator, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
             (&self.raw, seed, &self.child_obs),
         );
         plan_from_edges(&mut self.sim, self.root.clone(), &self.root_obs, edges, self.progress.samples)
+    }
+}
+
+impl<S: StateCodec, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
+    /// What must be equal for a checkpoint's search to be this agent's.
+    fn identity(&self) -> String {
+        serde_json::json!({
+            "search": "drl",
+            "kernel": env!("CARGO_PKG_VERSION"),
+            "seed": self.seed.to_string(),
+            "config": self.config,
+            "obs_dim": self.spec.obs_dim,
+            "action_dim": self.spec.action_dim,
+            "curiosity": self.curiosity.name(),
+            "policy": self.policy.name(),
+        })
+        .to_string()
+    }
+
+    /// The whole search as a checkpoint ([`crate::checkpoint`]'s format, `meta` stored verbatim
+    /// as [`crate::Planner::checkpoint`] does), taken between two `solve` calls, where every
+    /// sample is answered: the agent has no batches, so any sample boundary is one a resumed
+    /// search continues from exactly. The current state is not stored: it is the end of the
+    /// current episode, which the restore replays from the start state (so any simulator can be
+    /// checkpointed, whatever its [`StateStorage`]).
+    pub fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, Error> {
+        let mut w = Writer::new();
+        w.bytes(meta);
+        w.bytes(self.identity().as_bytes());
+        write_progress(&mut w, &self.progress);
+        write_rng(&mut w, &self.rng);
+        write_rng(&mut w, &self.policy_rng);
+        write_rng(&mut w, &self.curiosity_rng);
+        w.u64s(&self.infeasible.to_array());
+        w.u64(self.resets);
+        w.f32(self.train_loss);
+        let t = &self.transitions;
+        w.f32s(&t.parent_obs);
+        w.f32s(&t.actions);
+        w.f32s(&t.child_obs);
+        w.f32s(&t.before_obs);
+        w.bools(&t.feasible);
+        w.f32s(&self.episode.raw);
+        w.u64s(&self.episode.seeds);
+        w.f32s(&self.episode.obs);
+        let mut part = Vec::new();
+        self.curiosity.save_state(&mut part)?;
+        w.bytes(&part);
+        part.clear();
+        self.policy.save_state(&mut part)?;
+        w.bytes(&part);
+        Ok(seal(&w.buf))
+    }
+
+    /// The agent [`DrlAgent::new`] builds from these arguments, continued from `checkpoint`
+    /// exactly as the agent that wrote it would have gone on; the curiosity module's and policy's
+    /// saved state replaces the weights they were built with. A checkpoint of another search, a
+    /// corrupt one, or an episode whose replay does not reproduce its saved observations is an
+    /// [`Error::Checkpoint`].
+    pub fn resume(sim: S, curiosity: C, policy: P, root: S::State, config: DrlConfig, seed: u64, checkpoint: &[u8]) -> Result<Self, Error> {
+        let mut agent = Self::new(sim, curiosity, policy, root, config, seed)?;
+        let (d, a) = (agent.spec.obs_dim, agent.spec.action_dim);
+        let corrupt = |m: &str| Error::Checkpoint(CheckpointError::Corrupt(m.into()));
+        let mut r = Reader::new(open(checkpoint)?);
+        r.bytes("caller metadata")?;
+        check_identity(r.bytes("kernel identity")?, &agent.identity())?;
+        let progress = read_progress(&mut r)?;
+        let rng = read_rng(&mut r, "search stream")?;
+        let policy_rng = read_rng(&mut r, "policy stream")?;
+        let curiosity_rng = read_rng(&mut r, "curiosity stream")?;
+        let infeasible = read_infeasible(&mut r, "report interval's infeasible counts")?;
+        let resets = r.u64("resets")?;
+        let train_loss = r.f32("train loss")?;
+        let t = Transitions {
+            parent_obs: r.f32s("transition parent observations")?,
+            actions: r.f32s("transition actions")?,
+            child_obs: r.f32s("transition observations")?,
+            before_obs: r.f32s("transition observations before settling")?,
+            feasible: r.bools("transition feasibility")?,
+        };
+        let n = t.feasible.len();
+        let rows = |v: &[f32], w: usize| Some(v.len()) == n.checked_mul(w);
+        if n >= agent.config.batch_size
+            || !rows(&t.parent_obs, d)
+            || !rows(&t.actions, a)
+            || !rows(&t.child_obs, d)
+            || !rows(&t.before_obs, d)
+        {
+            return Err(corrupt("transition columns of different lengths, or a whole batch untrained"));
+        }
+        let ep = Episode { raw: r.f32s("episode actions")?, seeds: r.u64s("episode seeds")?, obs: r.f32s("episode observations")? };
+        let k = ep.seeds.len();
+        if Some(ep.raw.len()) != k.checked_mul(a) || Some(ep.obs.len()) != k.checked_mul(d) {
+            return Err(corrupt("episode columns of different lengths"));
+        }
+        let curiosity_state = r.bytes("curiosity state")?;
+        let policy_state = r.bytes("policy state")?;
+        r.finish("the checkpoint")?;
+        // Every step of the episode was a feasible child of the one before.
+        let mut replay = Restorer::new(StateStorage::Replayed, &[], d);
+        let mut state = agent.root.clone();
+        for i in 0..k {
+            state = replay.state(&mut agent.sim, &state, i, ep.seeds[i], &ep.raw[i * a..(i + 1) * a], &ep.obs[i * d..(i + 1) * d])?;
+        }
+        agent.curiosity.load_state(curiosity_state)?;
+        agent.policy.load_state(policy_state)?;
+        // Nothing below can fail.
+        if k > 0 {
+            agent.obs.copy_from_slice(&ep.obs[(k - 1) * d..]);
+        }
+        agent.state = state;
+        agent.transitions.parent_obs.extend_from_slice(&t.parent_obs);
+        agent.transitions.actions.extend_from_slice(&t.actions);
+        agent.transitions.child_obs.extend_from_slice(&t.child_obs);
+        agent.transitions.before_obs.extend_from_slice(&t.before_obs);
+        agent.transitions.feasible.extend_from_slice(&t.feasible);
+        agent.episode.raw.extend_from_slice(&ep.raw);
+        agent.episode.seeds.extend_from_slice(&ep.seeds);
+        agent.episode.obs.extend_from_slice(&ep.obs);
+        agent.progress = progress;
+        agent.rng = rng;
+        agent.policy_rng = policy_rng;
+        agent.curiosity_rng = curiosity_rng;
+        agent.infeasible = infeasible;
+        agent.resets = resets;
+        agent.train_loss = train_loss;
+        Ok(agent)
     }
 }

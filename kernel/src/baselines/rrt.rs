@@ -3,6 +3,10 @@
 //! uniformly random macro-action and keeps the child if it is feasible.
 
 use super::Clock;
+use crate::checkpoint::{
+    Reader, Restorer, StateCodec, StateStorage, Writer, check_identity, encode_states, open, read_infeasible, read_progress, read_rng,
+    seal, write_progress, write_rng,
+};
 use crate::error::Error;
 use crate::export::TreeData;
 use crate::observer::{BatchReport, Observer, SampleOutcome};
@@ -67,6 +71,8 @@ pub struct Rrt<S: SampleConfiguration> {
     child_obs: Vec<f32>,
     /// This report interval's infeasible samples per reason.
     infeasible: InfeasibleCounts,
+    /// The master seed (checked when a checkpoint is restored).
+    seed: u64,
 }
 
 impl<S: SampleConfiguration> Rrt<S> {
@@ -97,6 +103,7 @@ impl<S: SampleConfiguration> Rrt<S> {
             raw: vec![0.0; a],
             child_obs: vec![0.0; d],
             infeasible: InfeasibleCounts::default(),
+            seed,
             spec,
         })
     }
@@ -211,6 +218,75 @@ impl<S: SampleConfiguration> Rrt<S> {
         edges.push(Edge { node: None, raw_action: self.raw.clone(), seed, obs: self.child_obs.clone() });
         let root = self.tree.root_state().clone();
         plan_from_edges(&mut self.sim, root, self.tree.root_obs(), edges, self.progress.samples)
+    }
+}
+
+impl<S: SampleConfiguration + StateCodec> Rrt<S> {
+    /// What must be equal for a checkpoint's search to be this RRT's.
+    fn identity(&self) -> String {
+        serde_json::json!({
+            "search": "rrt",
+            "kernel": env!("CARGO_PKG_VERSION"),
+            "seed": self.seed.to_string(),
+            "config": self.config,
+            "obs_dim": self.spec.obs_dim,
+            "action_dim": self.spec.action_dim,
+            "states": match self.sim.state_storage() { StateStorage::Encoded => "encoded", StateStorage::Replayed => "replayed" },
+        })
+        .to_string()
+    }
+
+    /// The whole search as a checkpoint ([`crate::checkpoint`]'s format, `meta` stored verbatim
+    /// as [`crate::Planner::checkpoint`] does), taken between two `solve` calls: RRT has no
+    /// batches, so any sample boundary is one a resumed search continues from exactly.
+    pub fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, Error> {
+        let mut w = Writer::new();
+        w.bytes(meta);
+        w.bytes(self.identity().as_bytes());
+        write_progress(&mut w, &self.progress);
+        write_rng(&mut w, &self.rng);
+        write_rng(&mut w, &self.action_rng);
+        w.u64s(&self.infeasible.to_array());
+        w.bytes(&encode_states(&self.sim, self.tree.ids().skip(1).map(|id| self.tree.state_at(id)))?);
+        self.tree.write_columns(&mut w);
+        Ok(seal(&w.buf))
+    }
+
+    /// The RRT [`Rrt::new`] builds from these arguments, continued from `checkpoint` exactly as
+    /// the search that wrote it would have gone on. A checkpoint of another search, a corrupt
+    /// one, or a restored state that does not reproduce its saved observation is an
+    /// [`Error::Checkpoint`].
+    pub fn resume(sim: S, root: S::State, config: RrtConfig, seed: u64, checkpoint: &[u8]) -> Result<Self, Error> {
+        let mut rrt = Self::new(sim, root, config, seed)?;
+        let mut r = Reader::new(open(checkpoint)?);
+        r.bytes("caller metadata")?;
+        check_identity(r.bytes("kernel identity")?, &rrt.identity())?;
+        let mut progress = read_progress(&mut r)?;
+        let rng = read_rng(&mut r, "search stream")?;
+        let action_rng = read_rng(&mut r, "action stream")?;
+        let infeasible = read_infeasible(&mut r, "report interval's infeasible counts")?;
+        let mut states = Restorer::new(rrt.sim.state_storage(), r.bytes("encoded states")?, rrt.spec.obs_dim);
+        let root = rrt.tree.root_state().clone();
+        let root_obs = rrt.tree.root_obs().to_vec();
+        let sim = &mut rrt.sim;
+        let tree = Tree::read_columns(
+            &mut r,
+            Selection::REFERENCE,
+            config.node_capacity,
+            root,
+            &root_obs,
+            rrt.spec.action_dim,
+            |made, i, p, seed, action, want| states.state(sim, &made[p], i, seed, action, want),
+        )?;
+        states.finish()?;
+        r.finish("the checkpoint")?;
+        progress.nodes = tree.len();
+        rrt.tree = tree;
+        rrt.progress = progress;
+        rrt.rng = rng;
+        rrt.action_rng = action_rng;
+        rrt.infeasible = infeasible;
+        Ok(rrt)
     }
 }
 

@@ -1,17 +1,15 @@
 //! Saving a planner's whole search and resuming it, kept beside the loop because it reads every
 //! private part of it; the byte format and the state codec are in [`crate::checkpoint`].
 
-use super::expand::expand_one;
 use super::{Mark, Planner, PlannerConfig};
-use crate::checkpoint::{CheckpointError, Reader, StateCodec, StateStorage, Writer, open, seal};
+use crate::checkpoint::{
+    CheckpointError, Reader, Restorer, StateCodec, StateStorage, Writer, check_identity, encode_states, open, read_progress, read_rng,
+    seal, write_progress, write_rng,
+};
 use crate::curiosity::Curiosity;
 use crate::error::Error;
 use crate::policy::Policy;
-use crate::progress::Progress;
-use crate::rng::PlanRng;
-use crate::sim::InfeasibleCounts;
 use crate::tree::{NodeId, Tree};
-use std::time::Duration;
 
 /// The kernel's part of a checkpoint's identity: what must be equal for the saved search to be
 /// this planner's. The thread count is left out (results do not depend on it).
@@ -29,55 +27,6 @@ fn identity<S: StateCodec, C: Curiosity, P: Policy>(p: &Planner<S, C, P>) -> Str
         "states": match p.sim.state_storage() { StateStorage::Encoded => "encoded", StateStorage::Replayed => "replayed" },
     })
     .to_string()
-}
-
-fn write_rng(w: &mut Writer, rng: &PlanRng) {
-    w.bytes(serde_json::to_string(rng).expect("a PCG state serialises").as_bytes());
-}
-
-fn read_rng(r: &mut Reader<'_>, what: &str) -> Result<PlanRng, CheckpointError> {
-    let b = r.bytes(what)?;
-    serde_json::from_slice(b).map_err(|_| CheckpointError::Corrupt(format!("{what} is not a generator state")))
-}
-
-fn write_progress(w: &mut Writer, p: &Progress) {
-    w.u64(p.samples);
-    w.u64(p.feasible);
-    w.u64s(&p.infeasible.to_array());
-    w.u64(p.batches);
-    w.u64(u64::try_from(p.elapsed.as_nanos()).unwrap_or(u64::MAX));
-    w.f32(p.train_loss);
-    w.f32(p.mean_novelty);
-    w.f32(p.feasible_fraction);
-}
-
-fn read_progress(r: &mut Reader<'_>) -> Result<Progress, CheckpointError> {
-    let samples = r.u64("samples")?;
-    let feasible = r.u64("feasible samples")?;
-    let infeasible: [u64; 7] = r
-        .u64s("infeasible counts")?
-        .try_into()
-        .map_err(|_| CheckpointError::Corrupt("infeasible counts: wrong number of reasons".into()))?;
-    let infeasible = InfeasibleCounts::from_array(infeasible);
-    if feasible.checked_add(infeasible.iter().map(|(_, n)| n).fold(0u64, u64::saturating_add)) != Some(samples) {
-        return Err(CheckpointError::Corrupt("the sample counts do not add up".into()));
-    }
-    Ok(Progress {
-        samples,
-        feasible,
-        infeasible,
-        batches: r.u64("batches")?,
-        elapsed: Duration::from_nanos(r.u64("elapsed")?),
-        train_loss: r.f32("train loss")?,
-        mean_novelty: r.f32("mean novelty")?,
-        feasible_fraction: r.f32("feasible fraction")?,
-        nodes: 0,
-    })
-}
-
-/// The bit patterns of `a` and `b` agree (so -0.0 ≠ 0.0 and a NaN equals only itself).
-fn same_bits(a: &[f32], b: &[f32]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 impl<S, C, P> Planner<S, C, P>
@@ -108,17 +57,8 @@ where
         let b = &self.buffer;
         // The encoded states come before the tree and buffer they belong to, so a restore reads
         // them as it rebuilds the nodes in one pass.
-        let mut states = Writer::new();
-        if self.sim.state_storage() == StateStorage::Encoded {
-            let mut one = Vec::new();
-            let buffered = b.state.iter().flatten();
-            for st in self.tree.ids().skip(1).map(|id| self.tree.state_at(id)).chain(buffered) {
-                one.clear();
-                self.sim.encode_state(st, &mut one)?;
-                states.bytes(&one);
-            }
-        }
-        w.bytes(&states.buf);
+        let tree_states = self.tree.ids().skip(1).map(|id| self.tree.state_at(id));
+        w.bytes(&encode_states(&self.sim, tree_states.chain(b.state.iter().flatten()))?);
         self.tree.write_columns(&mut w);
         w.u32s(b.parent.iter().map(|p| p.0));
         w.u64s(&b.seed);
@@ -168,50 +108,18 @@ where
 
     /// Replaces a fresh planner's search with `bytes`' (see [`Planner::resume`]).
     fn restore(&mut self, bytes: &[u8]) -> Result<(), Error> {
-        let mismatch = |m: String| Error::Checkpoint(CheckpointError::Mismatch(m));
         let mut r = Reader::new(open(bytes)?);
         r.bytes("caller metadata")?;
-        let saved = r.bytes("kernel identity")?;
-        let ours = identity(self);
-        if saved != ours.as_bytes() {
-            let saved: serde_json::Value = serde_json::from_slice(saved).unwrap_or(serde_json::Value::Null);
-            let ours: serde_json::Value = serde_json::from_str(&ours).expect("our identity is JSON");
-            let differs = ours.as_object().into_iter().flatten().find(|(k, v)| saved.get(k.as_str()) != Some(v)).map_or_else(
-                || "its description".to_string(),
-                |(k, v)| format!("{k} is {} there, {v} here", saved.get(k.as_str()).unwrap_or(&serde_json::Value::Null)),
-            );
-            return Err(mismatch(format!("it was written by another search ({differs})")));
-        }
+        check_identity(r.bytes("kernel identity")?, &identity(self))?;
         let mut progress = read_progress(&mut r)?;
         let rng = read_rng(&mut r, "search stream")?;
         let policy_rng = read_rng(&mut r, "policy stream")?;
         let curiosity_rng = read_rng(&mut r, "curiosity stream")?;
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
-        let storage = self.sim.state_storage();
-        let states_blob = r.bytes("encoded states")?;
-        let mut states = Reader::new(states_blob);
-        let mut obs = vec![0.0f32; d];
+        let mut states = Restorer::new(self.sim.state_storage(), r.bytes("encoded states")?, d);
         let root = self.tree.root_state().clone();
         let root_obs = self.tree.root_obs().to_vec();
         let sim = &mut self.sim;
-        let mut restore_state =
-            |sim: &mut S, parent: &S::State, node: usize, seed: u64, action: &[f32], want: &[f32]| -> Result<S::State, CheckpointError> {
-                let st = match storage {
-                    StateStorage::Encoded => {
-                        let st = sim.decode_state(states.bytes("an encoded state")?)?;
-                        sim.observe(&st, &mut obs);
-                        st
-                    }
-                    StateStorage::Replayed => {
-                        let e = expand_one(sim, parent, action, seed, &mut obs);
-                        e.child.ok_or(CheckpointError::Diverged { node })?
-                    }
-                };
-                if !same_bits(&obs, want) {
-                    return Err(CheckpointError::Diverged { node });
-                }
-                Ok(st)
-            };
         let tree = Tree::read_columns(
             &mut r,
             self.config.selection,
@@ -219,7 +127,7 @@ where
             root,
             &root_obs,
             a,
-            |made, i, p, seed, action, want| restore_state(sim, &made[p], i, seed, action, want),
+            |made, i, p, seed, action, want| states.state(sim, &made[p], i, seed, action, want),
         )?;
 
         let buffer = BufferRows::read(&mut r, d, a)?;
@@ -235,14 +143,12 @@ where
             buffered.push(if has {
                 let parent = tree.state_at(NodeId(p));
                 let want = &buffer.child_obs[row * d..(row + 1) * d];
-                Some(restore_state(&mut *sim, parent, n + row, buffer.seed[row], &buffer.actions[row * a..(row + 1) * a], want)?)
+                Some(states.state(&mut *sim, parent, n + row, buffer.seed[row], &buffer.actions[row * a..(row + 1) * a], want)?)
             } else {
                 None
             });
         }
-        if states.remaining() != 0 {
-            return Err(CheckpointError::Corrupt("encoded states left over".into()).into());
-        }
+        states.finish()?;
         if buffer.parent.len() > self.config.buffer_cap {
             return Err(CheckpointError::Corrupt("more candidates than the buffer holds".into()).into());
         }
