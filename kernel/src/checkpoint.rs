@@ -176,19 +176,63 @@ pub fn caller_meta(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
     Reader::new(open(bytes)?).bytes("caller metadata")
 }
 
+/// Appends what every search's checkpoint opens with, in this order: the caller's `meta` bytes
+/// verbatim, the search's identity (what [`read_head`] compares), its counters and its random
+/// streams.
+pub(crate) fn write_head(w: &mut Writer, meta: &[u8], identity: &str, progress: &crate::progress::Progress, streams: &[&crate::rng::PlanRng]) {
+    w.bytes(meta);
+    w.bytes(identity.as_bytes());
+    write_progress(w, progress);
+    for s in streams {
+        write_rng(w, s);
+    }
+}
+
+/// Opens a checkpoint (header and checksum) and reads what [`write_head`] wrote, refusing one
+/// whose identity is not `identity`: the reader past the head, the counters, and the random
+/// streams named (for error messages) by `streams`.
+pub(crate) fn read_head<'a, const N: usize>(
+    bytes: &'a [u8],
+    identity: &str,
+    streams: [&str; N],
+) -> Result<(Reader<'a>, crate::progress::Progress, [crate::rng::PlanRng; N]), CheckpointError> {
+    let mut r = Reader::new(open(bytes)?);
+    r.bytes("caller metadata")?;
+    check_identity(r.bytes("kernel identity")?, identity)?;
+    let progress = read_progress(&mut r)?;
+    let mut read = Vec::with_capacity(N);
+    for what in streams {
+        read.push(read_rng(&mut r, what)?);
+    }
+    let read = read.try_into().map_err(|_| CheckpointError::Corrupt("random streams".into()))?;
+    Ok((r, progress, read))
+}
+
+/// Appends the curiosity module's and the policy's own saved state
+/// ([`crate::Curiosity::save_state`], [`crate::Policy::save_state`]), each length-prefixed.
+pub(crate) fn write_modules(w: &mut Writer, curiosity: &impl crate::Curiosity, policy: &impl crate::Policy) -> Result<(), crate::Error> {
+    let mut part = Vec::new();
+    curiosity.save_state(&mut part)?;
+    w.bytes(&part);
+    part.clear();
+    policy.save_state(&mut part)?;
+    w.bytes(&part);
+    Ok(())
+}
+
 /// Appends a random stream's whole state.
-pub(crate) fn write_rng(w: &mut Writer, rng: &crate::rng::PlanRng) {
+fn write_rng(w: &mut Writer, rng: &crate::rng::PlanRng) {
     w.bytes(serde_json::to_string(rng).expect("a PCG state serialises").as_bytes());
 }
 
 /// Reads what [`write_rng`] wrote.
-pub(crate) fn read_rng(r: &mut Reader<'_>, what: &str) -> Result<crate::rng::PlanRng, CheckpointError> {
+fn read_rng(r: &mut Reader<'_>, what: &str) -> Result<crate::rng::PlanRng, CheckpointError> {
     let b = r.bytes(what)?;
     serde_json::from_slice(b).map_err(|_| CheckpointError::Corrupt(format!("{what} is not a generator state")))
 }
 
 /// Appends a search's counters (all but `nodes`, which the restored tree gives).
-pub(crate) fn write_progress(w: &mut Writer, p: &crate::progress::Progress) {
+fn write_progress(w: &mut Writer, p: &crate::progress::Progress) {
     w.u64(p.samples);
     w.u64(p.feasible);
     w.u64s(&p.infeasible.to_array());
@@ -206,7 +250,7 @@ pub(crate) fn read_infeasible(r: &mut Reader<'_>, what: &str) -> Result<crate::s
 }
 
 /// Reads what [`write_progress`] wrote, checking that the sample counts add up.
-pub(crate) fn read_progress(r: &mut Reader<'_>) -> Result<crate::progress::Progress, CheckpointError> {
+fn read_progress(r: &mut Reader<'_>) -> Result<crate::progress::Progress, CheckpointError> {
     let samples = r.u64("samples")?;
     let feasible = r.u64("feasible samples")?;
     let infeasible = read_infeasible(r, "infeasible counts")?;
@@ -228,7 +272,7 @@ pub(crate) fn read_progress(r: &mut Reader<'_>) -> Result<crate::progress::Progr
 
 /// Refuses a checkpoint whose saved identity (a search's description, JSON) is not `ours`,
 /// naming the first field that differs.
-pub(crate) fn check_identity(saved: &[u8], ours: &str) -> Result<(), CheckpointError> {
+fn check_identity(saved: &[u8], ours: &str) -> Result<(), CheckpointError> {
     if saved == ours.as_bytes() {
         return Ok(());
     }

@@ -4,8 +4,7 @@
 
 use super::Clock;
 use crate::checkpoint::{
-    CheckpointError, Reader, Restorer, StateCodec, StateStorage, Writer, check_identity, open, read_infeasible, read_progress, read_rng,
-    seal, write_progress, write_rng,
+    CheckpointError, Restorer, StateCodec, StateStorage, Writer, read_head, read_infeasible, seal, write_head, write_modules,
 };
 use crate::curiosity::{Curiosity, Samples};
 use crate::error::Error;
@@ -399,12 +398,7 @@ impl<S: StateCodec, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
     /// checkpointed, whatever its [`StateStorage`]).
     pub fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, Error> {
         let mut w = Writer::new();
-        w.bytes(meta);
-        w.bytes(self.identity().as_bytes());
-        write_progress(&mut w, &self.progress);
-        write_rng(&mut w, &self.rng);
-        write_rng(&mut w, &self.policy_rng);
-        write_rng(&mut w, &self.curiosity_rng);
+        write_head(&mut w, meta, &self.identity(), &self.progress, &[&self.rng, &self.policy_rng, &self.curiosity_rng]);
         w.u64s(&self.infeasible.to_array());
         w.u64(self.resets);
         w.f32(self.train_loss);
@@ -417,12 +411,7 @@ impl<S: StateCodec, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
         w.f32s(&self.episode.raw);
         w.u64s(&self.episode.seeds);
         w.f32s(&self.episode.obs);
-        let mut part = Vec::new();
-        self.curiosity.save_state(&mut part)?;
-        w.bytes(&part);
-        part.clear();
-        self.policy.save_state(&mut part)?;
-        w.bytes(&part);
+        write_modules(&mut w, &self.curiosity, &self.policy)?;
         Ok(seal(&w.buf))
     }
 
@@ -435,13 +424,8 @@ impl<S: StateCodec, C: Curiosity, P: Policy> DrlAgent<S, C, P> {
         let mut agent = Self::new(sim, curiosity, policy, root, config, seed)?;
         let (d, a) = (agent.spec.obs_dim, agent.spec.action_dim);
         let corrupt = |m: &str| Error::Checkpoint(CheckpointError::Corrupt(m.into()));
-        let mut r = Reader::new(open(checkpoint)?);
-        r.bytes("caller metadata")?;
-        check_identity(r.bytes("kernel identity")?, &agent.identity())?;
-        let progress = read_progress(&mut r)?;
-        let rng = read_rng(&mut r, "search stream")?;
-        let policy_rng = read_rng(&mut r, "policy stream")?;
-        let curiosity_rng = read_rng(&mut r, "curiosity stream")?;
+        let (mut r, progress, [rng, policy_rng, curiosity_rng]) =
+            read_head(checkpoint, &agent.identity(), ["search stream", "policy stream", "curiosity stream"])?;
         let infeasible = read_infeasible(&mut r, "report interval's infeasible counts")?;
         let resets = r.u64("resets")?;
         let train_loss = r.f32("train loss")?;

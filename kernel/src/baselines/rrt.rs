@@ -3,10 +3,7 @@
 //! uniformly random macro-action and keeps the child if it is feasible.
 
 use super::Clock;
-use crate::checkpoint::{
-    Reader, Restorer, StateCodec, StateStorage, Writer, check_identity, encode_states, open, read_infeasible, read_progress, read_rng,
-    seal, write_progress, write_rng,
-};
+use crate::checkpoint::{Restorer, StateCodec, StateStorage, Writer, encode_states, read_head, read_infeasible, seal, write_head};
 use crate::error::Error;
 use crate::export::TreeData;
 use crate::observer::{BatchReport, Observer, SampleOutcome};
@@ -241,11 +238,7 @@ impl<S: SampleConfiguration + StateCodec> Rrt<S> {
     /// batches, so any sample boundary is one a resumed search continues from exactly.
     pub fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, Error> {
         let mut w = Writer::new();
-        w.bytes(meta);
-        w.bytes(self.identity().as_bytes());
-        write_progress(&mut w, &self.progress);
-        write_rng(&mut w, &self.rng);
-        write_rng(&mut w, &self.action_rng);
+        write_head(&mut w, meta, &self.identity(), &self.progress, &[&self.rng, &self.action_rng]);
         w.u64s(&self.infeasible.to_array());
         w.bytes(&encode_states(&self.sim, self.tree.ids().skip(1).map(|id| self.tree.state_at(id)))?);
         self.tree.write_columns(&mut w);
@@ -258,12 +251,7 @@ impl<S: SampleConfiguration + StateCodec> Rrt<S> {
     /// [`Error::Checkpoint`].
     pub fn resume(sim: S, root: S::State, config: RrtConfig, seed: u64, checkpoint: &[u8]) -> Result<Self, Error> {
         let mut rrt = Self::new(sim, root, config, seed)?;
-        let mut r = Reader::new(open(checkpoint)?);
-        r.bytes("caller metadata")?;
-        check_identity(r.bytes("kernel identity")?, &rrt.identity())?;
-        let mut progress = read_progress(&mut r)?;
-        let rng = read_rng(&mut r, "search stream")?;
-        let action_rng = read_rng(&mut r, "action stream")?;
+        let (mut r, mut progress, [rng, action_rng]) = read_head(checkpoint, &rrt.identity(), ["search stream", "action stream"])?;
         let infeasible = read_infeasible(&mut r, "report interval's infeasible counts")?;
         let mut states = Restorer::new(rrt.sim.state_storage(), r.bytes("encoded states")?, rrt.spec.obs_dim);
         let root = rrt.tree.root_state().clone();

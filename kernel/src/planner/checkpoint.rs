@@ -3,8 +3,7 @@
 
 use super::{Mark, Planner, PlannerConfig};
 use crate::checkpoint::{
-    CheckpointError, Reader, Restorer, StateCodec, StateStorage, Writer, check_identity, encode_states, open, read_progress, read_rng,
-    seal, write_progress, write_rng,
+    CheckpointError, Reader, Restorer, StateCodec, StateStorage, Writer, encode_states, read_head, seal, write_head, write_modules,
 };
 use crate::curiosity::Curiosity;
 use crate::error::Error;
@@ -42,18 +41,13 @@ where
     /// resumed search runs the whole batch. Allocates (it is never on the search path).
     pub fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, Error> {
         let mut w = Writer::new();
-        w.bytes(meta);
-        w.bytes(identity(self).as_bytes());
         let mark = self.interrupted.clone().unwrap_or_else(|| Mark {
             rng: self.rng.clone(),
             policy_rng: self.policy_rng.clone(),
             curiosity_rng: self.curiosity_rng.clone(),
             progress: self.progress,
         });
-        write_progress(&mut w, &mark.progress);
-        write_rng(&mut w, &mark.rng);
-        write_rng(&mut w, &mark.policy_rng);
-        write_rng(&mut w, &mark.curiosity_rng);
+        write_head(&mut w, meta, &identity(self), &mark.progress, &[&mark.rng, &mark.policy_rng, &mark.curiosity_rng]);
         let b = &self.buffer;
         // The encoded states come before the tree and buffer they belong to, so a restore reads
         // them as it rebuilds the nodes in one pass.
@@ -69,12 +63,7 @@ where
         w.f32s(&b.before_obs);
         w.bools(&b.feasible);
         w.f32s(&b.novelty);
-        let mut part = Vec::new();
-        self.curiosity.save_state(&mut part)?;
-        w.bytes(&part);
-        part.clear();
-        self.policy.save_state(&mut part)?;
-        w.bytes(&part);
+        write_modules(&mut w, &self.curiosity, &self.policy)?;
         Ok(seal(&w.buf))
     }
 
@@ -108,13 +97,8 @@ where
 
     /// Replaces a fresh planner's search with `bytes`' (see [`Planner::resume`]).
     fn restore(&mut self, bytes: &[u8]) -> Result<(), Error> {
-        let mut r = Reader::new(open(bytes)?);
-        r.bytes("caller metadata")?;
-        check_identity(r.bytes("kernel identity")?, &identity(self))?;
-        let mut progress = read_progress(&mut r)?;
-        let rng = read_rng(&mut r, "search stream")?;
-        let policy_rng = read_rng(&mut r, "policy stream")?;
-        let curiosity_rng = read_rng(&mut r, "curiosity stream")?;
+        let (mut r, mut progress, [rng, policy_rng, curiosity_rng]) =
+            read_head(bytes, &identity(self), ["search stream", "policy stream", "curiosity stream"])?;
         let (d, a) = (self.spec.obs_dim, self.spec.action_dim);
         let mut states = Restorer::new(self.sim.state_storage(), r.bytes("encoded states")?, d);
         let root = self.tree.root_state().clone();
