@@ -196,20 +196,26 @@ pub fn generate(shape: &HeldShape, p: &GraspParams, out: &mut Vec<Grasp>) {
 /// below: `approach.z <= max_up`) and orders them for the first pose: top-down first (approach
 /// z rounded to 0.05, so equal tilts tie), then those whose approach leans towards `base` (the
 /// wrist stays out, away from the arm's base, which is what near objects need), then by
-/// generation order. The sort is total (index tie-break), so it neither allocates nor varies.
-pub fn order_for(grasps: &mut Vec<Grasp>, poses: &[Frame], max_up: f64, base: DVec3) {
+/// generation order. Each grasp's key is worked out once into `keys` (indexed by
+/// [`Grasp::index`]; grown to fit, so after the first call nothing is allocated), and the sort
+/// is total (index tie-break), so it does not vary.
+pub fn order_for(grasps: &mut Vec<Grasp>, poses: &[Frame], max_up: f64, base: DVec3, keys: &mut Vec<(i64, f64)>) {
     let approach = |g: &Grasp, pose: &Frame| pose.rotation * g.tool_in_object.rotation * DVec3::Z;
     grasps.retain(|g| poses.iter().all(|p| approach(g, p).z <= max_up));
     let first = poses.first().copied().unwrap_or(Frame::IDENTITY);
     let mut inward = base - first.translation;
     inward.z = 0.0;
     let inward = inward.normalize_or_zero();
-    let key = |g: &Grasp| {
+    let len = grasps.iter().map(|g| g.index as usize + 1).max().unwrap_or(0);
+    if keys.len() < len {
+        keys.resize(len, (0, 0.0));
+    }
+    for g in grasps.iter() {
         let a = approach(g, &first);
-        ((a.z * 20.0).round() as i64, -a.dot(inward))
-    };
+        keys[g.index as usize] = ((a.z * 20.0).round() as i64, -a.dot(inward));
+    }
     grasps.sort_unstable_by(|a, b| {
-        let (ka, kb) = (key(a), key(b));
+        let (ka, kb) = (keys[a.index as usize], keys[b.index as usize]);
         ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1)).then(a.index.cmp(&b.index))
     });
 }

@@ -7,6 +7,7 @@
 //! - [`Chain::forward`], [`Chain::jacobian`], [`IkSolver`]: FK, the geometric Jacobian and
 //!   damped-least-squares IK with joint limits and seeded random restarts.
 //! - [`grasp`]: top and side grasps for boxes, cylinders (rods) and balls.
+//! - [`WristReach`]: the shoulder–wrist distance test that rejects a tool pose before IK.
 //! - [`collision`]: a capsule per link, the fingers, a held object, parry3d checks against an
 //!   [`ArmWorld`].
 //! - [`ArmPlanner`]: `plan_pick_place` (and its verdict alone, `check_pick_place`), `plan_link`,
@@ -19,6 +20,7 @@ pub mod expander;
 pub mod feasibility;
 pub mod grasp;
 pub mod kinematics;
+pub mod reach;
 
 pub use chain::{Chain, ChainError, Frame, Joint, JointKind};
 pub use collision::{ArmWorld, CheckSpec, CollisionModel, Fingers, LinkCapsule, Obstacle, Placed, WorldCapsule, WorldError};
@@ -26,6 +28,7 @@ pub use expander::{ArmExpander, ExpanderError, StepMotion, plan_trajectories};
 pub use feasibility::{ArmInfeasible, ArmPlanner, FeasibilityConfig, LinkPlan, PickPlacePlan, Stage};
 pub use grasp::{Grasp, GraspParams, HeldShape};
 pub use kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver, IkTarget};
+pub use reach::WristReach;
 
 use glam::DVec3;
 /// The math and shape types of this module's API (glam 0.33 / parry3d 0.31), re-exported so

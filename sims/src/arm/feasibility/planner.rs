@@ -7,6 +7,7 @@ use crate::arm::chain::Frame;
 use crate::arm::collision::{ArmWorld, CheckSpec, Fingers, Placed, WorldCapsule, config_free};
 use crate::arm::grasp::{self, Grasp, GraspParams, HeldShape};
 use crate::arm::kinematics::{Fk, IkConfig, IkError, IkMode, IkSolver, IkTarget};
+use crate::arm::reach::WristReach;
 use crate::arm::{Arm, ArmError};
 use curio::PlanRng;
 use curio::motion::{Bounds, MotionError, Path, RrtConnect, Validity};
@@ -31,9 +32,15 @@ pub struct ArmPlanner {
     /// [`Arm::base_anchor`] and [`Arm::reach`], cached.
     pivot: DVec3,
     reach: f64,
+    /// The shoulder–wrist test, for arms that have the shape, and how far outside its range a
+    /// tool pose may be before it is refused (IK's tolerances carried to the wrist, plus 1 mm).
+    wrist: Option<WristReach>,
+    wrist_slack: f64,
     q64: Vec<f64>,
     placed: Vec<WorldCapsule>,
     grasps: Vec<Grasp>,
+    /// [`grasp::order_for`]'s sort keys.
+    grasp_keys: Vec<(i64, f64)>,
     keys: [Vec<f32>; 4],
     /// The arm's home configuration in f32, where every PickPlace starts and ends.
     home32: Vec<f32>,
@@ -96,7 +103,13 @@ impl ArmPlanner {
         let keys = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         let arm_home32: Vec<f32> = arm.home.iter().map(|v| *v as f32).collect();
         let placed = Vec::with_capacity(arm.collision.capsules().len());
+        let wrist = WristReach::of(&arm);
+        let lever = wrist.map_or(0.0, |w| w.wrist_in_tool().length());
+        let tolerance = |c: &IkConfig| c.position_tolerance + c.rotation_tolerance * lever;
+        let wrist_slack = 1e-3 + tolerance(&cfg.ik).max(tolerance(&cfg.ik_pre));
         Ok(Self {
+            wrist,
+            wrist_slack,
             q64: vec![0.0; n],
             ik_axes_at_zero,
             pivot: arm.base_anchor(),
@@ -110,6 +123,7 @@ impl ArmPlanner {
             fk,
             placed,
             grasps: Vec::with_capacity(256),
+            grasp_keys: Vec::with_capacity(256),
             keys,
             home32: arm_home32,
             seg: Path::with_capacity(n, cap),
@@ -239,7 +253,14 @@ impl ArmPlanner {
         let delta = (to.y.atan2(to.x) - from.y.atan2(from.x)) * axis.z.signum();
         let wrapped = (delta + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         let (lo, hi) = (self.bounds.lower()[0] as f64, self.bounds.upper()[0] as f64);
-        seed[0] = (seed[0] + wrapped).clamp(lo, hi);
+        seed[0] = aim_within(seed[0], wrapped, lo, hi);
+    }
+
+    /// Whether the TCP pose `tcp` passes the exact tests that need no IK: within the reach
+    /// bound of the pivot and, on an arm with a spherical shoulder and wrist, with the wrist at
+    /// a distance from the shoulder the elbow can make.
+    fn tool_reachable(&self, tcp: &Frame) -> bool {
+        (tcp.translation - self.pivot).length() <= self.reach && self.wrist.is_none_or(|w| w.excess(tcp) <= self.wrist_slack)
     }
 
     /// Straight joint-space motion `keys[a] → keys[b]` valid under `spec`.
@@ -331,10 +352,32 @@ impl ArmPlanner {
         let params = self.grasp_params();
         let mut grasps = std::mem::take(&mut self.grasps);
         grasp::generate(object, &params, &mut grasps);
-        grasp::order_for(&mut grasps, &[from_f, to_f], 0.3, self.pivot);
+        grasp::order_for(&mut grasps, &[from_f, to_f], 0.3, self.pivot, &mut self.grasp_keys);
+        // Grasps whose key poses fail the tests without IK are dropped before the budget of
+        // `max_grasps` is counted: near the base every straight top-down grasp is such a one.
+        // Their failure is the verdict only when no grasp is left: a dropped grasp was not tried
+        // at the pick, so where tried grasps fail there, theirs is the better-founded reason.
+        let mut worst = ArmInfeasible::NoGrasp;
+        grasps.retain(|g| {
+            let reachable = |f: &Frame| {
+                let tcp = f.mul(&g.tool_in_object);
+                self.tool_reachable(&tcp) && self.tool_reachable(&raised(&tcp, self.cfg.lift))
+            };
+            let failed = if !reachable(&from_f) {
+                ArmInfeasible::Unreachable(Stage::Pick)
+            } else if !reachable(&to_f) {
+                ArmInfeasible::Unreachable(Stage::Place)
+            } else {
+                return true;
+            };
+            if failed.progress() >= worst.progress() {
+                worst = failed;
+            }
+            false
+        });
         if grasps.is_empty() {
             self.grasps = grasps;
-            return Err(ArmInfeasible::NoGrasp);
+            return Err(worst);
         }
         let mut worst = ArmInfeasible::NoGrasp;
         let mut found = None;
@@ -388,15 +431,8 @@ impl ArmPlanner {
         let retreat_spec = self.spec(world, Some(to_placed), None, true, fingers);
         let (ik, ik_pre) = (self.cfg.ik, self.cfg.ik_pre);
 
-        // Cheap tests first: the reach bound, the four IK solutions and their straight moves.
-        let lift = DVec3::Z * self.cfg.lift as f64;
-        for (tcp, stage) in [(&tcp_pick, Stage::Pick), (&tcp_place, Stage::Place)] {
-            for p in [tcp.translation, tcp.translation + lift] {
-                if (p - self.pivot).length() > self.reach {
-                    return Err(ArmInfeasible::Unreachable(stage));
-                }
-            }
-        }
+        // Cheap tests first (the grasp passed the ones without IK): the four IK solutions and
+        // their straight moves.
         if !self.solve_into(&tcp_pick, IkMode::Pose, Key::Home, ik, rng, PICK) {
             return Err(ArmInfeasible::Unreachable(Stage::Pick));
         }
@@ -551,6 +587,24 @@ enum Key {
     Slot(usize),
 }
 
+/// Joint value `from + turn` (a bearing change in [−π, π)), or the same bearing a full turn the
+/// other way when the short way leaves the limits `[lo, hi]` and the long way does not (a first
+/// joint of ±170° at +160° turned 35° further meets the bearing at −165°, where clamping would
+/// stop it at +170°, 25° off); when neither way fits, the limit nearer to the bearing.
+fn aim_within(from: f64, turn: f64, lo: f64, hi: f64) -> f64 {
+    use std::f64::consts::TAU;
+    let short = from + turn;
+    if (lo..=hi).contains(&short) {
+        return short;
+    }
+    let long = if short > hi { short - TAU } else { short + TAU };
+    if (lo..=hi).contains(&long) {
+        return long;
+    }
+    let miss = |v: f64| (v.clamp(lo, hi) - v).abs();
+    if miss(long) < miss(short) { long.clamp(lo, hi) } else { short.clamp(lo, hi) }
+}
+
 /// Writes IK's joint values into a key slot.
 fn store(slot: &mut [f32], q: &[f64]) {
     for (d, v) in slot.iter_mut().zip(q) {
@@ -569,5 +623,39 @@ fn motion_failure(e: MotionError, stage: Stage) -> ArmInfeasible {
         MotionError::InvalidStart | MotionError::InvalidGoal => ArmInfeasible::InCollision(stage),
         MotionError::NoPath { .. } => ArmInfeasible::NoPath(stage),
         _ => ArmInfeasible::InvalidInput("motion planner rejected its input"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::aim_within;
+
+    const LIMIT: f64 = 2.96705972839; // the iiwa's first joint, ±170°
+
+    #[test]
+    fn first_joint_seed_past_its_limit_turns_the_long_way_round() {
+        // The bug: a seed at +160° aimed 35° further was clamped to +170°, 25° short of the
+        // bearing, when −165° is the bearing itself.
+        let (from, turn) = (160f64.to_radians(), 35f64.to_radians());
+        let aimed = aim_within(from, turn, -LIMIT, LIMIT);
+        assert!((aimed - (-165f64).to_radians()).abs() < 1e-12, "{}", aimed.to_degrees());
+        let aimed = aim_within(-from, -turn, -LIMIT, LIMIT);
+        assert!((aimed - 165f64.to_radians()).abs() < 1e-12, "{}", aimed.to_degrees());
+    }
+
+    #[test]
+    fn first_joint_seed_within_its_limits_turns_the_short_way() {
+        let aimed = aim_within(0.5, -1.0, -LIMIT, LIMIT);
+        assert_eq!(aimed, -0.5);
+    }
+
+    #[test]
+    fn a_bearing_in_the_gap_between_the_limits_goes_to_the_nearer_limit() {
+        // 175° is 5° past +170° and 15° short of −170° (= 190°).
+        let aimed = aim_within(170f64.to_radians(), 5f64.to_radians(), -LIMIT, LIMIT);
+        assert_eq!(aimed, LIMIT);
+        // 187° is 3° from −170°.
+        let aimed = aim_within(170f64.to_radians(), 17f64.to_radians(), -LIMIT, LIMIT);
+        assert_eq!(aimed, -LIMIT);
     }
 }
