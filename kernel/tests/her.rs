@@ -1,7 +1,9 @@
 //! HER (DDPG + hindsight replay) on a bounded line walk with an explicit goal: it learns (it
 //! beats the same agent with learning switched off within a measured budget), spends exactly
 //! the sample cap without a goal, repeats itself bit for bit from a seed, and trains on
-//! relabelled rewards that are the goal test of the goal each transition ends up with.
+//! relabelled rewards that are the goal test of the goal each transition ends up with. A run
+//! checkpointed at any sample count and resumed ends as the uninterrupted one, bit for bit, and
+//! damaged or foreign checkpoints are typed errors.
 
 mod common;
 
@@ -217,4 +219,199 @@ fn bad_configurations_are_typed_errors() {
 fn a_start_that_is_a_goal_is_the_empty_plan_without_a_sample() {
     let Status::Solved(p) = run(Segment, 3.0, small(), 0, 10).0 else { panic!() };
     assert!(p.steps.is_empty() && p.samples == 0);
+}
+
+/// RRT on the same world, for a checkpoint of another search (its states are replayed).
+impl curio::StateCodec for Segment {
+    fn state_storage(&self) -> curio::StateStorage {
+        curio::StateStorage::Replayed
+    }
+}
+
+/// Everything a run's end is compared by: status and plan (bits), counters, losses, episodes,
+/// the actor's parameters.
+fn fingerprint<S: GoalConditioned>(h: &Her<S>, status: &Status<S>) -> String {
+    let status = match status {
+        Status::Solved(plan) => format!("solved at {} by {:?}", plan.samples, steps(plan)),
+        other => format!("{other:?}"),
+    };
+    let p = h.progress();
+    let (c, a) = h.losses();
+    let actor: Vec<u32> = h.nets().actor.params().iter().map(|v| v.to_bits()).collect();
+    format!(
+        "{status}; samples {} feasible {} infeasible {:?} batches {}; episodes {}; losses {} {}; actor {actor:?}",
+        p.samples,
+        p.feasible,
+        p.infeasible.to_array(),
+        p.batches,
+        h.episodes(),
+        c.to_bits(),
+        a.to_bits()
+    )
+}
+
+/// A checkpoint's payload with its wall time zeroed: the one field two runs of the same search
+/// do not share.
+fn without_elapsed(bytes: &[u8]) -> Vec<u8> {
+    let mut body = curio::checkpoint::open(bytes).unwrap().to_vec();
+    let prefix = |at: usize| u64::from_le_bytes(body[at..at + 8].try_into().unwrap()) as usize;
+    // Caller metadata, identity, then samples, feasible, 7 infeasible counts (with their
+    // length), batches: the elapsed nanoseconds come next.
+    let mut at = 8 + prefix(0);
+    at += 8 + prefix(at);
+    at += 8 + 8 + 8 + 7 * 8 + 8;
+    body[at..at + 8].fill(0);
+    body
+}
+
+/// Budget of the resume tests: 25 episodes of 8 steps, 200 gradient steps.
+const RESUME_BUDGET: u64 = 200;
+
+fn her_of<S: GoalConditioned<State = f32>>(sim: S, seed: u64) -> Her<S> {
+    Her::new(sim, 0.0f32, small(), seed).unwrap()
+}
+
+/// Runs to `budget` in one go: the fingerprint and the final checkpoint.
+fn uninterrupted<S: GoalConditioned<State = f32>>(sim: S, seed: u64, budget: u64) -> (String, Vec<u8>) {
+    let mut h = her_of(sim, seed);
+    let st = h.solve(&MaxSamples(budget), &mut ()).unwrap();
+    (fingerprint(&h, &st), without_elapsed(&h.checkpoint(b"end").unwrap()))
+}
+
+/// Runs to each of `stops` in turn, checkpointing and resuming into a fresh agent at each, then
+/// to `budget`.
+fn stopped_at<S: GoalConditioned<State = f32> + Clone>(sim: S, seed: u64, stops: &[u64], budget: u64) -> (String, Vec<u8>) {
+    let mut h = her_of(sim.clone(), seed);
+    for &stop in stops {
+        let st = h.solve(&MaxSamples(stop), &mut ()).unwrap();
+        assert!(matches!(st, Status::Exhausted(StopReason::Samples)), "stopped at {stop}: {st:?}");
+        assert_eq!(h.progress().samples, stop);
+        let bytes = h.checkpoint(b"meta").unwrap();
+        assert_eq!(curio::checkpoint::caller_meta(&bytes).unwrap(), b"meta");
+        drop(h);
+        h = Her::resume(sim.clone(), 0.0, small(), seed, &bytes).unwrap();
+        assert_eq!(h.progress().samples, stop, "resumed at {stop}");
+        // A checkpoint of the resumed agent is the one it was resumed from.
+        assert_eq!(without_elapsed(&h.checkpoint(b"meta").unwrap()), without_elapsed(&bytes), "resumed at {stop}");
+    }
+    let st = h.solve(&MaxSamples(budget), &mut ()).unwrap();
+    (fingerprint(&h, &st), without_elapsed(&h.checkpoint(b"end").unwrap()))
+}
+
+#[test]
+fn her_resumed_at_any_sample_count_ends_as_the_uninterrupted_run() {
+    let want = uninterrupted(NoGoal, 3, RESUME_BUDGET);
+    assert!(want.0.contains("Exhausted") && want.0.contains("episodes 25"), "{}", want.0);
+    // The first sample, inside the first episode, right at an episode's end (its training
+    // done), after gradient steps mid-episode, and several stops in one run.
+    let e = small().episode_len as u64;
+    for stops in [&[1][..], &[5], &[e], &[3 * e + 3], &[e * 10], &[2, e, 4 * e + 1, 101, 150]] {
+        assert_eq!(stopped_at(NoGoal, 3, stops, RESUME_BUDGET), want, "stopped at {stops:?}");
+    }
+}
+
+#[test]
+fn her_resumed_before_its_goal_finds_the_uninterrupted_plan() {
+    let want = uninterrupted(Segment, 2, HER_BUDGET);
+    assert!(want.0.starts_with("solved"), "{}", want.0);
+    let solved_at: u64 = want.0.split_whitespace().nth(2).unwrap().parse().unwrap();
+    for stops in [&[solved_at / 2][..], &[17, solved_at - 1]] {
+        assert_eq!(stopped_at(Segment, 2, stops, HER_BUDGET), want, "stopped at {stops:?}");
+    }
+}
+
+/// A checkpoint of NoGoal's walk mid-episode, after some training.
+fn sample_checkpoint() -> &'static [u8] {
+    static BYTES: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BYTES.get_or_init(|| {
+        let mut h = her_of(NoGoal, 3);
+        h.solve(&MaxSamples(3 * small().episode_len as u64 + 5), &mut ()).unwrap();
+        h.checkpoint(b"m").unwrap()
+    })
+}
+
+fn resumed(bytes: &[u8]) -> Result<Her<NoGoal>, curio::Error> {
+    Her::resume(NoGoal, 0.0, small(), 3, bytes)
+}
+
+fn is_checkpoint_error(r: Result<Her<NoGoal>, curio::Error>) -> Option<curio::CheckpointError> {
+    match r {
+        Err(curio::Error::Checkpoint(e)) => Some(e),
+        Err(e) => panic!("not a checkpoint error: {e}"),
+        Ok(_) => None,
+    }
+}
+
+#[test]
+fn a_damaged_or_foreign_her_checkpoint_is_a_typed_error() {
+    use curio::CheckpointError as E;
+    let bytes = sample_checkpoint();
+    eprintln!("her checkpoint of the test task: {} bytes", bytes.len());
+    assert!(resumed(bytes).is_ok());
+    for cut in (0..bytes.len()).step_by(97) {
+        assert!(is_checkpoint_error(resumed(&bytes[..cut])).is_some(), "cut at {cut}");
+    }
+    let mut flipped = bytes.to_vec();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x10;
+    assert_eq!(is_checkpoint_error(resumed(&flipped)), Some(E::Checksum));
+    // Another seed, another configuration, another search.
+    let e = is_checkpoint_error(Her::resume(NoGoal, 0.0, small(), 4, bytes)).unwrap();
+    assert!(matches!(&e, E::Mismatch(m) if m.contains("seed")), "{e}");
+    let mut c = small();
+    c.batch_size = 32;
+    let e = is_checkpoint_error(Her::resume(NoGoal, 0.0, c, 3, bytes)).unwrap();
+    assert!(matches!(&e, E::Mismatch(m) if m.contains("config")), "{e}");
+    let mut rrt = curio::Rrt::new(Segment, 0.0, curio::RrtConfig::default(), 3).unwrap();
+    rrt.solve(&MaxSamples(50), &mut ()).unwrap();
+    let e = is_checkpoint_error(resumed(&rrt.checkpoint(b"m").unwrap())).unwrap();
+    assert!(matches!(&e, E::Mismatch(m) if m.contains("search")), "{e}");
+    // The same search in another world: the episode's replay does not reproduce it.
+    let e = Her::resume(Segment, 0.0, small(), 3, bytes).err().unwrap();
+    assert!(matches!(e, curio::Error::Checkpoint(E::Diverged { .. })), "{e}");
+}
+
+#[test]
+fn her_checkpoint_lengths_that_do_not_fit_are_corrupt_not_a_panic() {
+    use curio::CheckpointError as E;
+    let body = curio::checkpoint::open(sample_checkpoint()).unwrap().to_vec();
+    // The last u64 prefix before the plan's observations is the plan's seed count: raising it
+    // past the steps, or changing any length prefix, must be refused.
+    let mut refused = 0;
+    for at in (0..body.len().saturating_sub(8)).step_by(4) {
+        let mut b = body.clone();
+        let v = u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+        if v == 0 || v > 1 << 20 {
+            continue;
+        }
+        b[at..at + 8].copy_from_slice(&(v + 1).to_le_bytes());
+        if let Some(e) = is_checkpoint_error(resumed(&curio::checkpoint::seal(&b))) {
+            assert!(matches!(e, E::Corrupt(_) | E::Mismatch(_) | E::Diverged { .. }), "at {at}: {e}");
+            refused += 1;
+        }
+    }
+    assert!(refused > 10, "{refused} altered prefixes refused");
+}
+
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        #[test]
+        fn random_bytes_never_panic_the_her_loader(bytes in proptest::collection::vec(any::<u8>(), 0..256)) {
+            prop_assert!(resumed(&bytes).is_err());
+        }
+
+        #[test]
+        fn altered_her_checkpoints_are_refused_or_resumed_without_a_panic(at in any::<prop::sample::Index>(), v in any::<u8>()) {
+            // The checksum recomputed: the parser itself must refuse or accept the byte.
+            let mut body = curio::checkpoint::open(sample_checkpoint()).unwrap().to_vec();
+            let i = at.index(body.len());
+            body[i] = v;
+            let _ = resumed(&curio::checkpoint::seal(&body));
+        }
+    }
 }

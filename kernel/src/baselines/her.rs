@@ -18,8 +18,14 @@
 //! Unlike PPO's reset with probability 10^-4, HER is episodic by construction (hindsight needs
 //! an episode's future): the agent returns to the start state every
 //! [`HerConfig::episode_len`] macro-actions, as the HER paper's environments do.
+//!
+//! A run checkpoints between `solve` calls ([`Her::checkpoint`], [`Her::resume`]): networks,
+//! optimisers, normalisers, the filled part of the replay ring, the current episode, every
+//! random stream and the counters. The current state is not stored but replayed from the start
+//! state along the episode's feasible steps, so any simulator can be checkpointed.
 
 use super::Clock;
+use crate::checkpoint::{CheckpointError, Reader, Writer, read_head, read_infeasible, same_bits, seal, write_head};
 use crate::error::Error;
 use crate::nn::adam::AdamConfig;
 use crate::nn::ddpg::Ddpg;
@@ -283,6 +289,8 @@ pub struct Her<S: GoalConditioned> {
     episodes: u64,
     critic_loss: f32,
     actor_loss: f32,
+    /// The master seed (checked when a checkpoint is restored).
+    seed: u64,
 }
 
 impl<S: GoalConditioned> Her<S> {
@@ -362,6 +370,7 @@ impl<S: GoalConditioned> Her<S> {
             episodes: 0,
             critic_loss: 0.0,
             actor_loss: 0.0,
+            seed,
             config,
             spec,
             sim,
@@ -619,6 +628,160 @@ impl<S: GoalConditioned> Her<S> {
         );
         plan_from_edges(&mut self.sim, self.root.clone(), &self.root_obs, edges, self.progress.samples)
     }
+}
+
+impl<S: GoalConditioned> Her<S> {
+    /// What must be equal for a checkpoint's search to be this agent's.
+    fn identity(&self) -> String {
+        serde_json::json!({
+            "search": "her",
+            "kernel": env!("CARGO_PKG_VERSION"),
+            "seed": self.seed.to_string(),
+            "config": self.config,
+            "obs_dim": self.spec.obs_dim,
+            "action_dim": self.spec.action_dim,
+            "goal_dim": self.gd,
+        })
+        .to_string()
+    }
+
+    /// The whole search as a checkpoint ([`crate::checkpoint`]'s format, `meta` stored verbatim
+    /// as [`crate::Planner::checkpoint`] does), taken between two `solve` calls: training runs
+    /// inside the sample that ends an episode, so any sample boundary is one a resumed search
+    /// continues from exactly. Only the replay ring's filled episodes and the current episode's
+    /// filled rows are written (the rest is never read before it is overwritten), and the
+    /// current state not at all: the restore replays the episode's feasible steps.
+    pub fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, Error> {
+        let (d, a, gd, t) = (self.spec.obs_dim, self.spec.action_dim, self.gd, self.config.episode_len);
+        let mut w = Writer::new();
+        write_head(&mut w, meta, &self.identity(), &self.progress, &[&self.rng, &self.explore_rng, &self.replay_rng]);
+        w.u64s(&self.infeasible.to_array());
+        w.u64(self.episodes);
+        w.f32(self.critic_loss);
+        w.f32(self.actor_loss);
+        for norm in [&self.obs_norm, &self.goal_norm] {
+            w.f64s(norm.mean());
+            w.f64s(norm.var());
+            w.f64(norm.count());
+        }
+        self.nets.write_state(&mut w);
+        let rp = &self.replay;
+        w.u64(rp.len as u64);
+        w.u64(rp.next as u64);
+        w.f32s(&rp.obs[..rp.len * (t + 1) * d]);
+        w.f32s(&rp.ag[..rp.len * (t + 1) * gd]);
+        w.f32s(&rp.actions[..rp.len * t * a]);
+        let ep = &self.episode;
+        w.u64(ep.step as u64);
+        w.f32s(&ep.obs[..(ep.step + 1) * d]);
+        w.f32s(&ep.ag[..(ep.step + 1) * gd]);
+        w.f32s(&ep.actions[..ep.step * a]);
+        w.f32s(&ep.plan_raw);
+        w.u64s(&ep.plan_seeds);
+        w.f32s(&ep.plan_obs);
+        Ok(seal(&w.buf))
+    }
+
+    /// The agent [`Her::new`] builds from these arguments, continued from `checkpoint` exactly as
+    /// the agent that wrote it would have gone on. A checkpoint of another search, a corrupt one,
+    /// or an episode whose replay does not reproduce its saved observations is an
+    /// [`Error::Checkpoint`]; nothing read is trusted to fit before its length is checked.
+    pub fn resume(sim: S, root: S::State, config: HerConfig, seed: u64, checkpoint: &[u8]) -> Result<Self, Error> {
+        let mut her = Self::new(sim, root, config, seed)?;
+        let (d, a, gd, t) = (her.spec.obs_dim, her.spec.action_dim, her.gd, her.config.episode_len);
+        let corrupt = |m: String| Error::Checkpoint(CheckpointError::Corrupt(m));
+        let (mut r, progress, [rng, explore_rng, replay_rng]) =
+            read_head(checkpoint, &her.identity(), ["expansion stream", "exploration stream", "replay stream"])?;
+        let infeasible = read_infeasible(&mut r, "report interval's infeasible counts")?;
+        let episodes = r.u64("episodes")?;
+        let critic_loss = r.f32("critic loss")?;
+        let actor_loss = r.f32("actor loss")?;
+        let clip = her.config.norm_clip;
+        let obs_norm = read_norm(&mut r, d, clip, "observation normaliser")?;
+        let goal_norm = read_norm(&mut r, gd, clip, "goal normaliser")?;
+        her.nets.read_state(&mut r)?;
+        // Lengths in whole rows: `n` rows of `w` values, or None when that overflows.
+        let rows = |v: &[f32], n: usize, w: usize| Some(v.len()) == n.checked_mul(w);
+        let capacity = her.replay.capacity;
+        let (len, next) = (r.usize("replay length")?, r.usize("replay position")?);
+        if len > capacity || next >= capacity || (len < capacity && next != len) {
+            return Err(corrupt(format!("replay ring of {len} episodes at {next} in a capacity of {capacity}")));
+        }
+        let (r_obs, r_ag, r_actions) = (r.f32s("replay observations")?, r.f32s("replay achieved goals")?, r.f32s("replay actions")?);
+        let episode_rows = |e: usize| e.checked_mul(t + 1);
+        if episode_rows(len).is_none_or(|n| !rows(&r_obs, n, d) || !rows(&r_ag, n, gd)) || !rows(&r_actions, len.saturating_mul(t), a) {
+            return Err(corrupt("replay columns do not hold its episodes".into()));
+        }
+        let step = r.usize("episode step")?;
+        if step >= t {
+            return Err(corrupt(format!("episode step {step} of an episode of {t}")));
+        }
+        let (e_obs, e_ag, e_actions) = (r.f32s("episode observations")?, r.f32s("episode achieved goals")?, r.f32s("episode actions")?);
+        if !rows(&e_obs, step + 1, d) || !rows(&e_ag, step + 1, gd) || !rows(&e_actions, step, a) {
+            return Err(corrupt("episode columns do not hold its steps".into()));
+        }
+        let (plan_raw, plan_seeds, plan_obs) = (r.f32s("plan actions")?, r.u64s("plan seeds")?, r.f32s("plan observations")?);
+        let k = plan_seeds.len();
+        if k > step || !rows(&plan_raw, k, a) || !rows(&plan_obs, k, d) {
+            return Err(corrupt("plan columns of different lengths, or more feasible steps than steps".into()));
+        }
+        r.finish("the checkpoint")?;
+        // Every plan step was a feasible child of the one before; the episode's last row is
+        // what the current state shows (an infeasible step observes the state it stayed in).
+        let mut state = her.root.clone();
+        for i in 0..k {
+            let e = expand_one(&mut her.sim, &state, &plan_raw[i * a..(i + 1) * a], plan_seeds[i], &mut her.child_obs);
+            match e.child {
+                Some(child) if same_bits(&her.child_obs, &plan_obs[i * d..(i + 1) * d]) => state = child,
+                _ => return Err(Error::Checkpoint(CheckpointError::Diverged { node: i })),
+            }
+        }
+        her.sim.observe(&state, &mut her.child_obs);
+        if !same_bits(&her.child_obs, &e_obs[step * d..]) {
+            return Err(Error::Checkpoint(CheckpointError::Diverged { node: k }));
+        }
+        // Nothing below can fail.
+        her.state = state;
+        her.obs.copy_from_slice(&e_obs[step * d..]);
+        her.ag.copy_from_slice(&e_ag[step * gd..]);
+        let ep = &mut her.episode;
+        ep.step = step;
+        ep.obs[..e_obs.len()].copy_from_slice(&e_obs);
+        ep.ag[..e_ag.len()].copy_from_slice(&e_ag);
+        ep.actions[..e_actions.len()].copy_from_slice(&e_actions);
+        ep.plan_raw.extend_from_slice(&plan_raw);
+        ep.plan_seeds.extend_from_slice(&plan_seeds);
+        ep.plan_obs.extend_from_slice(&plan_obs);
+        let rp = &mut her.replay;
+        rp.len = len;
+        rp.next = next;
+        rp.obs[..r_obs.len()].copy_from_slice(&r_obs);
+        rp.ag[..r_ag.len()].copy_from_slice(&r_ag);
+        rp.actions[..r_actions.len()].copy_from_slice(&r_actions);
+        her.obs_norm = obs_norm;
+        her.goal_norm = goal_norm;
+        her.progress = progress;
+        her.rng = rng;
+        her.explore_rng = explore_rng;
+        her.replay_rng = replay_rng;
+        her.infeasible = infeasible;
+        her.episodes = episodes;
+        her.critic_loss = critic_loss;
+        her.actor_loss = actor_loss;
+        Ok(her)
+    }
+}
+
+/// Reads a normaliser's statistics as [`Her::checkpoint`] wrote them, `dim` components wide,
+/// clipped at `clip` (the configuration's, which the identity already checked).
+fn read_norm(r: &mut Reader<'_>, dim: usize, clip: f32, what: &str) -> Result<RunningNorm, CheckpointError> {
+    let (mean, var, count) = (r.f64s(what)?, r.f64s(what)?, r.f64(what)?);
+    if mean.len() != dim || var.len() != dim {
+        return Err(CheckpointError::Corrupt(format!("{what}: {} means and {} variances for {dim} components", mean.len(), var.len())));
+    }
+    let mut norm = RunningNorm::new(dim, clip);
+    norm.set(&mean, &var, count);
+    Ok(norm)
 }
 
 /// Folds `rows` (`dim` wide) into `norm`, with the sums taken about its current mean in `sum`

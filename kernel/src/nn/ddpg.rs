@@ -6,6 +6,7 @@
 //! `x` is whatever the actor conditions on, already normalised; HER passes the observation and
 //! the goal side by side. The critic's input row is `[x, a]`.
 
+use crate::checkpoint::{CheckpointError, Reader, Writer};
 use crate::error::Error;
 use crate::nn::act::Activation;
 use crate::nn::adam::{Adam, AdamConfig};
@@ -222,6 +223,54 @@ impl<T: Real> Ddpg<T> {
         for (t, &p) in self.critic_target.params_mut().iter_mut().zip(self.critic.params()) {
             *t = keep * *t + take * p;
         }
+    }
+}
+
+impl Ddpg<f32> {
+    /// Appends what training changes — the four networks' parameters and both optimisers'
+    /// step counts and moments — so a checkpointed agent ([`crate::baselines::Her`]) goes on
+    /// learning exactly where it was. Workspaces and gradients are not saved: every pass
+    /// overwrites them before reading.
+    pub(crate) fn write_state(&self, w: &mut Writer) {
+        for net in [&self.actor, &self.critic, &self.actor_target, &self.critic_target] {
+            w.f32s(net.params());
+        }
+        for adam in [&self.actor_adam, &self.critic_adam] {
+            let (t, m, v) = adam.state();
+            w.u32(t);
+            w.f32s(m);
+            w.f32s(v);
+        }
+    }
+
+    /// Reads what [`Ddpg::write_state`] wrote into networks built with the saved shapes. Every
+    /// length is checked before anything changes, so a refused read leaves `self` as it was.
+    pub(crate) fn read_state(&mut self, r: &mut Reader<'_>) -> Result<(), CheckpointError> {
+        let sized = |v: Vec<f32>, n: usize, what: &str| {
+            if v.len() == n { Ok(v) } else { Err(CheckpointError::Corrupt(format!("{what}: {} parameters, the network has {n}", v.len()))) }
+        };
+        let (na, nc) = (self.actor.num_params(), self.critic.num_params());
+        let actor = sized(r.f32s("actor parameters")?, na, "actor parameters")?;
+        let critic = sized(r.f32s("critic parameters")?, nc, "critic parameters")?;
+        let actor_target = sized(r.f32s("target actor parameters")?, na, "target actor parameters")?;
+        let critic_target = sized(r.f32s("target critic parameters")?, nc, "target critic parameters")?;
+        let mut adams = Vec::with_capacity(2);
+        for (n, what) in [(na, "actor optimiser"), (nc, "critic optimiser")] {
+            let t = r.u32(what)?;
+            let m = sized(r.f32s(what)?, n, what)?;
+            let v = sized(r.f32s(what)?, n, what)?;
+            adams.push((t, m, v));
+        }
+        self.actor.params_mut().copy_from_slice(&actor);
+        self.critic.params_mut().copy_from_slice(&critic);
+        self.actor_target.params_mut().copy_from_slice(&actor_target);
+        self.critic_target.params_mut().copy_from_slice(&critic_target);
+        for (adam, (t, m, v)) in [&mut self.actor_adam, &mut self.critic_adam].into_iter().zip(&adams) {
+            // The lengths were checked above, so this cannot refuse.
+            let fits = adam.set_state(*t, m, v);
+            debug_assert!(fits);
+        }
+        Ok(())
     }
 }
 
