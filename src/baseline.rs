@@ -1,7 +1,7 @@
 //! `curio plan --algo rrt|ppo|a2c|ppo-rnd|her`: the paper's baselines on the same tasks, budgets,
 //! start states and run folder as the planner, so `curio sweep` and `curio replay` treat them
-//! alike. RRT and the actor-critic family checkpoint and resume as the planner does; HER does not
-//! (its replay buffer and episode are not saved), and refuses `--checkpoint-every`.
+//! alike. Every baseline checkpoints and resumes as the planner does, every N samples exactly
+//! (none has batches); RRT, the actor-critic family and HER each save their whole search.
 
 use crate::CliError;
 use crate::checkpoint::{Identity, Resume};
@@ -41,6 +41,18 @@ impl<S: SampleConfiguration + StateCodec, C: Curiosity, P: Policy> Pieces<S> for
     }
     fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, curio::Error> {
         DrlAgent::checkpoint(self, meta)
+    }
+    fn samples(&self) -> u64 {
+        self.progress().samples
+    }
+}
+
+impl<S: SampleConfiguration + GoalConditioned> Pieces<S> for Her<S> {
+    fn solve<T: Termination, O: Observer<S>>(&mut self, termination: &T, observer: &mut O) -> Result<Status<S>, curio::Error> {
+        Her::solve(self, termination, observer)
+    }
+    fn checkpoint(&self, meta: &[u8]) -> Result<Vec<u8>, curio::Error> {
+        Her::checkpoint(self, meta)
     }
     fn samples(&self) -> u64 {
         self.progress().samples
@@ -137,10 +149,14 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned + StateCode
         if let Some(b) = args.batch_size {
             config.batch_size = b;
         }
-        let mut her = Her::new(sim, root, config, args.seed)?;
-        let started = Instant::now();
-        let status = her.solve(&budget(args), &mut watch)?;
-        let wall_s = started.elapsed().as_secs_f64();
+        let mut her = match resume {
+            Some(r) => Her::resume(sim, root, config, args.seed, &r.bytes).map_err(resume_failed)?,
+            None => Her::new(sim, root, config, args.seed)?,
+        };
+        if let Some(dir) = out.filter(|_| resume.is_some()) {
+            crate::checkpoint::remove_stale(dir);
+        }
+        let (status, wall_s) = solve_in_pieces(&mut her, args, out, resume, &mut watch)?;
         watch.0.finish();
         let searched = Searched {
             batches: &mut watch.1,
@@ -152,7 +168,9 @@ pub(crate) fn plan_baseline<S: SampleConfiguration + GoalConditioned + StateCode
             tree: None,
             best: None,
         };
-        return finish_run(args, out, her.simulator(), her.root_state(), searched, motions);
+        let run = finish_run(args, out, her.simulator(), her.root_state(), searched, motions)?;
+        crate::checkpoint::remove_if_solved(out, &run);
+        return Ok(run);
     }
     if let Some(dir) = &args.save_nets {
         ensure_writable(dir)?;

@@ -256,9 +256,6 @@ impl PlanArgs {
             return fail(format!("task '{name}' with the arm: {why}; pass --no-arm or --profile reference"));
         }
         let (curiosity, policy) = self.parts()?;
-        if self.algo == "her" && self.checkpoint_every.is_some_and(|n| n > 0) {
-            return fail("--checkpoint-every: --algo her cannot be checkpointed (every other --algo can)".into());
-        }
         if self.algo == "her" {
             for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
                 if let Some(dir) = dir {
@@ -761,11 +758,8 @@ where
 }
 
 /// `--checkpoint-every`, or its default: [`crate::checkpoint::DEFAULT_EVERY_PHYSICAL`] on
-/// physical tasks, 0 (off) on analytic ones and for `--algo her`, which has no checkpoints.
+/// physical tasks, 0 (off) on analytic ones.
 pub(crate) fn checkpoint_every(args: &PlanArgs) -> u64 {
-    if args.algo == "her" {
-        return 0;
-    }
     args.checkpoint_every.unwrap_or_else(|| {
         let physical = args.scene_source.is_some() || matches!(Task::by_name(&args.task), Ok(Task::Physical(_)));
         if physical { crate::checkpoint::DEFAULT_EVERY_PHYSICAL } else { 0 }

@@ -458,8 +458,7 @@ fn regression_a_second_process_on_a_live_run_folder_or_trial_log_is_refused() {
 }
 
 /// `--algo rrt`, `ppo`, `a2c` and `ppo-rnd` checkpoint every N samples and resume, stopped at
-/// several sample counts, to the run, run folder and plan of the uninterrupted one; `her` refuses
-/// `--checkpoint-every` with one line.
+/// several sample counts, to the run, run folder and plan of the uninterrupted one.
 #[test]
 fn the_baselines_stopped_at_any_sample_count_resume_to_the_uninterrupted_run() {
     for algo in ["rrt", "ppo", "a2c", "ppo-rnd"] {
@@ -484,9 +483,28 @@ fn the_baselines_stopped_at_any_sample_count_resume_to_the_uninterrupted_run() {
             assert_eq!(run_json(&dir)["config"], run_json(&full)["config"], "{algo} stopped at {stop}");
         }
     }
-    let dir = tmp("her");
-    let o = curio(&["plan", "blocks-3", "--algo", "her", "--checkpoint-every", "100", "--out", dir.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(2), "{}", out_of(&o));
-    assert!(one_error_line(&o).contains("--algo her cannot be checkpointed"));
-    assert!(!dir.exists());
+}
+
+/// `--algo her` checkpoints every N samples too, its replay buffer and episode included: stopped
+/// inside an episode after several checkpoints and resumed with a larger budget, it ends with
+/// the run, run folder and plan of the uninterrupted run.
+#[test]
+fn her_stopped_inside_an_episode_resumes_to_the_uninterrupted_run() {
+    // 50-step episodes: checkpoints at 60 and 120 (after one and two episodes' training), the
+    // stop at 130 inside the third.
+    let base = ["plan", "blocks-3", "--seed", "3", "--algo", "her", "--batch-size", "32", "--checkpoint-every", "60"];
+    let full = tmp("full");
+    let o = curio(&[&base[..], &["--max-samples", "400", "--out", full.to_str().unwrap()]].concat());
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", out_of(&o));
+    let want = outcome(&full);
+    assert!(want[2].as_u64().unwrap() > 130, "her solved before the stop: {:?}", want[2]);
+    let dir = tmp("part");
+    let o = curio(&[&base[..], &["--max-samples", "130", "--out", dir.to_str().unwrap()]].concat());
+    assert_eq!(o.status.code(), Some(1), "{}", out_of(&o));
+    assert!(checkpoint_is_whole(&dir) && dir.join("checkpoint.bin").exists());
+    let o = curio(&["plan", "--resume", dir.to_str().unwrap(), "--max-samples", "400"]);
+    assert_eq!(o.status.code(), Some(if want[0] == "solved" { 0 } else { 1 }), "{}", out_of(&o));
+    assert_eq!(outcome(&dir), want);
+    assert_eq!(run_json(&dir)["config"], run_json(&full)["config"]);
+    assert_eq!(run_json(&dir)["samples"], run_json(&full)["samples"]);
 }
