@@ -179,7 +179,13 @@ pub fn caller_meta(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
 /// Appends what every search's checkpoint opens with, in this order: the caller's `meta` bytes
 /// verbatim, the search's identity (what [`read_head`] compares), its counters and its random
 /// streams.
-pub(crate) fn write_head(w: &mut Writer, meta: &[u8], identity: &str, progress: &crate::progress::Progress, streams: &[&crate::rng::PlanRng]) {
+pub(crate) fn write_head(
+    w: &mut Writer,
+    meta: &[u8],
+    identity: &str,
+    progress: &crate::progress::Progress,
+    streams: &[&crate::rng::PlanRng],
+) {
     w.bytes(meta);
     w.bytes(identity.as_bytes());
     write_progress(w, progress);
