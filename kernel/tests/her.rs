@@ -267,21 +267,27 @@ fn without_elapsed(bytes: &[u8]) -> Vec<u8> {
 /// Budget of the resume tests: 25 episodes of 8 steps, 200 gradient steps.
 const RESUME_BUDGET: u64 = 200;
 
-fn her_of<S: GoalConditioned<State = f32>>(sim: S, seed: u64) -> Her<S> {
-    Her::new(sim, 0.0f32, small(), seed).unwrap()
+fn her_of<S: GoalConditioned<State = f32>>(sim: S, config: &HerConfig, seed: u64) -> Her<S> {
+    Her::new(sim, 0.0f32, config.clone(), seed).unwrap()
 }
 
 /// Runs to `budget` in one go: the fingerprint and the final checkpoint.
-fn uninterrupted<S: GoalConditioned<State = f32>>(sim: S, seed: u64, budget: u64) -> (String, Vec<u8>) {
-    let mut h = her_of(sim, seed);
+fn uninterrupted<S: GoalConditioned<State = f32>>(sim: S, config: &HerConfig, seed: u64, budget: u64) -> (String, Vec<u8>) {
+    let mut h = her_of(sim, config, seed);
     let st = h.solve(&MaxSamples(budget), &mut ()).unwrap();
     (fingerprint(&h, &st), without_elapsed(&h.checkpoint(b"end").unwrap()))
 }
 
 /// Runs to each of `stops` in turn, checkpointing and resuming into a fresh agent at each, then
 /// to `budget`.
-fn stopped_at<S: GoalConditioned<State = f32> + Clone>(sim: S, seed: u64, stops: &[u64], budget: u64) -> (String, Vec<u8>) {
-    let mut h = her_of(sim.clone(), seed);
+fn stopped_at<S: GoalConditioned<State = f32> + Clone>(
+    sim: S,
+    config: &HerConfig,
+    seed: u64,
+    stops: &[u64],
+    budget: u64,
+) -> (String, Vec<u8>) {
+    let mut h = her_of(sim.clone(), config, seed);
     for &stop in stops {
         let st = h.solve(&MaxSamples(stop), &mut ()).unwrap();
         assert!(matches!(st, Status::Exhausted(StopReason::Samples)), "stopped at {stop}: {st:?}");
@@ -289,7 +295,7 @@ fn stopped_at<S: GoalConditioned<State = f32> + Clone>(sim: S, seed: u64, stops:
         let bytes = h.checkpoint(b"meta").unwrap();
         assert_eq!(curio::checkpoint::caller_meta(&bytes).unwrap(), b"meta");
         drop(h);
-        h = Her::resume(sim.clone(), 0.0, small(), seed, &bytes).unwrap();
+        h = Her::resume(sim.clone(), 0.0, config.clone(), seed, &bytes).unwrap();
         assert_eq!(h.progress().samples, stop, "resumed at {stop}");
         // A checkpoint of the resumed agent is the one it was resumed from.
         assert_eq!(without_elapsed(&h.checkpoint(b"meta").unwrap()), without_elapsed(&bytes), "resumed at {stop}");
@@ -300,23 +306,35 @@ fn stopped_at<S: GoalConditioned<State = f32> + Clone>(sim: S, seed: u64, stops:
 
 #[test]
 fn her_resumed_at_any_sample_count_ends_as_the_uninterrupted_run() {
-    let want = uninterrupted(NoGoal, 3, RESUME_BUDGET);
+    let want = uninterrupted(NoGoal, &small(), 3, RESUME_BUDGET);
     assert!(want.0.contains("Exhausted") && want.0.contains("episodes 25"), "{}", want.0);
     // The first sample, inside the first episode, right at an episode's end (its training
     // done), after gradient steps mid-episode, and several stops in one run.
     let e = small().episode_len as u64;
     for stops in [&[1][..], &[5], &[e], &[3 * e + 3], &[e * 10], &[2, e, 4 * e + 1, 101, 150]] {
-        assert_eq!(stopped_at(NoGoal, 3, stops, RESUME_BUDGET), want, "stopped at {stops:?}");
+        assert_eq!(stopped_at(NoGoal, &small(), 3, stops, RESUME_BUDGET), want, "stopped at {stops:?}");
+    }
+}
+
+#[test]
+fn her_resumed_after_its_replay_ring_wrapped_ends_as_the_uninterrupted_run() {
+    // Three episodes held: the ring is full after 24 samples and overwrites its oldest after.
+    let mut c = small();
+    c.buffer_episodes = 3;
+    let want = uninterrupted(NoGoal, &c, 5, RESUME_BUDGET);
+    let e = c.episode_len as u64;
+    for stops in [&[2 * e + 1][..], &[3 * e], &[4 * e + 3], &[e, 5 * e + 7, 130]] {
+        assert_eq!(stopped_at(NoGoal, &c, 5, stops, RESUME_BUDGET), want, "stopped at {stops:?}");
     }
 }
 
 #[test]
 fn her_resumed_before_its_goal_finds_the_uninterrupted_plan() {
-    let want = uninterrupted(Segment, 2, HER_BUDGET);
+    let want = uninterrupted(Segment, &small(), 2, HER_BUDGET);
     assert!(want.0.starts_with("solved"), "{}", want.0);
     let solved_at: u64 = want.0.split_whitespace().nth(2).unwrap().parse().unwrap();
     for stops in [&[solved_at / 2][..], &[17, solved_at - 1]] {
-        assert_eq!(stopped_at(Segment, 2, stops, HER_BUDGET), want, "stopped at {stops:?}");
+        assert_eq!(stopped_at(Segment, &small(), 2, stops, HER_BUDGET), want, "stopped at {stops:?}");
     }
 }
 
@@ -324,7 +342,7 @@ fn her_resumed_before_its_goal_finds_the_uninterrupted_plan() {
 fn sample_checkpoint() -> &'static [u8] {
     static BYTES: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     BYTES.get_or_init(|| {
-        let mut h = her_of(NoGoal, 3);
+        let mut h = her_of(NoGoal, &small(), 3);
         h.solve(&MaxSamples(3 * small().episode_len as u64 + 5), &mut ()).unwrap();
         h.checkpoint(b"m").unwrap()
     })
