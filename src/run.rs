@@ -111,8 +111,8 @@ pub struct PlanArgs {
     /// Write the whole search state into the run folder's checkpoint.bin every N samples (at
     /// the first batch boundary past each N), and when the run stops unsolved (Ctrl-C, a
     /// budget); `--resume` continues from it. 0 disables checkpoints. Default: 10000 on
-    /// physical tasks, 0 on analytic ones (a run of seconds). Not for `--algo her`; the other
-    /// baselines, which have no batches, write it every N samples exactly.
+    /// physical tasks, 0 on analytic ones (a run of seconds). The baselines, which have no
+    /// batches, write it every N samples exactly.
     #[arg(long)]
     pub checkpoint_every: Option<u64>,
     /// Continue the run in this folder from its checkpoint: task, seed and every setting come
