@@ -336,6 +336,12 @@ fn her_resumed_before_its_goal_finds_the_uninterrupted_plan() {
     for stops in [&[solved_at / 2][..], &[17, solved_at - 1]] {
         assert_eq!(stopped_at(Segment, &small(), 2, stops, HER_BUDGET), want, "stopped at {stops:?}");
     }
+    // A checkpoint taken at the goal (the goal's sample counted, its step not) resumes too.
+    let mut h = her_of(Segment, &small(), 2);
+    assert!(matches!(h.solve(&MaxSamples(HER_BUDGET), &mut ()).unwrap(), Status::Solved(_)));
+    let bytes = h.checkpoint(b"").unwrap();
+    let q = Her::resume(Segment, 0.0, small(), 2, &bytes).unwrap();
+    assert_eq!(without_elapsed(&q.checkpoint(b"").unwrap()), without_elapsed(&bytes));
 }
 
 /// A checkpoint of NoGoal's walk mid-episode, after some training.

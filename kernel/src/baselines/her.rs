@@ -704,8 +704,11 @@ impl<S: GoalConditioned> Her<S> {
         let rows = |v: &[f32], n: usize, w: usize| Some(v.len()) == n.checked_mul(w);
         let capacity = her.replay.capacity;
         let (len, next) = (r.usize("replay length")?, r.usize("replay position")?);
-        if len > capacity || next >= capacity || (len < capacity && next != len) {
-            return Err(corrupt(format!("replay ring of {len} episodes at {next} in a capacity of {capacity}")));
+        // Every finished episode was pushed once, so the ring's fill and write position follow
+        // from the episode count.
+        let pushed = usize::try_from(episodes).unwrap_or(usize::MAX);
+        if len != pushed.min(capacity) || next != pushed % capacity {
+            return Err(corrupt(format!("replay ring of {len} episodes at {next} after {episodes} episodes in a capacity of {capacity}")));
         }
         let (r_obs, r_ag, r_actions) = (r.f32s("replay observations")?, r.f32s("replay achieved goals")?, r.f32s("replay actions")?);
         let episode_rows = |e: usize| e.checked_mul(t + 1);
@@ -713,8 +716,11 @@ impl<S: GoalConditioned> Her<S> {
             return Err(corrupt("replay columns do not hold its episodes".into()));
         }
         let step = r.usize("episode step")?;
-        if step >= t {
-            return Err(corrupt(format!("episode step {step} of an episode of {t}")));
+        // One sample per step, plus the goal's when the last `solve` ended at one (its step is
+        // not counted: the episode ended there).
+        let spent = episodes.checked_mul(t as u64).and_then(|n| n.checked_add(step as u64));
+        if step >= t || spent.and_then(|n| progress.samples.checked_sub(n)).is_none_or(|extra| extra > 1) {
+            return Err(corrupt(format!("episode step {step} of {t} after {episodes} episodes and {} samples", progress.samples)));
         }
         let (e_obs, e_ag, e_actions) = (r.f32s("episode observations")?, r.f32s("episode achieved goals")?, r.f32s("episode actions")?);
         if !rows(&e_obs, step + 1, d) || !rows(&e_ag, step + 1, gd) || !rows(&e_actions, step, a) {
@@ -778,6 +784,9 @@ fn read_norm(r: &mut Reader<'_>, dim: usize, clip: f32, what: &str) -> Result<Ru
     let (mean, var, count) = (r.f64s(what)?, r.f64s(what)?, r.f64(what)?);
     if mean.len() != dim || var.len() != dim {
         return Err(CheckpointError::Corrupt(format!("{what}: {} means and {} variances for {dim} components", mean.len(), var.len())));
+    }
+    if !(count >= 0.0 && count.is_finite()) || mean.iter().any(|m| !m.is_finite()) || var.iter().any(|v| !(*v >= 0.0 && v.is_finite())) {
+        return Err(CheckpointError::Corrupt(format!("{what}: statistics no normaliser holds")));
     }
     let mut norm = RunningNorm::new(dim, clip);
     norm.set(&mean, &var, count);
