@@ -18,7 +18,9 @@ pub struct Selection {
     /// succeeded, so where every macro-action is feasible selection is the plain softmax. A
     /// novel node from which the arm can do nothing fades from the selection without the
     /// curiosity module having to learn it (a curio departure from the paper; see
-    /// `WorldConfig::train_infeasible`). Absent from trees exported before it existed: off.
+    /// `WorldConfig::train_infeasible`). So that it can, a node's standardised novelty then counts
+    /// at most 6σ above the mean (see `FEASIBILITY_LEAD_CAP`). Absent from trees exported before it
+    /// existed: off.
     #[serde(default)]
     pub by_feasibility: bool,
 }
@@ -56,6 +58,14 @@ impl Expansions {
     }
 }
 
+/// Where selection is by feasibility, the most standard deviations a node's novelty counts above
+/// the mean. The feasible fraction fades a node by 1/(k + 1) after k failures, which can only
+/// outweigh a bounded lead: an untrained corner of the state space can put a node 20σ above the
+/// rest (e^20 ≈ 5·10^8, so no number of failures would ever fade it), and on launch-block seed 10
+/// two such nodes, whose 27,000 expansions all failed, held 99 % of the selection from sample
+/// 12,000 to the end. At 6σ a node still outweighs ~400 average ones.
+const FEASIBILITY_LEAD_CAP: f64 = 6.0;
+
 /// Largest exponent kept before the reference point is moved; e^600 leaves f64 room for 10^47
 /// such weights before the sum overflows.
 const MAX_EXPONENT: f64 = 600.0;
@@ -92,7 +102,11 @@ impl NoveltySampler {
     }
 
     fn z(&self, novelty: f32) -> f64 {
-        if self.selection.standardize { (novelty as f64 - self.mean) * self.inv_std } else { novelty as f64 }
+        if !self.selection.standardize {
+            return novelty as f64;
+        }
+        let z = (novelty as f64 - self.mean) * self.inv_std;
+        if self.selection.by_feasibility { z.min(FEASIBILITY_LEAD_CAP) } else { z }
     }
 
     fn exponent(&self, novelty: f32) -> f64 {
@@ -348,6 +362,27 @@ mod tests {
         let mut s = NoveltySampler::new(Selection { by_feasibility: false, ..Selection::PAPER }, 4);
         s.rebuild(&[0.5; 3], &[true; 3], &ex);
         assert_eq!((s.weight(0), s.weight(1), s.weight(2)), (1.0, 1.0, 1.0));
+    }
+
+    #[test]
+    fn regression_launch_block_a_node_far_above_the_rest_fades_when_its_expansions_fail() {
+        // Launch-block seed 10: two nodes 20σ above the rest kept 99 % of the selection through
+        // 27,000 failed expansions. One outlier among 99 equal nodes sits ~10σ above them.
+        let mut nov = vec![0.0f32; 100];
+        nov[0] = 1.0;
+        let mut ex = vec![Expansions::default(); 100];
+        ex[0] = Expansions { tried: 1000, feasible: 0 };
+        let mut s = NoveltySampler::new(Selection::PAPER, 128);
+        s.rebuild(&nov, &[true; 100], &ex);
+        assert!(s.weight(0) < s.weight(1), "dead outlier {} against an average fresh node {}", s.weight(0), s.weight(1));
+        // Before it fails, the outlier still leads: e^6 over each of the others.
+        ex[0] = Expansions::default();
+        s.rebuild(&nov, &[true; 100], &ex);
+        assert!((s.weight(0) / s.weight(1) - FEASIBILITY_LEAD_CAP.exp()).abs() < 1e-6 * FEASIBILITY_LEAD_CAP.exp());
+        // Without selection by feasibility the lead is the plain z-score's.
+        let mut s = NoveltySampler::new(Selection { by_feasibility: false, ..Selection::PAPER }, 128);
+        s.rebuild(&nov, &[true; 100], &ex);
+        assert!(s.weight(0) / s.weight(1) > 1e4);
     }
 
     #[test]
