@@ -375,10 +375,12 @@ mod tests {
         let mut s = NoveltySampler::new(Selection::PAPER, 128);
         s.rebuild(&nov, &[true; 100], &ex);
         assert!(s.weight(0) < s.weight(1), "dead outlier {} against an average fresh node {}", s.weight(0), s.weight(1));
-        // Before it fails, the outlier still leads: e^6 over each of the others.
+        // Before it fails, the outlier still leads, by e^6 over the mean (the others sit 0.1σ
+        // below it) instead of e^10.
         ex[0] = Expansions::default();
         s.rebuild(&nov, &[true; 100], &ex);
-        assert!((s.weight(0) / s.weight(1) - FEASIBILITY_LEAD_CAP.exp()).abs() < 1e-6 * FEASIBILITY_LEAD_CAP.exp());
+        let lead = (s.weight(0) / s.weight(1)).ln();
+        assert!((lead - (FEASIBILITY_LEAD_CAP + 0.1005)).abs() < 1e-3, "lead {lead}");
         // Without selection by feasibility the lead is the plain z-score's.
         let mut s = NoveltySampler::new(Selection { by_feasibility: false, ..Selection::PAPER }, 128);
         s.rebuild(&nov, &[true; 100], &ex);
