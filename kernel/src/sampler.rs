@@ -19,7 +19,7 @@ pub struct Selection {
     /// novel node from which the arm can do nothing fades from the selection without the
     /// curiosity module having to learn it (a curio departure from the paper; see
     /// `WorldConfig::train_infeasible`). So that it can, a node's standardised novelty then counts
-    /// at most 6σ above the mean (see `FEASIBILITY_LEAD_CAP`). Absent from trees exported before it
+    /// at most 10σ above the mean (see `FEASIBILITY_LEAD_CAP`). Absent from trees exported before it
     /// existed: off.
     #[serde(default)]
     pub by_feasibility: bool,
@@ -61,10 +61,12 @@ impl Expansions {
 /// Where selection is by feasibility, the most standard deviations a node's novelty counts above
 /// the mean. The feasible fraction fades a node by 1/(k + 1) after k failures, which can only
 /// outweigh a bounded lead: an untrained corner of the state space can put a node 20σ above the
-/// rest (e^20 ≈ 5·10^8, so no number of failures would ever fade it), and on launch-block seed 10
-/// two such nodes, whose 27,000 expansions all failed, held 99 % of the selection from sample
-/// 12,000 to the end. At 6σ a node still outweighs ~400 average ones.
-const FEASIBILITY_LEAD_CAP: f64 = 6.0;
+/// rest (e^20 ≈ 5·10^8, so no number of failures would fade it), and on launch-block seed 10 two
+/// such nodes, whose 27,000 expansions all failed, held 99 % of the selection from sample 12,000
+/// to the end. The cap is where nothing healthy reaches: the four-block towers of five-stack, the
+/// most novel nodes a search keeps, sit at 8.8σ (the curiosity input's clip saturates them), and
+/// runs that never pass 10σ are the same bit for bit as without the cap.
+const FEASIBILITY_LEAD_CAP: f64 = 10.0;
 
 /// Largest exponent kept before the reference point is moved; e^600 leaves f64 room for 10^47
 /// such weights before the sum overflows.
@@ -367,24 +369,29 @@ mod tests {
     #[test]
     fn regression_launch_block_a_node_far_above_the_rest_fades_when_its_expansions_fail() {
         // Launch-block seed 10: two nodes 20σ above the rest kept 99 % of the selection through
-        // 27,000 failed expansions. One outlier among 99 equal nodes sits ~10σ above them.
-        let mut nov = vec![0.0f32; 100];
+        // 27,000 failed expansions. Here one outlier sits √999 ≈ 32σ above 999 equal nodes.
+        let n = 1000;
+        let mut nov = vec![0.0f32; n];
         nov[0] = 1.0;
-        let mut ex = vec![Expansions::default(); 100];
+        let live = vec![true; n];
+        let share = |ex: &[Expansions], selection| {
+            let mut s = NoveltySampler::new(selection, 1024);
+            s.rebuild(&nov, &live, ex);
+            s.weight(0) / s.total()
+        };
+        let mut ex = vec![Expansions::default(); n];
+        // Fresh, the outlier leads by e^10 over each of the others: most of the selection.
+        assert!(share(&ex, Selection::PAPER) > 0.9);
         ex[0] = Expansions { tried: 1000, feasible: 0 };
-        let mut s = NoveltySampler::new(Selection::PAPER, 128);
-        s.rebuild(&nov, &[true; 100], &ex);
-        assert!(s.weight(0) < s.weight(1), "dead outlier {} against an average fresh node {}", s.weight(0), s.weight(1));
-        // Before it fails, the outlier still leads, by e^6 over the mean (the others sit 0.1σ
-        // below it) instead of e^10.
-        ex[0] = Expansions::default();
-        s.rebuild(&nov, &[true; 100], &ex);
-        let lead = (s.weight(0) / s.weight(1)).ln();
-        assert!((lead - (FEASIBILITY_LEAD_CAP + 0.1005)).abs() < 1e-3, "lead {lead}");
-        // Without selection by feasibility the lead is the plain z-score's.
-        let mut s = NoveltySampler::new(Selection { by_feasibility: false, ..Selection::PAPER }, 128);
-        s.rebuild(&nov, &[true; 100], &ex);
-        assert!(s.weight(0) / s.weight(1) > 1e4);
+        let faded = share(&ex, Selection::PAPER);
+        assert!(faded < 0.05, "the dead outlier keeps {faded} of the selection");
+        // Uncapped (selection not by feasibility, and so not faded either) it keeps everything.
+        assert!(share(&ex, Selection { by_feasibility: false, ..Selection::PAPER }) > 0.999);
+        // A lead under the cap is the plain z-score's: 3σ above a crowd of equal nodes.
+        let mut s = NoveltySampler::new(Selection::PAPER, 16);
+        let (nov, ex) = ([1.0f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], [Expansions::default(); 10]);
+        s.rebuild(&nov, &[true; 10], &ex);
+        assert!(((s.weight(0) / s.weight(1)).ln() - 10.0 / 3.0).abs() < 1e-9);
     }
 
     #[test]
