@@ -789,8 +789,9 @@ pub(crate) fn best_node<S: Simulator>(tree: &curio::Tree<S::State>, sim: &S) -> 
         .iter()
         .filter_map(|&id| {
             let raw = tree.action(id)?;
+            let parent = tree.state(tree.parent(id)?)?;
             Some(StepRecord {
-                macro_action: sim.decode(raw).and_then(|m| serde_json::to_value(m).ok()).unwrap_or(serde_json::Value::Null),
+                macro_action: sim.decode(parent, raw).and_then(|m| serde_json::to_value(m).ok()).unwrap_or(serde_json::Value::Null),
                 raw_action: raw.to_vec(),
                 seed: tree.seed(id)?,
                 state: tree.obs(id)?.to_vec(),

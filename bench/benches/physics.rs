@@ -31,7 +31,7 @@ fn workload(task: &str, profile: Profile) -> (RapierSim, Vec<State>, Vec<MacroAc
     let mut actions = Vec::with_capacity(1024);
     for _ in 0..1024 {
         let raw: Vec<f32> = (0..dim).map(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0)).collect();
-        actions.push(sim.decode(&raw).expect("finite raw action"));
+        actions.push(sim.decode(&root, &raw).expect("finite raw action"));
     }
     let mut parents = vec![root.clone()];
     for a in &actions[..3] {
@@ -83,8 +83,8 @@ impl Simulator for NeverGoal {
     fn observe(&self, s: &State, obs: &mut [f32]) {
         self.0.observe(s, obs)
     }
-    fn decode(&self, raw: &[f32]) -> Option<MacroAction> {
-        self.0.decode(raw)
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<MacroAction> {
+        self.0.decode(state, raw)
     }
     fn expand(&mut self, s: &State, a: &MacroAction, seed: u64) -> Outcome<State> {
         self.0.expand(s, a, seed)

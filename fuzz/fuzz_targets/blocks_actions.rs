@@ -14,7 +14,7 @@ fuzz_target!(|data: &[u8]| {
             .chunks(4)
             .map(|b| f32::from_le_bytes([b[0], *b.get(1).unwrap_or(&0), *b.get(2).unwrap_or(&0), *b.get(3).unwrap_or(&0)]))
             .collect();
-        if let Some(m) = w.decode(&raw) {
+        if let Some(m) = w.decode(&s, &raw) {
             if let Outcome::Child(c) = w.expand(&s, &m, 0) {
                 let mut obs = [0.0; 30];
                 w.observe(&c, &mut obs);

@@ -16,7 +16,7 @@ fuzz_target!(|data: &[u8]| {
     let mut sim = curio_rapier::build(task, &TaskOptions::profile(profile)).expect("built-in task builds");
     let root = sim.start_state(u64::from(pick)).expect("start state");
     let raw: Vec<f32> = rest.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
-    let m = sim.decode(&raw);
+    let m = sim.decode(&root, &raw);
     if raw.len() != sim.spec().action_dim || raw.iter().any(|v| !v.is_finite()) {
         assert!(m.is_none());
         return;

@@ -76,6 +76,15 @@ impl TreeData {
         Self { obs_dim: tree.obs_dim(), action_dim: tree.action_dim(), selection: tree.selection(), nodes }
     }
 
+    /// A search tree's data, each edge's macro-action decoded by `sim` from the state it
+    /// left (decoding depends on it) and written as the simulator serialises it.
+    pub(crate) fn of_search<S: crate::Simulator>(tree: &Tree<S::State>, sim: &S) -> Self {
+        Self::from_tree(tree, |id| {
+            let parent = tree.state(tree.parent(id)?)?;
+            sim.decode(parent, tree.action_at(id)).and_then(|m| serde_json::to_string(&m).ok())
+        })
+    }
+
     /// Rebuilds a tree (without state payloads) that exports to this data again.
     pub fn to_tree(&self) -> Result<Tree<()>, Error> {
         self.validate()?;

@@ -15,7 +15,7 @@
 //! #     type State = f32; type MacroAction = f32;
 //! #     fn spec(&self) -> SimSpec { SimSpec::new(1, 1) }
 //! #     fn observe(&self, s: &f32, obs: &mut [f32]) { obs[0] = *s; }
-//! #     fn decode(&self, raw: &[f32]) -> Option<f32> { raw[0].is_finite().then_some(raw[0]) }
+//! #     fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> { raw[0].is_finite().then_some(raw[0]) }
 //! #     fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> { Outcome::Child(s + a) }
 //! #     fn is_goal(&self, s: &f32) -> bool { *s > 2.5 }
 //! # }

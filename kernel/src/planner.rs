@@ -12,7 +12,7 @@ use crate::progress::Progress;
 use crate::rng::{PlanRng, stream};
 use crate::sim::{SimSpec, Simulator};
 use crate::termination::{StopReason, Termination};
-use crate::tree::{NodeId, Tree};
+use crate::tree::Tree;
 use std::time::Instant;
 
 mod batch;
@@ -172,13 +172,7 @@ where
     /// The tree as plain data (OMPL's PlannerData): every node with its novelty, depth and the
     /// decoded macro-action of its incoming edge (JSON of the simulator's `MacroAction`).
     pub fn export(&self) -> TreeData {
-        let sim = &self.sim;
-        TreeData::from_tree(&self.tree, |id| {
-            if id == NodeId::ROOT {
-                return None;
-            }
-            sim.decode(self.tree.action_at(id)).and_then(|m| serde_json::to_string(&m).ok())
-        })
+        TreeData::of_search(&self.tree, &self.sim)
     }
 
     /// Runs until a goal is reached or `termination` says stop; it may be called again to

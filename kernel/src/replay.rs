@@ -38,7 +38,12 @@ impl StepRecord {
 
     /// The view [`replay`] consumes, checking the recorded observation.
     pub fn recorded(&self) -> RecordedStep<'_> {
-        RecordedStep { raw_action: &self.raw_action, seed: self.seed, obs: Some(&self.state) }
+        RecordedStep {
+            raw_action: &self.raw_action,
+            seed: self.seed,
+            obs: Some(&self.state),
+            macro_action: (!self.macro_action.is_null()).then_some(&self.macro_action),
+        }
     }
 }
 
@@ -53,6 +58,10 @@ pub struct RecordedStep<'a> {
     /// The observation recorded after the step; when given, the replayed one must match it bit
     /// for bit.
     pub obs: Option<&'a [f32]>,
+    /// The macro-action recorded for the step, as the simulator serialises it; when given, the
+    /// raw action must decode to it (a file written by another action codec is refused at the
+    /// first step that decodes otherwise, before that step runs).
+    pub macro_action: Option<&'a serde_json::Value>,
 }
 
 /// Why a recorded plan does not replay.
@@ -156,7 +165,13 @@ pub fn replay<'a, S: Simulator>(
         if r.raw_action.iter().any(|v| !v.is_finite()) {
             return Err(ReplayError::NonFinite { step });
         }
-        let m = sim.decode(r.raw_action).ok_or(ReplayError::Undecodable { step })?;
+        let m = sim.decode(&state, r.raw_action).ok_or(ReplayError::Undecodable { step })?;
+        if let Some(recorded) = r.macro_action {
+            let decoded = serde_json::to_value(&m).unwrap_or(serde_json::Value::Null);
+            if decoded != *recorded {
+                return Err(ReplayError::MacroMismatch { step, recorded: recorded.to_string(), decoded: decoded.to_string() });
+            }
+        }
         state = match sim.expand(&state, &m, r.seed) {
             Outcome::Child(c) => c,
             Outcome::Infeasible(reason) => return Err(ReplayError::Infeasible { step, reason }),
@@ -175,28 +190,15 @@ pub fn replay<'a, S: Simulator>(
     Ok(Replayed { steps: out, goal_reached })
 }
 
-/// [`replay`] over saved [`StepRecord`]s, also checking each recorded macro-action against a
-/// fresh decode (a `null` record is not checked): the one entry point for re-simulating a file.
+/// [`replay`] over saved [`StepRecord`]s, also checking each recorded macro-action (a `null`
+/// record is not checked) against the raw action decoded from the state the plan reached: the
+/// one entry point for re-simulating a file.
 pub fn replay_records<S: Simulator>(
     sim: &mut S,
     root: S::State,
     steps: &[StepRecord],
     after_step: impl FnMut(&mut S, usize),
 ) -> Result<Replayed<S>, ReplayError> {
-    // Decoding is pure, so a file whose actions decode differently is refused before anything
-    // runs (it would otherwise show up later as a diverged state).
-    let action_dim = sim.spec().action_dim;
-    for (step, record) in steps.iter().enumerate() {
-        let raw = &record.raw_action;
-        if record.macro_action.is_null() || raw.len() != action_dim || raw.iter().any(|v| !v.is_finite()) {
-            continue;
-        }
-        if let Some(decoded) = sim.decode(raw).map(|m| serde_json::to_value(&m).unwrap_or(serde_json::Value::Null))
-            && decoded != record.macro_action
-        {
-            return Err(ReplayError::MacroMismatch { step, recorded: record.macro_action.to_string(), decoded: decoded.to_string() });
-        }
-    }
     replay(sim, root, steps.iter().map(StepRecord::recorded), after_step)
 }
 
@@ -237,7 +239,7 @@ pub(crate) fn plan_from_edges<S: Simulator>(
     edges: Vec<Edge>,
     samples: u64,
 ) -> Result<crate::Plan<S>, crate::Error> {
-    let recorded = edges.iter().map(|e| RecordedStep { raw_action: &e.raw_action, seed: e.seed, obs: Some(&e.obs) });
+    let recorded = edges.iter().map(|e| RecordedStep { raw_action: &e.raw_action, seed: e.seed, obs: Some(&e.obs), macro_action: None });
     let replayed = replay(sim, root, recorded, |_, _| ()).map_err(|e| crate::Error::ReplayDiverged { step: e.step() })?;
     if !replayed.goal_reached {
         return Err(crate::Error::ReplayDiverged { step: edges.len().saturating_sub(1) });

@@ -188,9 +188,16 @@ pub trait Simulator: Clone + Send {
         false
     }
 
-    /// Decodes a raw policy output (`spec().action_dim` long) into a macro-action; `None` when it
-    /// cannot be decoded (non-finite values), which counts as an infeasible sample.
-    fn decode(&self, raw: &[f32]) -> Option<Self::MacroAction>;
+    /// Decodes a raw policy output (`spec().action_dim` long) into the macro-action it asks of
+    /// `state`; `None` when it cannot be decoded (non-finite values), which counts as an
+    /// infeasible sample.
+    ///
+    /// The state is there so that a world can leave out macro-actions that have no meaning in it
+    /// (untying a knot that is already untied) and give the raw action to the ones that do,
+    /// rather than spend a sample on an action that cannot apply. What is merely infeasible (an
+    /// unreachable pose, two objects that do not touch) is for [`Simulator::expand`] to say.
+    /// Decoding must be a pure function of `(state, raw)`: plans are replayed by decoding again.
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<Self::MacroAction>;
 
     /// Executes `action` from `state` (motion primitives, then settling) and returns the child,
     /// or why it is infeasible. `seed` feeds any randomness the expansion needs (IK restarts,

@@ -42,8 +42,8 @@ impl Simulator for NoGoal {
     fn observe(&self, s: &f32, obs: &mut [f32]) {
         Reasons.observe(s, obs)
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
-        Reasons.decode(raw)
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<f32> {
+        Reasons.decode(state, raw)
     }
     fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
         Reasons.expand(s, a, seed)

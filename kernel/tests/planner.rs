@@ -35,7 +35,8 @@ fn solves_the_line_and_replays_the_plan() {
         raws.iter().zip(&plan.steps).map(|(r, s)| (r.clone(), s.seed, obs.then(|| s.obs.clone()))).collect()
     };
     let run = |rec: &Record| {
-        let steps = rec.iter().map(|(raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: obs.as_deref() });
+        let steps =
+            rec.iter().map(|(raw, seed, obs)| RecordedStep { raw_action: raw, seed: *seed, obs: obs.as_deref(), macro_action: None });
         replay(&mut Line, 0.0, steps, |_, _| ())
     };
     let ok = run(&record(&raws, true)).unwrap();
@@ -84,7 +85,7 @@ fn sample_budget_is_exact_and_solve_resumes() {
         fn observe(&self, s: &f32, o: &mut [f32]) {
             o[0] = *s;
         }
-        fn decode(&self, raw: &[f32]) -> Option<f32> {
+        fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
             Some(raw[0])
         }
         fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
@@ -168,7 +169,7 @@ fn regression_nondeterministic_simulator_is_reported_not_returned() {
         fn observe(&self, s: &f32, o: &mut [f32]) {
             o[0] = *s;
         }
-        fn decode(&self, raw: &[f32]) -> Option<f32> {
+        fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
             Some(raw[0])
         }
         fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
@@ -243,7 +244,7 @@ impl Simulator for Cliff {
     fn observe(&self, s: &f32, obs: &mut [f32]) {
         obs[0] = *s;
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
         Some(raw[0])
     }
     fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
@@ -293,7 +294,7 @@ impl Simulator for Settling {
         obs[0] = s.1;
         true
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
         Some(raw[0])
     }
     fn expand(&mut self, s: &(f32, f32), a: &f32, _seed: u64) -> Outcome<(f32, f32)> {

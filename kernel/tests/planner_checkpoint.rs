@@ -26,7 +26,7 @@ impl<const REPLAY: bool> Simulator for Walk<REPLAY> {
     fn observe(&self, s: &[f32; 2], obs: &mut [f32]) {
         obs.copy_from_slice(s);
     }
-    fn decode(&self, raw: &[f32]) -> Option<[f32; 2]> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<[f32; 2]> {
         Some([raw[0], raw[1]])
     }
     fn expand(&mut self, s: &[f32; 2], a: &[f32; 2], seed: u64) -> Outcome<[f32; 2]> {
@@ -175,8 +175,8 @@ impl Simulator for Tripwire {
     fn observe(&self, s: &[f32; 2], obs: &mut [f32]) {
         Walk::<false>.observe(s, obs)
     }
-    fn decode(&self, raw: &[f32]) -> Option<[f32; 2]> {
-        Walk::<false>.decode(raw)
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<[f32; 2]> {
+        Walk::<false>.decode(state, raw)
     }
     fn expand(&mut self, s: &[f32; 2], a: &[f32; 2], seed: u64) -> Outcome<[f32; 2]> {
         if self.seen.fetch_add(1, Ordering::Relaxed) + 1 == self.after {

@@ -28,7 +28,7 @@ impl Simulator for RaiseAt {
     fn observe(&self, s: &f32, obs: &mut [f32]) {
         obs[0] = *s;
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
         Some(raw[0])
     }
     fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {

@@ -203,7 +203,7 @@ impl Simulator for CWorld {
         }
     }
 
-    fn decode(&self, raw: &[f32]) -> Option<RawAction> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<RawAction> {
         (raw.len() == self.table.action_dim && raw.iter().all(|v| v.is_finite())).then(|| RawAction(raw.to_vec()))
     }
 

@@ -17,7 +17,7 @@ fn odds(sim: &mut RapierSim, state: &<RapierSim as Simulator>::State, n: usize, 
     let mut hits = 0;
     for i in 0..n {
         let raw: Vec<f32> = (0..a).map(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0)).collect();
-        let m = sim.decode(&raw).expect("finite raw action");
+        let m = sim.decode(state, &raw).expect("finite raw action");
         if let Outcome::Child(c) = sim.expand(state, &m, i as u64) {
             hits += usize::from(hit(c.obs()));
         }

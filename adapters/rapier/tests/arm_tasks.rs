@@ -27,7 +27,7 @@ fn records(sim: &mut ArmSim, root: &<ArmSim as Simulator>::State, steps: &[(Vec<
     let mut state = root.clone();
     let mut out = Vec::new();
     for (raw, seed) in steps {
-        let m = sim.decode(raw).expect("scripted steps decode");
+        let m = sim.decode(&state, raw).expect("scripted steps decode");
         state = match sim.expand(&state, &m, *seed) {
             Outcome::Child(c) => c,
             Outcome::Infeasible(why) => panic!("scripted step {m:?} infeasible: {why:?}"),
@@ -72,7 +72,7 @@ fn trajectories_of_a_scripted_two_stack_plan() {
     // Cube 0 onto cube 1, one raw action (the decoded position is cube 1's, up to rounding).
     let script = vec![(raw_pick_place(sim.task(), 0, r, theta, 0.16, 0.2), 11u64)];
     let steps = records(&mut sim, &root, &script);
-    let end = match sim.expand(&root, &sim.task().decode(&script[0].0).unwrap(), script[0].1) {
+    let end = match sim.expand(&root, &sim.task().decode(&script[0].0, 0).unwrap(), script[0].1) {
         Outcome::Child(c) => c,
         Outcome::Infeasible(why) => panic!("scripted stack infeasible for the arm: {why:?}"),
     };
@@ -100,7 +100,7 @@ fn trajectories_of_a_scripted_two_stack_plan() {
 
     // Deterministic, and recording changes nothing the planner sees.
     assert_eq!(plan_trajectories(&mut sim, &root, &steps).unwrap(), motions);
-    let again = match sim.expand(&root, &sim.task().decode(&script[0].0).unwrap(), script[0].1) {
+    let again = match sim.expand(&root, &sim.task().decode(&script[0].0, 0).unwrap(), script[0].1) {
         Outcome::Child(c) => c,
         Outcome::Infeasible(why) => panic!("{why:?}"),
     };
@@ -121,11 +121,12 @@ fn link_steps_record_the_reach_configuration_and_unlinks_none() {
     let root = sim.start_state(3).unwrap();
     let spec = sim.task().clone();
     let k = spec.k();
-    // Paper codec on Bookshelf: [macro logits (pick-place, link)] [k objects] [4 pose] [k² pairs].
+    // Paper codec on Bookshelf: [macro logits (pick-place, link)] [k objects] [4 pose] [one
+    // logit per unordered pair: two rods, one pair].
     let mut link = vec![0.0; spec.action_dim()];
     link[1] = 1.0;
-    link[2 + k + 4 + 1] = 1.0; // pair (0, 1)
-    assert_eq!(spec.decode(&link), Some(MacroAction::Link { a: 0, b: 1 }));
+    link[2 + k + 4] = 1.0; // pair (0, 1)
+    assert_eq!(spec.decode(&link, 0), Some(MacroAction::Link { a: 0, b: 1 }));
     let place = |object: usize, x: f32, y: f32| {
         let mut raw = vec![0.0; spec.action_dim()];
         raw[0] = 1.0;

@@ -23,8 +23,8 @@ impl Simulator for NoGoal {
     fn observe_before_settle(&self, s: &Self::State, obs: &mut [f32]) -> bool {
         self.0.observe_before_settle(s, obs)
     }
-    fn decode(&self, raw: &[f32]) -> Option<Self::MacroAction> {
-        self.0.decode(raw)
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<Self::MacroAction> {
+        self.0.decode(state, raw)
     }
     fn expand(&mut self, s: &Self::State, a: &Self::MacroAction, seed: u64) -> Outcome<Self::State> {
         self.0.expand(s, a, seed)

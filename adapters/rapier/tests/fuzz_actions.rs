@@ -26,11 +26,11 @@ fn physical() -> Vec<(&'static str, Profile)> {
     curio_sims::tasks().iter().flat_map(|t| [(t.name, Profile::Paper), (t.name, Profile::Reference)]).collect()
 }
 
-/// Decodes `raw`: a non-finite value or a wrong length must not decode; a finite raw action of
-/// the right length must.
-fn check_decode<S: Simulator>(sim: &S, raw: &[f32]) -> Option<S::MacroAction> {
+/// Decodes `raw` as from `state`: a non-finite value or a wrong length must not decode; a
+/// finite raw action of the right length must.
+fn check_decode<S: Simulator>(sim: &S, state: &S::State, raw: &[f32]) -> Option<S::MacroAction> {
     let dim = sim.spec().action_dim;
-    let m = sim.decode(raw);
+    let m = sim.decode(state, raw);
     if raw.len() != dim || raw.iter().any(|v| !v.is_finite()) {
         assert!(m.is_none(), "{raw:?} decoded to {m:?}");
     } else {
@@ -103,21 +103,20 @@ fn regression_simple_2d_non_finite_move_is_a_bad_action_not_a_nan_state() {
         assert_eq!(check_expand(&mut sim, &root, &Move { angle }), Err(Infeasible::BadAction));
     }
     // Only a raw action of the task's length decodes, and only when every value is finite.
-    assert!(sim.decode(&[0.5]).is_none());
-    assert!(sim.decode(&[0.5, f32::NAN]).is_none());
-    assert!(sim.decode(&[0.5, 0.5, 0.5]).is_none());
+    assert!(sim.decode(&root, &[0.5]).is_none());
+    assert!(sim.decode(&root, &[0.5, f32::NAN]).is_none());
+    assert!(sim.decode(&root, &[0.5, 0.5, 0.5]).is_none());
 }
 
 #[test]
 fn regression_blocks_decode_refuses_non_finite_object_scores_and_wrong_lengths() {
-    let Ok(Task::Blocks(sim)) = Task::by_name("blocks-3") else { panic!("blocks-3") };
+    let Ok(Task::Blocks(mut sim)) = Task::by_name("blocks-3") else { panic!("blocks-3") };
+    let root = sim.start_state(1);
     let dim = sim.spec().action_dim;
     let mut raw = vec![0.1; dim];
     raw[0] = f32::NAN;
-    assert!(sim.decode(&raw).is_none());
-    assert!(sim.decode(&vec![0.1; dim + 1]).is_none());
-    let mut sim = sim;
-    let root = sim.start_state(1);
+    assert!(sim.decode(&root, &raw).is_none());
+    assert!(sim.decode(&root, &vec![0.1; dim + 1]).is_none());
     let bad = BlocksAction { object: 0, x: f32::NAN, y: 0.0, z: 0.1, yaw: 0.0 };
     assert_eq!(check_expand(&mut sim, &root, &bad), Err(Infeasible::BadAction));
 }
@@ -134,13 +133,14 @@ proptest! {
             values.iter().cycle().skip(i).take(n).copied().collect()
         };
         for (i, (name, profile)) in physical().into_iter().enumerate() {
-            let sim = curio_rapier::build(name, &TaskOptions::profile(profile)).unwrap();
-            check_decode(&sim, &sized(sim.spec().action_dim, i));
+            let mut sim = curio_rapier::build(name, &TaskOptions::profile(profile)).unwrap();
+            let root = sim.start_state(0).unwrap();
+            check_decode(&sim, &root, &sized(sim.spec().action_dim, i));
         }
-        check_decode(&Simple2d, &sized(Simple2d.spec().action_dim, 0));
+        check_decode(&Simple2d, &Simple2d.start_state(), &sized(Simple2d.spec().action_dim, 0));
         for name in ["blocks-3", "blocks-5"] {
             let Ok(Task::Blocks(b)) = Task::by_name(name) else { panic!("{name}") };
-            check_decode(&b, &sized(b.spec().action_dim, 1));
+            check_decode(&b, &b.start_state(0), &sized(b.spec().action_dim, 1));
         }
     }
 }
@@ -157,7 +157,7 @@ proptest! {
             let root = sim.start_state(i as u64).unwrap();
             let dim = sim.spec().action_dim;
             let r: Vec<f32> = values.iter().cycle().skip(i).take(dim).copied().collect();
-            if let Some(m) = check_decode(&sim, &r) {
+            if let Some(m) = check_decode(&sim, &root, &r) {
                 let _ = check_expand(&mut sim, &root, &m);
             }
         }
@@ -167,14 +167,14 @@ proptest! {
     fn hostile_raw_actions_never_panic_the_analytic_worlds(values in prop::collection::vec(value(), 16)) {
         let mut s2 = Simple2d;
         let root = s2.start_state();
-        if let Some(m) = check_decode(&s2, &values[..2]) {
+        if let Some(m) = check_decode(&s2, &root, &values[..2]) {
             let _ = check_expand(&mut s2, &root, &m);
         }
         for name in ["blocks-3", "blocks-5"] {
             let Ok(Task::Blocks(mut b)) = Task::by_name(name) else { panic!("{name}") };
             let root = b.start_state(values.len() as u64);
             let dim = b.spec().action_dim;
-            if let Some(m) = check_decode(&b, &values[..dim]) {
+            if let Some(m) = check_decode(&b, &root, &values[..dim]) {
                 let _ = check_expand(&mut b, &root, &m);
             }
         }

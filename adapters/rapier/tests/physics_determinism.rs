@@ -35,13 +35,14 @@ fn child(sim: &mut RapierSim, s: &State, a: &MacroAction, seed: u64) -> State {
     }
 }
 
-fn random_actions(sim: &RapierSim, n: usize, seed: u64) -> Vec<MacroAction> {
+/// `n` uniform random raw actions decoded as from `state`.
+fn random_actions(sim: &RapierSim, state: &State, n: usize, seed: u64) -> Vec<MacroAction> {
     let mut rng = curio::rng::stream(seed, 1);
     let dim = sim.spec().action_dim;
     (0..n)
         .map(|_| {
             let raw: Vec<f32> = (0..dim).map(|_| curio::rng::uniform_f32(&mut rng, -1.0, 1.0)).collect();
-            sim.decode(&raw).unwrap()
+            sim.decode(state, &raw).unwrap()
         })
         .collect()
 }
@@ -60,7 +61,7 @@ fn restored_expansions_are_bit_identical_after_interleaving() {
         let mut chain = vec![root.clone()];
         let mut first = Vec::new();
         let mut actions = Vec::new();
-        for a in random_actions(&sim, 40, 9) {
+        for a in random_actions(&sim, &root, 40, 9) {
             if chain.len() == 4 {
                 actions.push(a);
                 if actions.len() == 6 {
@@ -98,7 +99,7 @@ fn restored_expansions_are_bit_identical_after_interleaving() {
 fn clones_are_independent_worlds() {
     let mut sim = build("three-stack", &TaskOptions::default()).unwrap();
     let root = sim.start_state(2).unwrap();
-    let actions = random_actions(&sim, 4, 4);
+    let actions = random_actions(&sim, &root, 4, 4);
     let mut copy = sim.clone();
     let first = child(&mut copy, &root, &actions[0], 0);
     let want = fingerprint(&mut sim, &first);
@@ -172,7 +173,7 @@ fn three_stack(start_seed: u64) -> (RapierSim, State) {
 fn replay_rejects_mismatched_plans_with_typed_errors() {
     let (mut sim, root) = three_stack(0);
     let raw = vec![0.5; 7];
-    let probe = sim.decode(&raw).unwrap();
+    let probe = sim.decode(&root, &raw).unwrap();
     let Outcome::Child(child) = sim.expand(&root, &probe, 0) else { panic!("the probe step is feasible") };
     let mut replay = |steps: &[StepRecord]| replay_records(&mut sim, root.clone(), steps, |_, _| ());
     let good = StepRecord {
@@ -209,13 +210,13 @@ fn bad_actions_are_infeasible_never_panics() {
                 for i in 0..dim {
                     let mut raw = vec![0.3; dim];
                     raw[i] = bad;
-                    assert!(sim.decode(&raw).is_none(), "{task}: {bad} at {i} decoded");
+                    assert!(sim.decode(&root, &raw).is_none(), "{task}: {bad} at {i} decoded");
                 }
             }
-            assert!(sim.decode(&vec![0.3; dim + 1]).is_none());
+            assert!(sim.decode(&root, &vec![0.3; dim + 1]).is_none());
             // Huge but finite values wrap into range (the released modulo reparameterisation).
             let raw = vec![1e30; dim];
-            let a = sim.decode(&raw).unwrap();
+            let a = sim.decode(&root, &raw).unwrap();
             assert!(!matches!(sim.expand(&root, &a, 0), Outcome::Infeasible(Infeasible::BadAction)));
             let k = sim.task().k();
             let cases = [
@@ -336,7 +337,7 @@ fn regression_reused_world_expands_like_a_fresh_one_across_link_branches() {
     for offset in [0.1, -0.25, 0.3, -0.1, 0.2] {
         states.push(touching_rods(&mut sim, offset));
     }
-    let actions = random_actions(&sim, 120, 9);
+    let actions = random_actions(&sim, &states[0], 120, 9);
     let mut rng = curio::rng::stream(5, 0);
     let mut compared = 0;
     for (it, action) in actions.iter().enumerate() {

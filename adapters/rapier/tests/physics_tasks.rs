@@ -21,7 +21,7 @@ fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
     // The paper profile's layout per task, written out by hand: rows of 3 (cubes only) or 9
     // values per body (objects, then observed bodies), k² link bits, the seesaw angle and the
     // knot bit; actions are macro logits (when there is more than one kind), k object logits,
-    // 4 pose values and k² pair logits.
+    // 4 pose values and one logit per unordered pair of objects.
     let paper = [
         ("two-stack", (6, 6)),
         ("three-stack", (9, 7)),
@@ -32,7 +32,7 @@ fn catalogue_builds_in_both_profiles_with_the_released_dimensions() {
         ("push-away-sphere", (36, 8)),
         ("push-away-sticky", (36, 8)),
         ("push-away-5obj", (45, 9)),
-        ("bookshelf", (31, 12)),
+        ("bookshelf", (31, 9)),
         ("launch-block", (20, 11)),
         ("launch-block-reference", (72, 9)),
     ];
@@ -272,6 +272,20 @@ const SPOTS: [[(f32, f32); 5]; 3] = [
 fn fill_bucket(sim: &mut RapierSim, start: &State, spots: &[(f32, f32)]) -> State {
     let script: Vec<_> = spots.iter().enumerate().map(|(i, &(x, y))| pp(i, x, y, 0.9, 0.0)).collect();
     run(sim, start, &script)
+}
+
+// Regression: launch-block spent 3–33 % of a search's samples on Untie from nodes whose knot
+// was already untied (`not_applicable`); decoding now leaves Untie out where it cannot apply.
+#[test]
+fn regression_launch_block_untie_logit_on_an_untied_node_decodes_as_a_pick_place() {
+    let mut sim = build("launch-block", &options(Profile::Paper)).unwrap();
+    let start = sim.start_state(1).unwrap();
+    let mut raw = vec![0.0; sim.spec().action_dim];
+    raw[1] = 1.0; // the untie kind's logit is the largest
+    assert_eq!(sim.decode(&start, &raw), Some(MacroAction::Untie { knot: 0 }));
+    let Outcome::Child(untied) = sim.expand(&start, &MacroAction::Untie { knot: 0 }, 0) else { panic!("untie from the start") };
+    assert!(untied.untied(0));
+    assert!(matches!(sim.decode(&untied, &raw), Some(MacroAction::PickPlace { .. })));
 }
 
 #[test]

@@ -127,12 +127,7 @@ impl<S: SampleConfiguration> Rrt<S> {
 
     /// The tree as plain data, as [`crate::Planner::export`] gives it (every novelty is 0).
     pub fn export(&self) -> TreeData {
-        TreeData::from_tree(&self.tree, |id| {
-            if id == NodeId::ROOT {
-                return None;
-            }
-            self.sim.decode(self.tree.action_at(id)).and_then(|m| serde_json::to_string(&m).ok())
-        })
+        TreeData::of_search(&self.tree, &self.sim)
     }
 
     /// Runs until a goal is reached or `termination` says stop; it may be called again to

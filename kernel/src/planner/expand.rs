@@ -40,7 +40,7 @@ pub(crate) fn count(progress: &mut Progress, outcome: SampleOutcome) {
 /// child observations are infeasible outcomes, never panics.
 pub(crate) fn expand_one<S: Simulator>(sim: &mut S, state: &S::State, raw: &[f32], seed: u64, obs: &mut [f32]) -> Expanded<S::State> {
     let outcome = if raw.iter().all(|v| v.is_finite()) {
-        match sim.decode(raw) {
+        match sim.decode(state, raw) {
             Some(m) => sim.expand(state, &m, seed),
             None => Outcome::Infeasible(Infeasible::BadAction),
         }

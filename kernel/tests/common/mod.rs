@@ -22,7 +22,7 @@ impl Simulator for Line {
     fn observe(&self, s: &f32, obs: &mut [f32]) {
         obs[0] = *s;
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
         Some(raw[0])
     }
     fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
@@ -81,7 +81,7 @@ impl Simulator for Reasons {
     fn observe(&self, s: &f32, obs: &mut [f32]) {
         obs[0] = *s;
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<f32> {
         (!(raw[0].abs() > 0.8 && raw[0].abs() <= 0.9)).then_some(raw[0])
     }
     fn expand(&mut self, s: &f32, a: &f32, _seed: u64) -> Outcome<f32> {
@@ -148,7 +148,7 @@ impl Simulator for Box4 {
     fn observe(&self, s: &[f32; 4], obs: &mut [f32]) {
         obs.copy_from_slice(s);
     }
-    fn decode(&self, raw: &[f32]) -> Option<[f32; 2]> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<[f32; 2]> {
         Some([raw[0], raw[1]])
     }
     fn expand(&mut self, s: &[f32; 4], a: &[f32; 2], seed: u64) -> Outcome<[f32; 4]> {
@@ -185,8 +185,8 @@ impl Simulator for Segment {
     fn observe(&self, s: &f32, obs: &mut [f32]) {
         Line.observe(s, obs)
     }
-    fn decode(&self, raw: &[f32]) -> Option<f32> {
-        Line.decode(raw)
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<f32> {
+        Line.decode(state, raw)
     }
     fn expand(&mut self, s: &f32, a: &f32, seed: u64) -> Outcome<f32> {
         match Line.expand(s, a, seed) {

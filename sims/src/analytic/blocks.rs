@@ -195,7 +195,7 @@ impl Simulator for Blocks {
         }
     }
 
-    fn decode(&self, raw: &[f32]) -> Option<BlocksAction> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<BlocksAction> {
         let k = self.k;
         if raw.len() != k + 4 || raw.iter().any(|v| !v.is_finite()) {
             return None;
@@ -325,7 +325,7 @@ mod tests {
 
     fn place(w: &mut Blocks, s: &BlocksState, object: usize, onto: usize, z: f32) -> BlocksState {
         let t = s.blocks[onto];
-        let m = w.decode(&raw_for(w, object, t.x, t.y, z)).unwrap();
+        let m = w.decode(s, &raw_for(w, object, t.x, t.y, z)).unwrap();
         match w.expand(s, &m, 0) {
             Outcome::Child(c) => c,
             Outcome::Infeasible(_) => panic!("infeasible"),
@@ -362,7 +362,7 @@ mod tests {
         let mut states = vec![s0, s1, s2];
         for _ in 0..300 {
             let raw: Vec<f32> = (0..w.k + 4).map(|_| uniform_f32(&mut rng, -1.0, 1.0)).collect();
-            if let Outcome::Child(c) = w.expand(&s, &w.decode(&raw).unwrap(), 0) {
+            if let Outcome::Child(c) = w.expand(&s, &w.decode(&s, &raw).unwrap(), 0) {
                 s = c;
                 states.push(c);
             }
@@ -387,7 +387,7 @@ mod tests {
         let s = place(&mut w, &s0, 1, 0, 0.3);
         let s = place(&mut w, &s, 2, 1, 0.5);
         // Move block 1 (the middle) onto the floor far away: block 2 falls onto block 0.
-        let m = w.decode(&raw_for(&w, 1, -0.5, -0.3, 0.2)).unwrap();
+        let m = w.decode(&s, &raw_for(&w, 1, -0.5, -0.3, 0.2)).unwrap();
         let Outcome::Child(c) = w.expand(&s, &m, 0) else { panic!() };
         assert_eq!((c.blocks[2].on, c.blocks[2].level), (0, 1));
         assert_eq!(c.blocks[1].level, 0);
@@ -406,9 +406,10 @@ mod tests {
     #[test]
     fn non_finite_actions_do_not_decode() {
         let w = Blocks::new(3).unwrap();
-        assert!(w.decode(&[f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).is_none());
-        assert!(w.decode(&[0.0, 1.0, 0.0, f32::INFINITY, 0.0, 0.0, 0.0]).is_none());
-        assert!(w.decode(&[0.0; 3]).is_none());
+        let s = w.start_state(0);
+        assert!(w.decode(&s, &[f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).is_none());
+        assert!(w.decode(&s, &[0.0, 1.0, 0.0, f32::INFINITY, 0.0, 0.0, 0.0]).is_none());
+        assert!(w.decode(&s, &[0.0; 3]).is_none());
         assert!(Blocks::new(1).is_none() && Blocks::new(9).is_none());
     }
 

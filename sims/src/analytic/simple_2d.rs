@@ -38,7 +38,7 @@ impl Simulator for Simple2d {
         obs.copy_from_slice(state);
     }
 
-    fn decode(&self, raw: &[f32]) -> Option<Move> {
+    fn decode(&self, _state: &Self::State, raw: &[f32]) -> Option<Move> {
         // Only the first value steers, but a raw action of another length, or with a
         // non-finite value anywhere, is not one this world's policy produced.
         match *raw {

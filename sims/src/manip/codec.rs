@@ -39,7 +39,9 @@ pub enum Codec {
     /// the argmax over `a[0..k+k²]`.
     Released,
     /// The paper's layout without overlaps: one logit per macro kind (only when there is more
-    /// than one), then k object logits, the 4 pose parameters, then k² pair logits.
+    /// than one), then k object logits, the 4 pose parameters, then one logit per unordered pair
+    /// of objects, (0, 1), (0, 2), …, (1, 2), …: k(k − 1)/2 of them. The macro kind is the
+    /// argmax over the kinds that can apply in the state (Untie only while a knot is tied).
     Paper,
 }
 
@@ -80,18 +82,24 @@ impl TaskSpec {
     /// Length of the raw action vector.
     pub fn action_dim(&self) -> usize {
         let k = self.k();
-        let pairs = if self.linking { k * k } else { 0 };
         match self.codec {
-            Codec::Released => k + 4 + pairs,
+            Codec::Released => k + 4 + if self.linking { k * k } else { 0 },
             Codec::Paper => {
                 let m = self.macro_kinds();
-                (if m > 1 { m } else { 0 }) + k + 4 + pairs
+                (if m > 1 { m } else { 0 }) + k + 4 + if self.linking { k * k.saturating_sub(1) / 2 } else { 0 }
             }
         }
     }
 
-    /// Decodes a raw action; `None` if it has the wrong length or a non-finite value.
-    pub fn decode(&self, raw: &[f32]) -> Option<MacroAction> {
+    /// Decodes a raw action for a state whose untied knots are the bits of `untied` (bit i for
+    /// knot i; 0 in a start state); `None` if it has the wrong length or a non-finite value.
+    ///
+    /// Under the paper's codec a kind that cannot apply in the state is left out of the argmax
+    /// over the kind logits, so the sample goes to the best of the others, and an Untie releases
+    /// the first knot still tied ("in action order"). A self-pair is not a link, so the pair
+    /// logits name unordered pairs of two objects. Under the released codec every raw action
+    /// decodes as the released code decodes it.
+    pub fn decode(&self, raw: &[f32], untied: u32) -> Option<MacroAction> {
         if raw.len() != self.action_dim() || raw.iter().any(|x| !x.is_finite()) {
             return None;
         }
@@ -114,27 +122,52 @@ impl TaskSpec {
             let yaw = reparameterize(raw[o + 3], -std::f32::consts::PI, std::f32::consts::PI);
             MacroAction::PickPlace { object, position: [cx + r * th.cos(), cy + r * th.sin(), h.min(self.reach.z_clip)], yaw }
         };
-        let pair = |p: usize| MacroAction::Link { a: p / k, b: p % k };
         match self.codec {
             Codec::Released => {
                 let pairs = if self.linking { k * k } else { 0 };
                 let i = argmax(&raw[..k + pairs]);
-                if i < k { Some(pose_at(k, i)) } else { Some(pair(i - k)) }
+                if i < k { Some(pose_at(k, i)) } else { Some(MacroAction::Link { a: (i - k) / k, b: (i - k) % k }) }
             }
             Codec::Paper => {
                 let m = self.macro_kinds();
                 let base = if m > 1 { m } else { 0 };
-                let kind = if m > 1 { argmax(&raw[..m]) } else { 0 };
                 let object = argmax(&raw[base..base + k]);
                 let pose = base + k;
-                match kind {
-                    0 => Some(pose_at(pose, object)),
-                    1 if self.linking => Some(pair(argmax(&raw[pose + 4..pose + 4 + k * k]))),
-                    _ => Some(MacroAction::Untie { knot: 0 }),
+                let link = usize::from(self.linking);
+                let tied = (0..self.knots.len()).find(|&i| untied >> i & 1 == 0);
+                // Kind logits: [pick-place, link (with linking), untie (with knots)].
+                let applies = |i: usize| i == 0 || (i == link && k >= 2) || (i == link + 1 && tied.is_some());
+                let mut kind = 0;
+                for i in 1..base {
+                    if applies(i) && raw[i] > raw[kind] {
+                        kind = i;
+                    }
+                }
+                match (kind, tied) {
+                    (0, _) => Some(pose_at(pose, object)),
+                    (i, _) if i == link => {
+                        let p = argmax(&raw[pose + 4..pose + 4 + k * (k - 1) / 2]);
+                        let (a, b) = unordered_pair(k, p);
+                        Some(MacroAction::Link { a, b })
+                    }
+                    (_, Some(knot)) => Some(MacroAction::Untie { knot }),
+                    (_, None) => unreachable!("an untie is chosen only while a knot is tied"),
                 }
             }
         }
     }
+}
+
+/// The `p`-th unordered pair `(a, b)`, `a < b < k`, in the order (0, 1), (0, 2), …, (1, 2), ….
+fn unordered_pair(k: usize, mut p: usize) -> (usize, usize) {
+    for a in 0..k {
+        let after = k - 1 - a;
+        if p < after {
+            return (a, a + 1 + p);
+        }
+        p -= after;
+    }
+    unreachable!("pair index within k(k - 1)/2")
 }
 
 #[cfg(test)]
@@ -160,7 +193,7 @@ mod tests {
         let spec = task_spec("bookshelf", &TaskOptions::profile(Profile::Reference)).unwrap();
         assert_eq!(spec.action_dim(), 10);
         // Object logits win: PickPlace of rod 1 with the pose read at offset k = 2.
-        let a = spec.decode(&[0.0, 0.9, 0.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0, 5.0]).unwrap();
+        let a = spec.decode(&[0.0, 0.9, 0.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0, 5.0], 0).unwrap();
         match a {
             MacroAction::PickPlace { object, position, .. } => {
                 assert_eq!(object, 1);
@@ -170,24 +203,77 @@ mod tests {
             other => panic!("{other:?}"),
         }
         // a[k + 1] is the largest of a[0..k + k²]: pair 1 = (0, 1). a[6..10] is never read.
-        let a = spec.decode(&[0.0, 0.0, 0.0, 0.9, 0.0, 0.0, 9.0, 9.0, 9.0, 9.0]).unwrap();
+        let a = spec.decode(&[0.0, 0.0, 0.0, 0.9, 0.0, 0.0, 9.0, 9.0, 9.0, 9.0], 0).unwrap();
         assert_eq!(a, MacroAction::Link { a: 0, b: 1 });
     }
 
     #[test]
     fn paper_codec_has_separate_macro_object_pose_and_pair_blocks() {
         let spec = task_spec("bookshelf", &TaskOptions::profile(Profile::Paper)).unwrap();
-        assert_eq!(spec.action_dim(), 2 + 2 + 4 + 4);
-        let mut raw = [0.0f32; 12];
+        assert_eq!(spec.action_dim(), 2 + 2 + 4 + 1, "two rods make one unordered pair");
+        let mut raw = [0.0f32; 9];
         raw[1] = 1.0; // link macro
-        raw[8 + 2] = 1.0; // pair 2 = (1, 0)
-        assert_eq!(spec.decode(&raw).unwrap(), MacroAction::Link { a: 1, b: 0 });
-        raw[0] = 2.0; // pick-place macro, object argmax = 0
-        assert!(matches!(spec.decode(&raw).unwrap(), MacroAction::PickPlace { object: 0, .. }));
+        assert_eq!(spec.decode(&raw, 0).unwrap(), MacroAction::Link { a: 0, b: 1 });
+        raw[0] = 2.0; // pick-place macro
+        raw[3] = 0.5; // object argmax = 1
+        assert!(matches!(spec.decode(&raw, 0).unwrap(), MacroAction::PickPlace { object: 1, .. }));
+    }
+
+    #[test]
+    fn unordered_pairs_cover_each_pair_of_two_objects_once() {
+        for k in 2..=8 {
+            let pairs: Vec<_> = (0..k * (k - 1) / 2).map(|p| unordered_pair(k, p)).collect();
+            assert!(pairs.iter().all(|&(a, b)| a < b && b < k), "{pairs:?}");
+            let mut sorted = pairs.clone();
+            sorted.dedup();
+            assert_eq!(sorted.len(), k * (k - 1) / 2, "distinct and in order: {pairs:?}");
+        }
+        assert_eq!(unordered_pair(4, 0), (0, 1));
+        assert_eq!(unordered_pair(4, 3), (1, 2));
+        assert_eq!(unordered_pair(4, 5), (2, 3));
+    }
+
+    // Regression: a launch-block sample whose untie logit won on a node whose knot was already
+    // untied was spent on an Infeasible `not_applicable` (9–33 % of samples).
+    #[test]
+    fn untie_is_left_out_once_every_knot_is_untied() {
         let launch = task_spec("launch-block", &TaskOptions::profile(Profile::Paper)).unwrap();
         let mut raw = [0.0f32; 11];
+        raw[1] = 1.0; // untie logit wins
+        assert_eq!(launch.decode(&raw, 0).unwrap(), MacroAction::Untie { knot: 0 });
+        assert!(matches!(launch.decode(&raw, 1).unwrap(), MacroAction::PickPlace { .. }), "untied: the next best kind");
+    }
+
+    // Regression: the codec always released knot 0, so a scene with two knots never released
+    // the second.
+    #[test]
+    fn untie_releases_knots_in_order() {
+        let mut spec = task_spec("launch-block", &TaskOptions::profile(Profile::Paper)).unwrap();
+        spec.knots.push(spec.knots[0]);
+        let mut raw = [0.0f32; 11];
         raw[1] = 1.0;
-        assert_eq!(launch.decode(&raw).unwrap(), MacroAction::Untie { knot: 0 });
+        assert_eq!(spec.decode(&raw, 0b00).unwrap(), MacroAction::Untie { knot: 0 });
+        assert_eq!(spec.decode(&raw, 0b01).unwrap(), MacroAction::Untie { knot: 1 });
+        assert!(matches!(spec.decode(&raw, 0b11).unwrap(), MacroAction::PickPlace { .. }));
+    }
+
+    #[test]
+    fn the_paper_codec_never_links_an_object_to_itself() {
+        let spec = task_spec("bookshelf", &TaskOptions::profile(Profile::Paper)).unwrap();
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..2000 {
+            let raw: Vec<f32> = (0..spec.action_dim())
+                .map(|_| {
+                    rng ^= rng << 13;
+                    rng ^= rng >> 7;
+                    rng ^= rng << 17;
+                    (rng >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+                })
+                .collect();
+            if let MacroAction::Link { a, b } = spec.decode(&raw, 0).unwrap() {
+                assert_ne!(a, b);
+            }
+        }
     }
 
     #[test]
@@ -197,7 +283,7 @@ mod tests {
         let mut raw = [0.0f32; 9];
         raw[0] = 1.0;
         raw[7] = 0.9;
-        match spec.decode(&raw).unwrap() {
+        match spec.decode(&raw, 0).unwrap() {
             MacroAction::PickPlace { position, .. } => assert_eq!(position[2], 1.0),
             other => panic!("{other:?}"),
         }

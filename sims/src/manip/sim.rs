@@ -396,8 +396,8 @@ where
         true
     }
 
-    fn decode(&self, raw: &[f32]) -> Option<MacroAction> {
-        self.task.decode(raw)
+    fn decode(&self, state: &Self::State, raw: &[f32]) -> Option<MacroAction> {
+        self.task.decode(raw, state.untied)
     }
 
     fn expand(&mut self, state: &Self::State, action: &MacroAction, seed: u64) -> Outcome<Self::State> {

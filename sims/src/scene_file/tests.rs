@@ -563,7 +563,7 @@ fn a_moved_base_moves_the_arm_and_everything_measured_from_the_base() {
     for (i, th) in [-0.9f32, -0.2, 0.4, 0.95].into_iter().enumerate() {
         raw[spec.action_dim() - 4] = th;
         raw[spec.action_dim() - 3] = 0.3 * i as f32 - 0.5;
-        let Some(crate::manip::MacroAction::PickPlace { position, .. }) = spec.decode(&raw) else { panic!("a PickPlace") };
+        let Some(crate::manip::MacroAction::PickPlace { position, .. }) = spec.decode(&raw, 0) else { panic!("a PickPlace") };
         let r = (position[0] - 0.5).hypot(position[1] - 1.5);
         assert!((spec.reach.radius[0] - 1e-5..spec.reach.radius[1] + 1e-5).contains(&r), "{position:?}");
         let p = spec.start_pose(0, &[th, 0.3 * i as f32 - 0.5, 0.0, 0.0]).translation;
