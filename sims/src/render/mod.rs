@@ -230,9 +230,23 @@ pub struct Group {
 }
 
 /// What a renderer draws: groups of parts, each placed by one pose per frame.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Model {
     groups: Vec<Group>,
+    /// Names the model's contents: new for every model and after every change (a clone keeps
+    /// it), so a rasteriser can tell whether what it cached was drawn from this model.
+    id: u64,
+}
+
+impl Default for Model {
+    fn default() -> Model {
+        Model { groups: Vec::new(), id: fresh_model_id() }
+    }
+}
+
+fn fresh_model_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl Model {
@@ -272,6 +286,7 @@ impl Model {
     /// Adds a group and returns its index (the position of its pose in a frame's poses).
     pub fn push(&mut self, group: Group) -> usize {
         self.groups.push(group);
+        self.id = fresh_model_id();
         self.groups.len() - 1
     }
 

@@ -28,6 +28,16 @@ pub struct Rasterizer {
     /// frames and a rendered solution keep one camera) and copied per frame.
     ground: Vec<GroundTexel>,
     ground_camera: Option<Camera>,
+    /// The frame with only the ground groups ([`super::Group::ground`]: the floor and the other
+    /// fixed bodies) drawn and the ground-and-sky pass done, and its inverse depths. Those
+    /// groups stand still from frame to frame, so a frame starts as a copy of it and draws the
+    /// moving groups over it: at 84×84 the floor covers every pixel, and drawing it and the
+    /// ground under it was most of a frame's work.
+    fixed: Vec<u8>,
+    fixed_inv_depth: Vec<f32>,
+    /// What `fixed` was drawn from: the model, the camera, the ground groups' poses in order.
+    fixed_model: Option<(u64, Camera)>,
+    fixed_poses: Vec<Pose>,
 }
 
 /// The ground plane z = 0 as one pixel's ray meets it.
@@ -54,6 +64,10 @@ impl Rasterizer {
             cam: Vec::new(),
             ground: vec![GroundTexel::Miss; n],
             ground_camera: None,
+            fixed: vec![0; n * CHANNELS],
+            fixed_inv_depth: vec![0.0; n],
+            fixed_model: None,
+            fixed_poses: Vec::new(),
         })
     }
 
@@ -73,8 +87,11 @@ impl Rasterizer {
     }
 
     /// Draws `model` with group `g` at `poses[g]` as `camera` sees it into `out` (HWC RGB,
-    /// [`Rasterizer::image_len`] bytes). Every byte of `out` is written: by a body, or by the
-    /// ground-and-sky pass over the pixels none covers.
+    /// [`Rasterizer::image_len`] bytes). Every byte of `out` is written: by a body, or from the
+    /// frame of the ground groups alone, which is drawn again only when the model, the camera
+    /// or one of those groups' poses differs from the last frame's. A ground group is drawn
+    /// before every other group, so where two faces lie at exactly the same depth it is the one
+    /// seen.
     pub fn render(&mut self, model: &Model, poses: &[Pose], camera: &Camera, out: &mut [u8]) -> Result<(), RenderError> {
         if out.len() != self.image_len() {
             return Err(RenderError::BufferSize { expected: self.image_len(), got: out.len() });
@@ -82,41 +99,71 @@ impl Rasterizer {
         if poses.len() != model.len() {
             return Err(RenderError::PoseCount { expected: model.len(), got: poses.len() });
         }
-        self.inv_depth.fill(0.0);
-        self.flags.fill(GROUND_PIXEL);
         let (w, h) = (self.width as f32, self.height as f32);
         let f = h * 0.5 / camera.tan_half_fov;
         let view = View { camera: *camera, f, cx: w * 0.5, cy: h * 0.5, half_w: w * 0.5 / f, half_h: camera.tan_half_fov };
+        let fixed_poses = model.groups().iter().zip(poses).filter(|(g, _)| g.ground).map(|(_, p)| p);
+        if self.fixed_model != Some((model.id, *camera)) || !fixed_poses.eq(self.fixed_poses.iter()) {
+            self.draw_fixed(model, poses, &view);
+        }
+        out.copy_from_slice(&self.fixed);
+        self.inv_depth.copy_from_slice(&self.fixed_inv_depth);
         for (group, pose) in model.groups().iter().zip(poses) {
-            if !pose.is_finite() {
-                // A blown-up body is not drawn rather than drawn anywhere.
-                continue;
-            }
-            for part in &group.parts {
-                let world = *pose * part.local;
-                let centre = view.to_cam(world.transform_point(part.mesh.centre));
-                if !view.sphere_visible(centre, part.mesh.radius) {
-                    continue;
-                }
-                self.cam.clear();
-                self.cam.extend(part.mesh.vertices.iter().map(|&v| view.to_cam(world.transform_point(v))));
-                for (tri, &n_local) in part.mesh.triangles.iter().zip(&part.mesh.normals) {
-                    let n = world.rotation * n_local;
-                    let [a, b, c] = tri.map(|i| self.cam[i as usize]);
-                    // Back faces of a closed mesh are hidden by its front faces.
-                    let n_cam = Vec3::new(n.dot(camera.right), n.dot(camera.up), n.dot(camera.forward));
-                    if n_cam.dot(a) >= 0.0 {
-                        continue;
-                    }
-                    let colour = shade(group.colour, n);
-                    // A ground face: an upward face of a grid group lying on z = 0.
-                    let ground = group.ground && n.z > 0.999 && world.transform_point(part.mesh.vertices[tri[0] as usize]).z.abs() < 1e-3;
-                    self.clipped_triangle(&view, [a, b, c], colour, ground, out);
-                }
+            if !group.ground {
+                self.draw_group(&view, group, pose, out);
             }
         }
-        self.ground_pass(&view, out);
         Ok(())
+    }
+
+    /// Draws [`Rasterizer::fixed`]: the ground groups, then the ground and the sky on the
+    /// pixels they leave to it.
+    fn draw_fixed(&mut self, model: &Model, poses: &[Pose], view: &View) {
+        self.inv_depth.fill(0.0);
+        self.flags.fill(GROUND_PIXEL);
+        let mut fixed = std::mem::take(&mut self.fixed);
+        for (group, pose) in model.groups().iter().zip(poses) {
+            if group.ground {
+                self.draw_group(view, group, pose, &mut fixed);
+            }
+        }
+        self.ground_pass(view, &mut fixed);
+        self.fixed = fixed;
+        self.fixed_inv_depth.copy_from_slice(&self.inv_depth);
+        self.fixed_model = Some((model.id, view.camera));
+        self.fixed_poses.clear();
+        self.fixed_poses.extend(model.groups().iter().zip(poses).filter(|(g, _)| g.ground).map(|(_, p)| *p));
+    }
+
+    /// Draws one group at `pose` into `out`, depth-tested against what is drawn.
+    fn draw_group(&mut self, view: &View, group: &super::Group, pose: &Pose, out: &mut [u8]) {
+        if !pose.is_finite() {
+            // A blown-up body is not drawn rather than drawn anywhere.
+            return;
+        }
+        let camera = &view.camera;
+        for part in &group.parts {
+            let world = *pose * part.local;
+            let centre = view.to_cam(world.transform_point(part.mesh.centre));
+            if !view.sphere_visible(centre, part.mesh.radius) {
+                continue;
+            }
+            self.cam.clear();
+            self.cam.extend(part.mesh.vertices.iter().map(|&v| view.to_cam(world.transform_point(v))));
+            for (tri, &n_local) in part.mesh.triangles.iter().zip(&part.mesh.normals) {
+                let n = world.rotation * n_local;
+                let [a, b, c] = tri.map(|i| self.cam[i as usize]);
+                // Back faces of a closed mesh are hidden by its front faces.
+                let n_cam = Vec3::new(n.dot(camera.right), n.dot(camera.up), n.dot(camera.forward));
+                if n_cam.dot(a) >= 0.0 {
+                    continue;
+                }
+                let colour = shade(group.colour, n);
+                // A ground face: an upward face of a grid group lying on z = 0.
+                let ground = group.ground && n.z > 0.999 && world.transform_point(part.mesh.vertices[tri[0] as usize]).z.abs() < 1e-3;
+                self.clipped_triangle(view, [a, b, c], colour, ground, out);
+            }
+        }
     }
 
     /// Clips a camera-space triangle against the near plane and draws what is left.

@@ -134,6 +134,44 @@ fn frames_are_deterministic_and_reuse_needs_no_clearing() {
     }
 }
 
+// The frame of the fixed bodies is kept between frames: each of the things it was drawn from
+// (the model, the camera, a fixed body's pose) changing must draw it again, so that every frame
+// is the frame a fresh rasteriser draws.
+#[test]
+fn the_kept_frame_of_the_fixed_bodies_follows_the_model_the_camera_and_their_poses() {
+    let (model, poses) = five_stack();
+    let floor = model.groups().iter().position(|g| g.ground).expect("five-stack has a floor");
+    let cam = Camera::se();
+    let mut r = Rasterizer::new(84, 84).unwrap();
+    let mut out = vec![0; r.image_len()];
+    let mut check = |r: &mut Rasterizer, model: &Model, poses: &[Pose], cam: &Camera, what: &str| {
+        r.render(model, poses, cam, &mut out).unwrap();
+        assert!(out == draw(model, poses, cam, 84, 84), "{what}");
+        out.clone()
+    };
+    let start = check(&mut r, &model, &poses, &cam, "first frame");
+    // Objects moved, fixed bodies not: the kept frame is reused.
+    let mut moved = poses.clone();
+    let cube = model.groups().iter().position(|g| !g.ground).unwrap();
+    moved[cube] = Pose::from_translation(Vec3::new(0.0, 0.0, 0.06));
+    assert_ne!(check(&mut r, &model, &moved, &cam, "an object moved"), start);
+    // The floor raised under the same camera: its top is no longer the ground.
+    let mut shifted = poses.clone();
+    shifted[floor] = Pose::from_translation(Vec3::new(0.0, 0.0, 0.15));
+    assert_ne!(check(&mut r, &model, &shifted, &cam, "the floor moved"), start);
+    assert_eq!(check(&mut r, &model, &poses, &cam, "the floor back"), start);
+    // Another model with the same poses: a fixed red cube where the floor was.
+    let mut red = Model::new();
+    for (i, g) in model.groups().iter().enumerate() {
+        red.push(if i == floor { Group { ground: true, ..cube_group(1.0, RED) } } else { g.clone() });
+    }
+    assert_ne!(check(&mut r, &red, &poses, &cam, "another model"), start);
+    // Another camera.
+    let oblique = Camera::look_at(Vec3::new(1.5, -1.5, 1.2), Vec3::ZERO, Vec3::Z, 60.0).unwrap();
+    check(&mut r, &model, &poses, &oblique, "another camera");
+    assert_eq!(check(&mut r, &model, &poses, &cam, "the first camera again"), start);
+}
+
 /// Which channel is largest and smallest: shading scales a colour, so this survives it.
 fn hue_of(p: &[u8]) -> (usize, usize) {
     let max = (0..3).max_by_key(|&i| (p[i], 3 - i)).unwrap();
