@@ -329,6 +329,21 @@ fn disk_tmp(name: &str) -> common::Tmp {
 /// (seed 2 is solved after 4,895 samples, 38 batches).
 const BLOCKS4: &[&str] = &["plan", "blocks-4", "--seed", "2", "--threads", "1", "--checkpoint-every", "1", "--max-samples", "12800"];
 
+/// A file's identity: renaming another file over it gives a new one, writing into it does not
+/// (`None` where the platform has no inode numbers, and for a missing file).
+fn file_id(path: &Path) -> Option<u64> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(path).ok().map(|m| m.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
+}
+
 #[test]
 fn a_kill_inside_a_checkpoint_write_leaves_the_previous_checkpoint_and_resumes_to_the_uninterrupted_run() {
     let full = disk_tmp("full");
@@ -351,6 +366,7 @@ fn a_kill_inside_a_checkpoint_write_leaves_the_previous_checkpoint_and_resumes_t
             [BLOCKS4, &["--out", dir.to_str().unwrap()]].concat()
         };
         let before = std::fs::read(dir.join("checkpoint.bin")).ok();
+        let before_id = file_id(&dir.join("checkpoint.bin"));
         let mut child = Command::new(env!("CARGO_BIN_EXE_curio")).args(&args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
         let tmp_file = dir.join(format!(".checkpoint.tmp-{}.bin", child.id()));
         // Some attempts let one write through first, so that the kills fall at different sample
@@ -373,9 +389,12 @@ fn a_kill_inside_a_checkpoint_write_leaves_the_previous_checkpoint_and_resumes_t
         assert!(checkpoint_is_whole(&dir), "attempt {attempts}: a kill leaves no torn checkpoint");
         if tmp_file.exists() {
             landed += 1;
-            if skip == 0 {
-                // Killed inside its first write: the checkpoint it started from (or none) is
-                // still there, unchanged.
+            // Killed inside its first write: the checkpoint it started from (or none) is still
+            // there, unchanged. On a loaded machine the polling can miss a whole write (its
+            // temporary file came and went between two looks); that write renamed a new file
+            // over the checkpoint, so a checkpoint with the same identity is one nothing
+            // completed on, and only then must its bytes be the same.
+            if skip == 0 && file_id(&dir.join("checkpoint.bin")) == before_id {
                 assert_eq!(std::fs::read(dir.join("checkpoint.bin")).ok(), before, "attempt {attempts}");
             }
         }
