@@ -23,11 +23,6 @@ pub struct Rasterizer {
     flags: Vec<u8>,
     /// Scratch: the current part's vertices in camera coordinates.
     cam: Vec<CamVertex>,
-    /// What the ground shows at each pixel from `ground_camera`: it depends on the camera and
-    /// the image size alone, not on the scene, so it is worked out once per camera (the SE
-    /// frames and a rendered solution keep one camera) and copied per frame.
-    ground: Vec<GroundTexel>,
-    ground_camera: Option<Camera>,
     /// The frame with only the ground groups ([`super::Group::ground`]: the floor and the other
     /// fixed bodies) drawn and the ground-and-sky pass done, and its inverse depths. Those
     /// groups stand still from frame to frame, so a frame starts as a copy of it and draws the
@@ -62,8 +57,6 @@ impl Rasterizer {
             inv_depth: vec![0.0; n],
             flags: vec![0; n],
             cam: Vec::new(),
-            ground: vec![GroundTexel::Miss; n],
-            ground_camera: None,
             fixed: vec![0; n * CHANNELS],
             fixed_inv_depth: vec![0.0; n],
             fixed_model: None,
@@ -102,8 +95,7 @@ impl Rasterizer {
         let (w, h) = (self.width as f32, self.height as f32);
         let f = h * 0.5 / camera.tan_half_fov;
         let view = View { camera: *camera, f, cx: w * 0.5, cy: h * 0.5, half_w: w * 0.5 / f, half_h: camera.tan_half_fov };
-        let fixed_poses = model.groups().iter().zip(poses).filter(|(g, _)| g.ground).map(|(_, p)| p);
-        if self.fixed_model != Some((model.id, *camera)) || !fixed_poses.eq(self.fixed_poses.iter()) {
+        if self.fixed_model != Some((model.id, *camera)) || !ground_poses(model, poses).eq(self.fixed_poses.iter()) {
             self.draw_fixed(model, poses, &view);
         }
         out.copy_from_slice(&self.fixed);
@@ -132,7 +124,7 @@ impl Rasterizer {
         self.fixed_inv_depth.copy_from_slice(&self.inv_depth);
         self.fixed_model = Some((model.id, view.camera));
         self.fixed_poses.clear();
-        self.fixed_poses.extend(model.groups().iter().zip(poses).filter(|(g, _)| g.ground).map(|(_, p)| *p));
+        self.fixed_poses.extend(ground_poses(model, poses).copied());
     }
 
     /// Draws one group at `pose` into `out`, depth-tested against what is drawn.
@@ -315,16 +307,13 @@ impl Rasterizer {
     /// sky on the other empty pixels. (A ground face whose pixel ray misses z = 0, at grazing
     /// angles, keeps the colour it was drawn in.)
     fn ground_pass(&mut self, view: &View, out: &mut [u8]) {
-        if self.ground_camera != Some(view.camera) {
-            self.ground_layer(view);
-        }
-        let pixels = self.ground.iter().zip(&self.flags).zip(&self.inv_depth).zip(out.chunks_exact_mut(CHANNELS));
-        for (((&texel, &flag), &inv_depth), px) in pixels {
+        let pixels = self.flags.iter().zip(&self.inv_depth).zip(out.chunks_exact_mut(CHANNELS)).enumerate();
+        for (i, ((&flag, &inv_depth), px)) in pixels {
             if flag != GROUND_PIXEL {
                 continue;
             }
             let empty = inv_depth == 0.0;
-            let colour = match texel {
+            let colour = match view.ground_at(i % self.width, i / self.width) {
                 GroundTexel::Within(c) => c,
                 GroundTexel::Beyond(c) if !empty => c,
                 _ if empty => SKY,
@@ -333,34 +322,11 @@ impl Rasterizer {
             px.copy_from_slice(&colour);
         }
     }
+}
 
-    /// Works out [`Rasterizer::ground`] for `view`'s camera.
-    fn ground_layer(&mut self, view: &View) {
-        let cam = &view.camera;
-        let eye = cam.eye;
-        let pixel_angle = 1.0 / view.f;
-        for y in 0..self.height {
-            let row_dir = cam.forward + cam.up * ((view.cy - (y as f32 + 0.5)) / view.f);
-            for x in 0..self.width {
-                let dir = row_dir + cam.right * ((x as f32 + 0.5 - view.cx) / view.f);
-                self.ground[y * self.width + x] = if dir.z >= 0.0 || eye.z <= 0.0 {
-                    GroundTexel::Miss
-                } else {
-                    let t = -eye.z / dir.z;
-                    let p = eye + dir * t;
-                    // `t` is in units of the forward component of `dir`; the distance along
-                    // the ray sets how wide one pixel is on the ground.
-                    let colour = ground_colour(p, t * dir.length(), pixel_angle);
-                    if p.x.abs() > GROUND_EXTENT || p.y.abs() > GROUND_EXTENT {
-                        GroundTexel::Beyond(colour)
-                    } else {
-                        GroundTexel::Within(colour)
-                    }
-                };
-            }
-        }
-        self.ground_camera = Some(view.camera);
-    }
+/// The poses of `model`'s ground groups, in group order.
+fn ground_poses<'a>(model: &'a Model, poses: &'a [Pose]) -> impl Iterator<Item = &'a Pose> {
+    model.groups().iter().zip(poses).filter(|(g, _)| g.ground).map(|(_, p)| p)
 }
 
 /// A camera and image size, as the rasteriser projects with them.
@@ -376,6 +342,22 @@ struct View {
 }
 
 impl View {
+    /// What the ground plane shows at pixel `(x, y)`.
+    fn ground_at(&self, x: usize, y: usize) -> GroundTexel {
+        let cam = &self.camera;
+        let eye = cam.eye;
+        let dir = cam.forward + cam.up * ((self.cy - (y as f32 + 0.5)) / self.f) + cam.right * ((x as f32 + 0.5 - self.cx) / self.f);
+        if dir.z >= 0.0 || eye.z <= 0.0 {
+            return GroundTexel::Miss;
+        }
+        let t = -eye.z / dir.z;
+        let p = eye + dir * t;
+        // `t` is in units of the forward component of `dir`; the distance along the ray sets
+        // how wide one pixel is on the ground.
+        let colour = ground_colour(p, t * dir.length(), 1.0 / self.f);
+        if p.x.abs() > GROUND_EXTENT || p.y.abs() > GROUND_EXTENT { GroundTexel::Beyond(colour) } else { GroundTexel::Within(colour) }
+    }
+
     #[inline]
     fn to_cam(&self, p: Vec3) -> CamVertex {
         let d = p - self.camera.eye;

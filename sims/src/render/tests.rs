@@ -124,8 +124,8 @@ fn frames_are_deterministic_and_reuse_needs_no_clearing() {
     let mut again = vec![255; r.image_len()];
     r.render(&model, &poses, &cam, &mut again).unwrap();
     assert_eq!(first, again);
-    // The ground under each pixel is kept per camera: a frame after a camera change is a fresh
-    // rasteriser's, both ways.
+    // The frame of the fixed bodies is kept per camera: a frame after a camera change is a
+    // fresh rasteriser's, both ways.
     assert_eq!(first, draw(&model, &poses, &cam, 96, 72));
     assert_eq!(other, draw(&model, &poses, &Camera::se(), 96, 72));
     // Every object shows in its palette colour somewhere.
