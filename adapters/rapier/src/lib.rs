@@ -2,8 +2,9 @@
 //!
 //! [`RapierWorld`] builds a [`Scene`] into rapier's sets and implements [`Physics`].
 //! A snapshot is a clone of every rapier structure that carries simulation state (bodies,
-//! colliders, joints, islands, broad and narrow phase with their contact caches) plus the
-//! adapter's link table. Cloning them is what makes restore-then-step bit-identical to having
+//! colliders, impulse joints, islands, broad and narrow phase with their contact caches) plus
+//! the adapter's link table; the multibody-joint and soft-body sets, always empty in curio's
+//! scenes, are held once per world instead. Cloning them is what makes restore-then-step bit-identical to having
 //! never left: contact warm-start impulses, sleep timers and island layout all come back. A
 //! compact pose/velocity record restored into a pristine world would be smaller, but it loses
 //! the contact cache and sleep state, so a restored tower would be solved from a cold start
@@ -35,8 +36,6 @@ pub struct Snapshot {
     bodies: RigidBodySet,
     colliders: ColliderSet,
     impulse_joints: ImpulseJointSet,
-    multibody_joints: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
     /// Run-time links: (body a, body b, joint), a < b.
     links: Vec<(u16, u16, ImpulseJointHandle)>,
     /// The scene's joints; `None` once removed.
@@ -46,6 +45,13 @@ pub struct Snapshot {
 /// A rapier world built from a [`Scene`].
 pub struct RapierWorld {
     sets: Snapshot,
+    /// The multibody-joint and soft-body sets a step needs, kept out of the snapshots: curio's
+    /// scenes have neither (links are impulse joints), and what a step does to the empty sets
+    /// (draining their wake-up, join and island-event queues) leaves them empty, so they carry
+    /// nothing from one branch to another. Held once per world, they save every node of a tree
+    /// ~4.8 KB of the ~24 KB a five-stack snapshot takes.
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
     pipeline: PhysicsPipeline,
     ccd: CCDSolver,
     gravity: Vector,
@@ -59,6 +65,8 @@ impl Clone for RapierWorld {
     fn clone(&self) -> Self {
         Self {
             sets: self.sets.clone(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::default(),
             pipeline: PhysicsPipeline::new(),
             ccd: CCDSolver::new(),
             gravity: self.gravity,
@@ -177,11 +185,11 @@ impl Physics for RapierWorld {
                 bodies,
                 colliders,
                 impulse_joints,
-                multibody_joints: MultibodyJointSet::new(),
-                soft_bodies: SoftBodySet::default(),
                 links: Vec::new(),
                 scene_joints,
             },
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::default(),
             pipeline: PhysicsPipeline::new(),
             ccd: CCDSolver::new(),
             gravity: scene.gravity,
@@ -286,8 +294,8 @@ impl Physics for RapierWorld {
             &mut s.bodies,
             &mut s.colliders,
             &mut s.impulse_joints,
-            &mut s.multibody_joints,
-            &mut s.soft_bodies,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
             &mut self.ccd,
             &(),
             &(),
@@ -336,4 +344,38 @@ pub type RapierSim = ManipSim<RapierWorld>;
 /// Builds task `task` (a name from [`curio_sims::tasks()`]) on rapier.
 pub fn build(task: &str, options: &TaskOptions) -> Result<RapierSim, TaskError> {
     RapierSim::new(curio_sims::task_spec(task, options)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use curio::{Outcome, Simulator};
+
+    impl RapierWorld {
+        fn kept_sets_are_empty(&self) -> bool {
+            self.multibody_joints.iter().next().is_none() && self.soft_bodies.is_empty()
+        }
+    }
+
+    /// What keeping the multibody-joint and soft-body sets out of the snapshots rests on: no
+    /// scene puts anything into them, links and ties included, on any branch of a search.
+    #[test]
+    fn the_sets_kept_out_of_snapshots_stay_empty_through_links_unties_and_restores() {
+        for task in ["bookshelf", "launch-block", "push-away"] {
+            let mut sim = build(task, &TaskOptions::default()).expect("the task builds");
+            let a = sim.spec().action_dim;
+            let mut rng = curio::rng::stream(5, 5);
+            let mut states = vec![sim.start_state(5).expect("a start state")];
+            for i in 0..300u64 {
+                let parent = states[(i as usize * 7) % states.len()].clone();
+                let raw: Vec<f32> = (0..a).map(|_| curio::rng::uniform_f32(&mut rng, -2.0, 2.0)).collect();
+                let m = sim.decode(&parent, &raw).expect("a finite raw action decodes");
+                if let Outcome::Child(c) = sim.expand(&parent, &m, i) {
+                    states.push(c);
+                }
+                assert!(sim.world().kept_sets_are_empty(), "{task}, sample {i}");
+            }
+            assert!(states.len() > 10, "{task}: {} children", states.len() - 1);
+        }
+    }
 }
