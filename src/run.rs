@@ -256,6 +256,9 @@ impl PlanArgs {
             return fail(format!("task '{name}' with the arm: {why}; pass --no-arm or --profile reference"));
         }
         let (curiosity, policy) = self.parts()?;
+        if curiosity == "se" && !physical {
+            return fail(format!("--curiosity se renders the scene: task '{}' is analytic and has none", self.task));
+        }
         if self.algo == "her" {
             for (flag, dir) in [("--load-nets", &self.load_nets), ("--save-nets", &self.save_nets)] {
                 if let Some(dir) = dir {

@@ -55,6 +55,19 @@ fn regression_launch_block_reference_with_the_arm_is_refused() {
 }
 
 #[test]
+fn regression_a_sweep_with_se_on_an_analytic_task_is_refused_before_any_trial() {
+    // It printed "1 trials in the grid" and created an empty log before the trial refused it.
+    let log = tmp("se.jsonl");
+    let o = curio(&["sweep", "--tasks", "three-stack,blocks-3", "--algos", "csp-se", "--seeds", "1", "--out", log.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = one_error_line(&o);
+    assert!(line.contains("csp-se") && line.contains("blocks-3") && line.contains("analytic"), "{line}");
+    assert!(!log.exists(), "the refused sweep created {}", log.display());
+    let out = tmp("se");
+    refused(&["plan", "blocks-3", "--curiosity", "se"], &out, "analytic");
+}
+
+#[test]
 fn regression_flags_that_do_nothing_are_refused() {
     let out = tmp("flags");
     refused(&["plan", "blocks-3", "--robot", "arm.urdf"], &out, "analytic");

@@ -48,6 +48,7 @@ pub const ALGOS: &[Algo] = &[
     csp("csp-noac", Profile::Paper, "rnd", "random", false, "paper profile, RND, uniform actions (the paper's CSP-RND No AC)"),
     csp("csp-noarm", Profile::Paper, "rnd", "ppo", true, "the defaults with objects teleported (no arm deciding feasibility)"),
     csp("csp-fd", Profile::Paper, "fd", "ppo", false, "paper profile, forward-dynamics curiosity, PPO"),
+    csp("csp-se", Profile::Paper, "se", "ppo", false, "paper profile, state-estimation curiosity on 84x84 frames, PPO (physical tasks)"),
     csp("csp-none", Profile::Paper, "none", "random", false, "paper profile, no curiosity, uniform actions (CSP-No Curiosity)"),
     csp("reference", Profile::Reference, "rnd", "random", true, "the released code: reference profile, RND, uniform actions, teleport"),
     csp(
