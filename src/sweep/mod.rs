@@ -60,8 +60,9 @@ pub struct SweepArgs {
     /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive; at most a million ([`MAX_SEEDS`]).
     #[arg(long, default_value = "10", value_parser = parse_seeds)]
     pub seeds: Seeds,
-    /// Sample budget of each trial.
-    #[arg(long, default_value_t = 100_000, value_parser = crate::run::positive_u64)]
+    /// Sample budget of each trial. The default is the paper's cap, 10^7 samples, which takes hours
+    /// for an unsolved physical trial on one machine; pass a smaller budget for shorter sweeps.
+    #[arg(long, default_value_t = 10_000_000, value_parser = crate::run::positive_u64)]
     pub max_samples: u64,
     /// Wall-time budget of each trial, in seconds.
     #[arg(long, value_parser = crate::run::positive_f64)]
