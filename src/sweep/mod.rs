@@ -53,8 +53,9 @@ pub struct SweepArgs {
     #[arg(long, value_delimiter = ',', required = true)]
     pub tasks: Vec<String>,
     /// Comma-separated configuration names. The planner: csp, csp-noac, csp-noarm, csp-fd,
-    /// csp-se (physical tasks), csp-none, reference, reference-fd, reference-none. The paper's baselines (paper profile, the arm): rrt,
-    /// ppo, a2c, ppo-rnd (alpha 0.5) and ppo-rnd-A for alpha A in 0, 0.1, 0.5, 0.9, 0.99, 1.
+    /// csp-se (physical tasks), csp-none, reference, reference-fd, reference-none. The paper's
+    /// baselines (paper profile, the arm): rrt, ppo, a2c, ppo-rnd (alpha 0.5), ppo-rnd-A for
+    /// alpha A in 0, 0.1, 0.5, 0.9, 0.99, 1, and her.
     #[arg(long, value_delimiter = ',', default_value = "csp")]
     pub algos: Vec<String>,
     /// Seeds: `N` for 0..N-1, or `A..B` for A to B inclusive; at most a million ([`MAX_SEEDS`]).

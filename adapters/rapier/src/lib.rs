@@ -4,9 +4,10 @@
 //! A snapshot is a clone of every rapier structure that carries simulation state (bodies,
 //! colliders, impulse joints, islands, broad and narrow phase with their contact caches) plus
 //! the adapter's link table; the multibody-joint and soft-body sets, always empty in curio's
-//! scenes, are held once per world instead. Cloning them is what makes restore-then-step bit-identical to having
-//! never left: contact warm-start impulses, sleep timers and island layout all come back. A
-//! compact pose/velocity record restored into a pristine world would be smaller, but it loses
+//! scenes, are held once per world instead. Cloning those structures is what makes
+//! restore-then-step bit-identical to having never left: contact warm-start impulses, sleep
+//! timers and island layout all come back. A compact pose/velocity record restored into a
+//! pristine world would be smaller, but it loses
 //! the contact cache and sleep state, so a restored tower would be solved from a cold start
 //! and a planned child would differ physically from "the same world continued"; and it would
 //! still have to clone the pristine world's sets on every restore. The pipeline and CCD solver
