@@ -12,13 +12,14 @@ use std::sync::OnceLock;
 pub const INTERRUPTED: u8 = 130;
 
 static STOP: OnceLock<StopFlag> = OnceLock::new();
+static INSTALLED: OnceLock<()> = OnceLock::new();
 
 /// Installs the handlers (once per process) and returns the flag they raise.
 pub fn install() -> Result<StopFlag, CliError> {
-    if let Some(flag) = STOP.get() {
-        return Ok(flag.clone());
+    let flag = flag();
+    if INSTALLED.get().is_some() {
+        return Ok(flag);
     }
-    let flag = StopFlag::new();
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         let fail = |e: std::io::Error| CliError::Input(format!("cannot install the signal handler: {e}"));
         // Registered first, so it sees the flag as the previous signal left it: lowered on the
@@ -26,16 +27,18 @@ pub fn install() -> Result<StopFlag, CliError> {
         signal_hook::flag::register_conditional_shutdown(signal, i32::from(INTERRUPTED), flag.0.clone()).map_err(fail)?;
         signal_hook::flag::register(signal, flag.0.clone()).map_err(fail)?;
     }
-    Ok(STOP.get_or_init(|| flag).clone())
+    let _ = INSTALLED.set(());
+    Ok(flag)
 }
 
-/// The process's stop flag: the installed one, or a flag nothing raises when no handler was
-/// installed (a library-style call of [`crate::run::execute`]).
+/// The process's stop flag, which the handlers raise once installed. An embedder that installs
+/// none (the Python bindings, which leave SIGINT to Python) raises it itself
+/// ([`crate::embed::stop_flag`]).
 pub fn flag() -> StopFlag {
-    STOP.get().cloned().unwrap_or_default()
+    STOP.get_or_init(StopFlag::new).clone()
 }
 
-/// Whether a signal asked this process to stop.
+/// Whether a signal (or an embedder) asked this process to stop.
 pub fn raised() -> bool {
     STOP.get().is_some_and(|f| f.0.load(std::sync::atomic::Ordering::Relaxed))
 }

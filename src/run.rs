@@ -5,7 +5,7 @@ use crate::CliError;
 use crate::atomic::write_atomic;
 use crate::checkpoint::{Identity, Resume};
 use crate::progress::{Bar, BatchLog};
-use curio::nn::{CURIOSITY_FILE, CuriosityNets, Nets, POLICY_FILE, PolicyNets};
+use curio::nn::{CURIOSITY_FILE, Nets, POLICY_FILE};
 use curio::{
     MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, SampleConfiguration, Simulator, StateCodec, Status, StepRecord,
     TerminationExt,
@@ -370,13 +370,7 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
     };
     let args = resume.as_ref().map_or(args, |r| &r.args);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}", args.task, args.seed)));
-    let existed = out.exists();
-    let run = execute_resumed(args, Some(&out), true, resume.as_ref(), lock).inspect_err(|_| {
-        if !existed {
-            // remove_dir removes only an empty folder: whatever was written stays.
-            let _ = fs::remove_dir(&out);
-        }
-    })?;
+    let run = execute_into(args, &out, true, resume.as_ref(), lock)?;
     println!(
         "{}: {} after {} ({}, {:.2} s, {:.0} samples/s) -> {}",
         args.task,
@@ -400,6 +394,24 @@ pub fn plan(args: &PlanArgs) -> Result<ExitCode, CliError> {
 /// for writability before any planning time is spent) and draws a progress bar when `progress`.
 pub fn execute(args: &PlanArgs, out: Option<&Path>, progress: bool) -> Result<RunFile, CliError> {
     execute_resumed(args, out, progress, None, None)
+}
+
+/// [`execute_resumed`] into the run folder `out`, removing `out` again when the run fails and
+/// `out` was created for it and is still empty.
+pub(crate) fn execute_into(
+    args: &PlanArgs,
+    out: &Path,
+    progress: bool,
+    resume: Option<&Resume>,
+    lock: Option<crate::lock::Held>,
+) -> Result<RunFile, CliError> {
+    let existed = out.exists();
+    execute_resumed(args, Some(out), progress, resume, lock).inspect_err(|_| {
+        if !existed {
+            // remove_dir removes only an empty folder: whatever was written stays.
+            let _ = fs::remove_dir(out);
+        }
+    })
 }
 
 /// [`execute`], continuing from `resume`'s checkpoint when given; `lock` is `out`'s lock when the
@@ -481,7 +493,6 @@ fn config_for(args: &PlanArgs) -> PlannerConfig {
     let mut c = PlannerConfig::for_profile(args.profile).with_threads(args.threads()).with_node_capacity(args.max_nodes);
     if let Some(b) = args.batch_size {
         c = c.with_batch_size(b);
-        c.buffer_cap = c.buffer_cap.max(b);
     }
     c
 }
@@ -498,8 +509,7 @@ fn frames_for(args: &PlanArgs, spec: &curio_sims::TaskSpec) -> Result<Option<Fra
     Ok(Some(Box::new(frames)))
 }
 
-/// The run's curiosity module and policy, by name.
-pub(crate) type RunNets = (Box<dyn CuriosityNets>, Box<dyn PolicyNets>);
+pub(crate) use curio_rapier::run::RunNets;
 
 /// `frames` draws the task's states for `--curiosity se` (physical tasks only).
 pub(crate) fn nets_for(args: &PlanArgs, spec: &curio::SimSpec, frames: Option<Frames>) -> Result<RunNets, CliError> {
@@ -846,10 +856,10 @@ pub(crate) fn finish_run<S: Simulator>(
     motions: Motions<'_, S>,
 ) -> Result<RunFile, CliError> {
     let p = searched.progress;
-    let (solved, status_name, samples, mut steps) = match searched.status {
-        Status::Solved(plan) => (true, "solved".to_string(), plan.samples, plan.steps.iter().map(StepRecord::of).collect::<Vec<_>>()),
-        Status::Exhausted(r) => (false, format!("budget:{}", reason_name(*r)), p.samples, Vec::new()),
-        Status::Aborted => (false, "aborted".to_string(), p.samples, Vec::new()),
+    let status_name = searched.status.label();
+    let (solved, samples, mut steps) = match searched.status {
+        Status::Solved(plan) => (true, plan.samples, plan.steps.iter().map(StepRecord::of).collect::<Vec<_>>()),
+        Status::Exhausted(_) | Status::Aborted => (false, p.samples, Vec::new()),
     };
     if !steps.is_empty() {
         let mut sim = sim.clone();
@@ -906,18 +916,6 @@ pub(crate) fn finish_run<S: Simulator>(
     Ok(run)
 }
 
-fn reason_name(r: curio::StopReason) -> &'static str {
-    match r {
-        curio::StopReason::Samples => "samples",
-        curio::StopReason::WallTime => "wall-time",
-        curio::StopReason::Nodes => "nodes",
-        curio::StopReason::External => "external",
-        curio::StopReason::Condition => "condition",
-        curio::StopReason::TreeFull => "tree-full",
-        curio::StopReason::Memory => "memory",
-    }
-}
-
 /// Creates `dir` and proves a file can be written there, before any planning time is spent.
 pub(crate) fn ensure_writable(dir: &Path) -> Result<(), CliError> {
     let fail = |e: std::io::Error| CliError::Input(format!("cannot write to output folder '{}': {e}", dir.display()));
@@ -931,12 +929,18 @@ pub(crate) fn ensure_writable(dir: &Path) -> Result<(), CliError> {
 /// Runs `curio replay DIR`: re-simulates the run folder's plan as [`curio_rapier::run::replay_run`]
 /// does for any embedder.
 pub fn replay(dir: &Path) -> Result<ExitCode, CliError> {
+    let (run, done) = replay_folder(dir)?;
+    let holds = if done.goal_reached { "holds" } else { "does not hold" };
+    println!("{}: replayed {}; the goal {holds}", run.task, count(done.steps as u64, "macro-action"));
+    Ok(if done.goal_reached { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// The run record in `dir` and its plan re-simulated from its start state.
+pub(crate) fn replay_folder(dir: &Path) -> Result<(RunFile, curio_rapier::run::RunReplay), CliError> {
     let path = dir.join("run.json");
     let text = fs::read_to_string(&path).map_err(|e| CliError::Input(format!("cannot read '{}': {e}", path.display())))?;
     let run: RunFile =
         serde_json::from_str(&text).map_err(|e| CliError::Input(format!("'{}' is not a curio run file: {e}", path.display())))?;
     let done = curio_rapier::run::replay_run(&run).map_err(|e| CliError::Input(format!("'{}': {e}", path.display())))?;
-    let holds = if done.goal_reached { "holds" } else { "does not hold" };
-    println!("{}: replayed {}; the goal {holds}", run.task, count(done.steps as u64, "macro-action"));
-    Ok(if done.goal_reached { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok((run, done))
 }

@@ -80,6 +80,16 @@ impl<S: Simulator> Status<S> {
         }
     }
 
+    /// The status as run records write it: `solved`, `aborted`, or `budget:` and the
+    /// [`crate::StopReason::name`] of what ran out (`budget:samples`, `budget:wall-time`, …).
+    pub fn label(&self) -> String {
+        match self {
+            Status::Solved(_) => "solved".into(),
+            Status::Exhausted(r) => format!("budget:{}", r.name()),
+            Status::Aborted => "aborted".into(),
+        }
+    }
+
     /// Whether a plan was found.
     pub fn is_solved(&self) -> bool {
         matches!(self, Status::Solved(_))

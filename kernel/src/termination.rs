@@ -33,6 +33,22 @@ pub enum StopReason {
     Memory,
 }
 
+impl StopReason {
+    /// Kebab-case name for run files and logs (`samples`, `wall-time`, `tree-full`, …): a run
+    /// record's status is `budget:` and this name.
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Samples => "samples",
+            StopReason::WallTime => "wall-time",
+            StopReason::Nodes => "nodes",
+            StopReason::External => "external",
+            StopReason::Condition => "condition",
+            StopReason::TreeFull => "tree-full",
+            StopReason::Memory => "memory",
+        }
+    }
+}
+
 /// A condition checked before every planner batch and at sample boundaries inside one (see the
 /// module docs); the sample budget is honoured exactly through [`Termination::sample_allowance`].
 pub trait Termination {

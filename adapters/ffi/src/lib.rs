@@ -26,7 +26,7 @@ use curio::nn::{CuriosityNets, PolicyNets};
 use curio::{
     MaxSamples, MaxWallTime, Planner, PlannerConfig, Profile, Simulator, StateCodec, StateStorage, Status, StopReason, Termination,
 };
-use curio_rapier::run::{CURIOSITY_STREAM, POLICY_STREAM, Task, start_seed};
+use curio_rapier::run::{Task, start_seed};
 use std::ffi::{CStr, c_char, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
@@ -318,7 +318,6 @@ impl Settings {
         }
         if c.batch_size > 0 {
             config = config.with_batch_size(c.batch_size);
-            config.buffer_cap = config.buffer_cap.max(c.batch_size);
         }
         Ok(Self { seed: c.seed, profile, curiosity, policy, config })
     }
@@ -333,10 +332,8 @@ impl Settings {
         state_size: usize,
     ) -> Result<Box<dyn Search>, Failure> {
         let spec = sim.spec();
-        let curiosity = curio::nn::curiosity_by_name(&self.curiosity, &spec, self.profile, curio::derive_seed(self.seed, CURIOSITY_STREAM))
-            .map_err(Failure::kernel)?;
-        let policy = curio::nn::policy_by_name(&self.policy, &spec, self.profile, curio::derive_seed(self.seed, POLICY_STREAM))
-            .map_err(Failure::kernel)?;
+        let (curiosity, policy) =
+            curio_rapier::run::nets_by_name(&self.curiosity, &self.policy, &spec, self.profile, self.seed).map_err(Failure::kernel)?;
         let planner = Planner::new(sim, curiosity, policy, root, self.config.clone(), self.seed);
         // The start state's observe callback may have failed: that, not its symptom, is the error.
         if let Some(m) = fault.as_ref().and_then(|f| f.message()) {

@@ -24,6 +24,27 @@ pub fn start_seed(master: u64) -> u64 {
     curio::derive_seed(master, START_STREAM)
 }
 
+/// A run's curiosity module and policy.
+pub type RunNets = (Box<dyn curio::nn::CuriosityNets>, Box<dyn curio::nn::PolicyNets>);
+
+/// The curiosity module and policy named `curiosity` and `policy` (see
+/// [`curio::nn::curiosity_by_name`], [`curio::nn::policy_by_name`]) for a world of `spec`, their
+/// weights drawn from the run's master seed as `curio plan` draws them, so that an embedder
+/// (the C ABI, the Python bindings) planning with the same names and seed starts from the same
+/// networks.
+pub fn nets_by_name(
+    curiosity: &str,
+    policy: &str,
+    spec: &curio::SimSpec,
+    profile: curio::Profile,
+    master: u64,
+) -> Result<RunNets, curio::Error> {
+    Ok((
+        curio::nn::curiosity_by_name(curiosity, spec, profile, curio::derive_seed(master, CURIOSITY_STREAM))?,
+        curio::nn::policy_by_name(policy, spec, profile, curio::derive_seed(master, POLICY_STREAM))?,
+    ))
+}
+
 /// A task on rapier with the 7-DOF arm deciding feasibility (IK + RRT-Connect).
 pub type ArmSim = ManipSim<RapierWorld, ArmExpander>;
 

@@ -151,9 +151,11 @@ impl PlannerConfig {
         self
     }
 
-    /// The same configuration with batch size `b`.
+    /// The same configuration with batch size `b`, its candidate buffer grown to hold one batch
+    /// when it is smaller (a buffer that cannot hold a batch is a configuration error).
     pub fn with_batch_size(mut self, b: usize) -> Self {
         self.batch_size = b;
+        self.buffer_cap = self.buffer_cap.max(b);
         self
     }
 
