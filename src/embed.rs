@@ -14,8 +14,8 @@ pub use curio_rapier::run::{RunFile, RunReplay};
 /// `--scene FILE`, then options), and returns the run record (`run.json`'s contents).
 ///
 /// Unlike the command it writes a run folder only when `args` name one with `--out DIR` (an
-/// embedder keeps the record in memory otherwise), draws no progress bar, prints nothing and
-/// installs no signal handler: a run stops early, with status `aborted`, when [`stop_flag`] is
+/// embedder keeps the record in memory otherwise), draws no progress bar, prints nothing but the
+/// command's warnings (on stderr) and installs no signal handler: a run stops early, with status `aborted`, when [`stop_flag`] is
 /// raised. `--resume` is refused (resume with the command). Errors are the command's one-line
 /// messages.
 pub fn plan<I, T>(args: I) -> Result<RunFile, CliError>

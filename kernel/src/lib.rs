@@ -67,5 +67,7 @@ pub use replay::{RecordedStep, ReplayError, Replayed, ReplayedStep, StepRecord, 
 pub use rng::{PlanRng, derive_seed};
 pub use sampler::{Expansions, Selection};
 pub use sim::{GoalConditioned, Infeasible, InfeasibleCounts, Outcome, SampleConfiguration, SimSpec, Simulator};
-pub use termination::{FromFn, MaxMemory, MaxNodes, MaxSamples, MaxWallTime, StopFlag, StopReason, Termination, TerminationExt, from_fn};
+pub use termination::{
+    Fault, FromFn, MaxMemory, MaxNodes, MaxSamples, MaxWallTime, StopFlag, StopReason, Termination, TerminationExt, from_fn,
+};
 pub use tree::{NodeId, Tree};

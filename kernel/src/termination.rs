@@ -195,6 +195,53 @@ impl StopFlag {
     }
 }
 
+/// The first failure of a simulator whose [`crate::Simulator`] methods cannot return one (a
+/// world behind a C or Python boundary), kept for whoever ran the search, with a [`StopFlag`]
+/// the search's termination condition reads so that it stops within the sample in hand. Later
+/// failures are the first one's echoes (other threads, or the stopping search itself) and are
+/// dropped.
+#[derive(Debug)]
+pub struct Fault<E> {
+    /// Raised with the first failure.
+    pub stop: StopFlag,
+    first: std::sync::Mutex<Option<E>>,
+}
+
+impl<E> Default for Fault<E> {
+    fn default() -> Self {
+        Self { stop: StopFlag::new(), first: std::sync::Mutex::new(None) }
+    }
+}
+
+impl<E> Fault<E> {
+    /// Records `e` unless a failure is recorded already, and raises the stop flag.
+    pub fn raise(&self, e: E) {
+        let mut first = self.first.lock().unwrap_or_else(|p| p.into_inner());
+        if first.is_none() {
+            *first = Some(e);
+        }
+        self.stop.raise();
+    }
+
+    /// Whether a failure was raised (the simulator should call its world no more).
+    pub fn raised(&self) -> bool {
+        self.stop.0.load(Ordering::Relaxed)
+    }
+
+    /// The first failure, taken out.
+    pub fn take(&self) -> Option<E> {
+        self.first.lock().unwrap_or_else(|p| p.into_inner()).take()
+    }
+
+    /// A copy of the first failure, left in place.
+    pub fn first(&self) -> Option<E>
+    where
+        E: Clone,
+    {
+        self.first.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+}
+
 impl Termination for StopFlag {
     fn check(&self, _p: &Progress) -> Option<StopReason> {
         self.0.load(Ordering::Relaxed).then_some(StopReason::External)
@@ -333,6 +380,20 @@ mod tests {
         assert_eq!(t.check(&at(0, 0, 0)), None);
         flag.raise();
         assert_eq!(t.check(&at(0, 0, 0)), Some(StopReason::External));
+    }
+
+    #[test]
+    fn a_fault_keeps_its_first_failure_and_stops_the_search() {
+        let fault = Fault::<String>::default();
+        assert!(!fault.raised() && fault.first().is_none());
+        assert_eq!(fault.stop.check(&at(0, 0, 0)), None);
+        fault.raise("the expand callback returned -1".into());
+        fault.raise("an echo".into());
+        assert!(fault.raised());
+        assert_eq!(fault.stop.check(&at(0, 0, 0)), Some(StopReason::External));
+        assert_eq!(fault.first().as_deref(), Some("the expand callback returned -1"));
+        assert_eq!(fault.take().as_deref(), Some("the expand callback returned -1"));
+        assert!(fault.take().is_none() && fault.raised());
     }
 
     #[test]

@@ -211,7 +211,7 @@ impl Termination for Budget {
 
 impl<S: Simulator + StateCodec> Run<S> {
     fn fault_message(&self) -> Option<String> {
-        self.fault.as_ref().and_then(|f| f.message())
+        self.fault.as_ref().and_then(|f| f.first())
     }
 }
 
@@ -336,7 +336,7 @@ impl Settings {
             curio_rapier::run::nets_by_name(&self.curiosity, &self.policy, &spec, self.profile, self.seed).map_err(Failure::kernel)?;
         let planner = Planner::new(sim, curiosity, policy, root, self.config.clone(), self.seed);
         // The start state's observe callback may have failed: that, not its symptom, is the error.
-        if let Some(m) = fault.as_ref().and_then(|f| f.message()) {
+        if let Some(m) = fault.as_ref().and_then(|f| f.first()) {
             return fail(curio_status::CURIO_ERR_CALLBACK, m);
         }
         Ok(Box::new(Run { planner: planner.map_err(Failure::kernel)?, fault, state_size }))

@@ -6,10 +6,10 @@
 //! planner's termination condition reads; from then on no clone calls C again, and the entry point
 //! that ran the search reports the failure as `CURIO_ERR_CALLBACK`.
 
-use curio::{CheckpointError, Infeasible, Outcome, SimSpec, Simulator, StateCodec, StateStorage, StopFlag};
+use curio::{CheckpointError, Infeasible, Outcome, SimSpec, Simulator, StateCodec, StateStorage};
 use serde::Serialize;
 use std::ffi::c_void;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// `expand` made a child: it wrote the child's state.
 pub const CURIO_EXPAND_CHILD: i32 = 0;
@@ -100,33 +100,8 @@ impl CState {
 #[derive(Debug, Clone, Serialize)]
 pub struct RawAction(Vec<f32>);
 
-/// The first callback failure of a world and its clones.
-#[derive(Debug, Default)]
-pub(crate) struct Fault {
-    /// Raised at the failure; the planner's termination condition reads it.
-    pub(crate) stop: StopFlag,
-    message: Mutex<Option<String>>,
-}
-
-impl Fault {
-    fn raise(&self, message: String) {
-        let mut m = self.message.lock().unwrap_or_else(|e| e.into_inner());
-        // The first failure is the cause; later ones (other threads) are its echoes.
-        if m.is_none() {
-            *m = Some(message);
-        }
-        self.stop.raise();
-    }
-
-    fn raised(&self) -> bool {
-        self.stop.0.load(std::sync::atomic::Ordering::Relaxed)
-    }
-
-    /// The first failure's description, if a callback failed.
-    pub(crate) fn message(&self) -> Option<String> {
-        self.message.lock().unwrap_or_else(|e| e.into_inner()).clone()
-    }
-}
+/// The first callback failure of a world and its clones, described.
+pub(crate) type Fault = curio::Fault<String>;
 
 /// The [`Simulator`] over a [`curio_world`] table.
 #[derive(Debug, Clone)]

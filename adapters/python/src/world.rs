@@ -8,12 +8,12 @@
 //! termination condition reads; from then on no clone calls Python again, and `Planner.solve`
 //! raises that exception.
 
-use curio::{Infeasible, Outcome, SimSpec, Simulator, StopFlag};
+use curio::{Infeasible, Outcome, SimSpec, Simulator};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use serde::Serialize;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 /// A node's state: the Python value `expand` returned (or the start value). Shared, not copied:
 /// the kernel clones states freely, and a Python value is cloned by reference without the GIL.
@@ -25,32 +25,7 @@ pub(crate) struct PyState(pub(crate) Arc<Py<PyAny>>);
 pub(crate) struct RawAction(Vec<f32>);
 
 /// The first exception a callback raised, for `Planner.solve` to raise again.
-#[derive(Debug, Default)]
-pub(crate) struct Fault {
-    /// Raised with the exception; the planner's termination condition reads it.
-    pub(crate) stop: StopFlag,
-    error: Mutex<Option<PyErr>>,
-}
-
-impl Fault {
-    fn raise(&self, e: PyErr) {
-        let mut slot = self.error.lock().unwrap_or_else(|p| p.into_inner());
-        // The first exception is the cause; whatever follows it is its echo.
-        if slot.is_none() {
-            *slot = Some(e);
-        }
-        self.stop.raise();
-    }
-
-    fn raised(&self) -> bool {
-        self.stop.0.load(std::sync::atomic::Ordering::Relaxed)
-    }
-
-    /// The exception a callback raised, taken out (the planner is unusable afterwards).
-    pub(crate) fn take(&self) -> Option<PyErr> {
-        self.error.lock().unwrap_or_else(|p| p.into_inner()).take()
-    }
-}
+pub(crate) type Fault = curio::Fault<PyErr>;
 
 /// The [`Simulator`] over a Python world object.
 #[derive(Clone)]
