@@ -325,6 +325,7 @@ impl PyPlanner {
         }
         let wall = match max_seconds {
             None => Duration::MAX,
+            Some(s) if s == f64::INFINITY => Duration::MAX,
             Some(s) => Duration::try_from_secs_f64(s)
                 .map_err(|_| CurioError::new_err(format!("max_seconds must be a non-negative number, got {s}")))?,
         };

@@ -177,8 +177,10 @@ def test_bad_worlds_and_settings_are_refused_with_one_line_errors():
             curio.Planner(world, start, **kwargs)
         assert "\n" not in str(e.value)
     planner = curio.Planner(world, start)
-    with pytest.raises(curio.CurioError, match="max_seconds"):
-        planner.solve(max_seconds=-1.0)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(curio.CurioError, match="max_seconds"):
+            planner.solve(max_seconds=bad)
+    assert planner.solve(max_samples=5, max_seconds=float("inf")).samples == 5
 
 
 def test_non_finite_observations_are_infeasible_samples_never_nodes():
