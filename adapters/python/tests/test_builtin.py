@@ -62,13 +62,17 @@ def test_options_are_the_commands_and_bad_ones_are_its_one_line_errors(tmp_path)
 
 def test_ctrl_c_stops_the_run_at_a_sample_boundary_and_its_folder_says_aborted(tmp_path):
     out = tmp_path / "run"
+    # A process started in the background by a non-interactive shell inherits SIGINT ignored, and
+    # Python then installs no KeyboardInterrupt handler: install it, as an interactive one has.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            curio.plan("five-stack", seed=2, max_samples=10**7, out=out)
+            curio.plan("five-stack", seed=2, curiosity="none", max_samples=10**7, out=out)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     run = json.loads((out / "run.json").read_text())
     assert run["status"] == "aborted" and 0 < run["samples"] < 10**7
     # The stop flag was lowered again: the next run is not aborted at once.
