@@ -44,7 +44,7 @@ static ASARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
 
 /// `value` as a flat float32 NumPy array of exactly `len` numbers, without a copy when it is one
 /// already; `what` names the value in the error.
-pub(crate) fn f32s<'py>(py: Python<'py>, value: &Bound<'py, PyAny>, len: usize, what: &str) -> PyResult<Bound<'py, PyArray1<f32>>> {
+fn f32s<'py>(py: Python<'py>, value: &Bound<'py, PyAny>, len: usize, what: &str) -> PyResult<Bound<'py, PyArray1<f32>>> {
     let asarray = ASARRAY.get_or_try_init(py, || py.import("numpy")?.getattr("asarray").map(Bound::unbind))?.bind(py);
     let array = asarray.call1((value, "float32"))?.call_method1("reshape", (-1,))?;
     let array = array.cast_into::<PyArray1<f32>>().map_err(|e| pyo3::exceptions::PyTypeError::new_err(format!("{what}: {e}")))?;
