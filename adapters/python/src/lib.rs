@@ -273,7 +273,7 @@ type Kernel = curio::Planner<PyWorld, Box<dyn CuriosityNets>, Box<dyn PolicyNets
 /// that called `solve`, one at a time.
 #[pyclass(name = "Planner", module = "curio", unsendable)]
 pub struct PyPlanner {
-    kernel: Option<Kernel>,
+    kernel: Kernel,
     fault: Arc<Fault>,
     /// Why the planner refuses further use, once it does.
     poisoned: Option<String>,
@@ -312,7 +312,7 @@ impl PyPlanner {
         if let Some(e) = fault.take() {
             return Err(e);
         }
-        Ok(Self { kernel: Some(kernel.map_err(kernel_error)?), fault, poisoned: None })
+        Ok(Self { kernel: kernel.map_err(kernel_error)?, fault, poisoned: None })
     }
 
     /// Continues the search until a goal is reached or the budget is spent: `max_samples` more
@@ -329,7 +329,7 @@ impl PyPlanner {
             Some(s) => Duration::try_from_secs_f64(s)
                 .map_err(|_| CurioError::new_err(format!("max_seconds must be a non-negative number, got {s}")))?,
         };
-        let kernel = self.kernel.as_mut().expect("a planner that is not poisoned has its kernel");
+        let kernel = &mut self.kernel;
         let done = kernel.progress().samples;
         let budget = MaxSamples(max_samples.map_or(u64::MAX, |n| done.saturating_add(n)))
             .or(MaxWallTime(kernel.progress().elapsed.saturating_add(wall)))
@@ -374,20 +374,19 @@ impl PyPlanner {
     /// Samples spent so far.
     #[getter]
     fn samples(&self) -> u64 {
-        self.kernel.as_ref().map_or(0, |k| k.progress().samples)
+        self.kernel.progress().samples
     }
 
     /// Nodes in the search tree.
     #[getter]
     fn nodes(&self) -> usize {
-        self.kernel.as_ref().map_or(0, |k| k.tree().len())
+        self.kernel.tree().len()
     }
 
     /// The search tree as data (`curio plan`'s tree.json): each node's parent, depth, observation,
     /// novelty and how many times it was chosen for expansion.
     fn tree<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let kernel = self.kernel.as_ref().expect("a planner has its kernel");
-        to_python(py, &kernel.export())
+        to_python(py, &self.kernel.export())
     }
 }
 
